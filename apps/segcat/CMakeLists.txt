@@ -1,0 +1,8 @@
+find_package(CLI11 CONFIG QUIET)
+file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_executable(segcat ${sources})
+target_link_libraries(segcat PRIVATE segcat_eval opencv_highgui)
+if(TARGET CLI11::CLI11)
+  target_link_libraries(segcat PRIVATE CLI11::CLI11)
+endif()
+set_target_properties(segcat PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)

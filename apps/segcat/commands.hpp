@@ -1,0 +1,24 @@
+// The segcat command line: one file per command, each registering its subcommand here.
+#pragma once
+
+#include "segcat/io.hpp"
+
+#include <CLI/CLI.hpp>
+
+#include <string>
+
+namespace segcat::cli {
+
+// Flags every command takes.
+struct GlobalOptions {
+  std::string config_file;  // --config FILE: parameters (JSON, as printed by `segcat config`)
+  bool quiet = false;       // --quiet: no progress bar
+  bool json = false;        // --json where a command prints a report
+};
+
+// Adds every reader flag (SPEC §7 inputs) and --start/--count/--step to a stream-reading command.
+void addSourceOptions(CLI::App& cmd, SourceOptions& options);
+
+void addConfigCommand(CLI::App& app, GlobalOptions& global);
+
+}  // namespace segcat::cli

@@ -1,0 +1,24 @@
+// Every algorithm parameter of segcat in one place: `segcat config` prints it, `--config FILE`
+// loads it.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <string>
+
+namespace segcat {
+
+// One member per stage's Params struct (each with documented in-class defaults in its own header).
+struct Config {};
+
+// All parameters with their current values, grouped by stage.
+nlohmann::json configToJson(const Config& config);
+
+// Parameters from JSON: missing keys keep their defaults, unknown keys or wrong types are an Error
+// naming `source` and the key.
+Config configFromJson(const nlohmann::json& json, const std::string& source);
+
+// Reads a config file ("" gives the defaults); throws Error naming the file on any problem.
+Config loadConfig(const std::string& path);
+
+}  // namespace segcat

@@ -1,0 +1,47 @@
+// RGB-D input (SPEC §7 inputs): one FrameSource per kind of recording, opened by openSource().
+#pragma once
+
+#include "segcat/core.hpp"
+
+#include <array>
+#include <memory>
+#include <optional>
+#include <string>
+
+namespace segcat {
+
+// A stream of frames. Readers convert every convention (×1/5000, mm, 65535, NaN) to RgbdFrame's.
+class FrameSource {
+ public:
+  virtual ~FrameSource() = default;
+  // Reads the next frame into `frame` (reusing its buffers); false at the end of the stream.
+  virtual bool next(RgbdFrame& frame) = 0;
+  // Number of frames still to come from the start, when known in advance.
+  virtual std::optional<std::size_t> size() const = 0;
+  // Human-readable name of the source (its path or device URI).
+  virtual std::string name() const = 0;
+  // The detected format: "tum", "7scenes", "pattern", "pcd", "openni2", ...
+  virtual std::string format() const = 0;
+};
+
+// Everything the command line can say about how to read an input (reader flags, SPEC §7).
+struct SourceOptions {
+  std::string format;  // "" = auto-detect from the path; else tum|7scenes|pattern|pcd|openni2
+  std::optional<double>
+      depth_scale;  // raw depth units per metre (TUM 5000, mm 1000); reader default if unset
+  std::optional<std::array<double, 4>> intrinsics;  // fx, fy, cx, cy overriding the reader's
+  std::string intrinsics_file;  // file with fx fy cx cy or a 3x3 matrix, overriding the reader's
+  std::string color_pattern;    // printf pattern for colour images, e.g. raw_imgs/%04d_rgb_raw.jpg
+  std::string depth_pattern;    // printf pattern for depth images
+  std::string poses_file;       // TUM trajectory lines, one per frame (pattern input)
+  std::string depth_encoding;   // "" | "nyu-raw" | "sun" (dataset depth encodings)
+  int start = 0;                // first frame index to deliver
+  int count = -1;               // frames to deliver, -1 = all
+  int step = 1;                 // deliver every step-th frame
+};
+
+// Opens `path` (a folder, a file, or openni2://...) as a frame source; throws segcat::Error with
+// the file and the reason when it cannot.
+std::unique_ptr<FrameSource> openSource(const std::string& path, const SourceOptions& options);
+
+}  // namespace segcat

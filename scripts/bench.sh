@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# `make bench`: every Google Benchmark program under BUILD/bench, then the peer comparisons.
+set -euo pipefail
+build=${1:-build}
+shopt -s nullglob
+for b in "$build"/bench/bench_*; do
+  echo "== $(basename "$b")"
+  "$b" --benchmark_counters_tabular=true
+done

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Installs the Debian packages segcat needs to build, test and run. Idempotent: does nothing when all
+# are present. Needs root (or sudo) only when something is missing.
+set -euo pipefail
+packages=(
+  build-essential cmake pkg-config git
+  libopencv-dev libopencv-contrib-dev   # core, imgproc, imgcodecs, highgui, ximgproc (benchmark peer)
+  libeigen3-dev libpcl-dev              # PCD input, OpenNI2 grabber, benchmark peer
+  libopenni2-dev                        # live cameras
+  libcli11-dev nlohmann-json3-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  xvfb xdotool                          # the interactive-selection test
+)
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  exit 0
+fi
+echo "install-deps: installing ${missing[*]}"
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then
+  command -v sudo >/dev/null || { echo "install-deps: need root or sudo to install: ${missing[*]}" >&2; exit 1; }
+  SUDO=sudo
+fi
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -qq
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"

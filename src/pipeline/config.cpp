@@ -1,0 +1,65 @@
+#include "segcat/config.hpp"
+
+#include "segcat/core.hpp"
+
+#include <fstream>
+
+namespace segcat {
+namespace {
+
+// Rejects keys that the defaults do not have (a typo must not be silently ignored) and values whose
+// JSON type differs from the default's.
+void checkKeys(const nlohmann::json& given, const nlohmann::json& defaults, const std::string& path,
+               const std::string& source) {
+  if (!given.is_object()) {
+    throw Error(source, (path.empty() ? std::string("the config") : "'" + path + "'") +
+                            " must be a JSON object");
+  }
+  for (const auto& [key, value] : given.items()) {
+    const std::string where = path.empty() ? key : path + "." + key;
+    if (!defaults.contains(key)) {
+      throw Error(source, "unknown parameter '" + where + "' (see `segcat config`)");
+    }
+    const auto& def = defaults.at(key);
+    if (def.is_object()) {
+      checkKeys(value, def, where, source);
+    } else if (def.is_number() != value.is_number() || def.is_boolean() != value.is_boolean() ||
+               def.is_string() != value.is_string() || def.is_array() != value.is_array()) {
+      throw Error(source, "parameter '" + where + "' should be " + std::string(def.type_name()) +
+                              ", got " + value.type_name());
+    }
+  }
+}
+
+}  // namespace
+
+nlohmann::json configToJson(const Config& /*config*/) {
+  nlohmann::json j = nlohmann::json::object();
+  return j;
+}
+
+Config configFromJson(const nlohmann::json& json, const std::string& source) {
+  Config config;
+  checkKeys(json, configToJson(config), "", source);
+  try {
+    (void)json;
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(source, e.what());
+  }
+  return config;
+}
+
+Config loadConfig(const std::string& path) {
+  if (path.empty()) return Config{};
+  std::ifstream in(path);
+  if (!in) throw Error(path, "cannot open config file");
+  nlohmann::json json;
+  try {
+    json = nlohmann::json::parse(in);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(path, std::string("not valid JSON: ") + e.what());
+  }
+  return configFromJson(json, path);
+}
+
+}  // namespace segcat

@@ -1,0 +1,29 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test executable per module: tests/NAME/*.cpp -> test_NAME.
+function(segcat_test name)
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${name}/*.cpp)
+  if(NOT sources)
+    return()
+  endif()
+  add_executable(test_${name} ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/test_support.cpp)
+  target_include_directories(test_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(test_${name} PRIVATE ${ARGN} GTest::gtest_main GTest::gmock)
+  target_compile_definitions(test_${name} PRIVATE
+    SEGCAT_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    SEGCAT_BINARY="$<TARGET_FILE:segcat>")
+  add_dependencies(test_${name} segcat)
+  gtest_discover_tests(test_${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${name})
+endfunction()
+
+segcat_test(core segcat_core)
+segcat_test(io segcat_io)
+segcat_test(segmentation segcat_segmentation segcat_synth)
+segcat_test(features segcat_features segcat_synth)
+segcat_test(tracking segcat_tracking segcat_synth)
+segcat_test(objects segcat_objects segcat_synth)
+segcat_test(synth segcat_synth)
+segcat_test(pipeline segcat_pipeline segcat_synth)
+segcat_test(eval segcat_eval)
+segcat_test(cli segcat_eval)

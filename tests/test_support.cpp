@@ -1,0 +1,59 @@
+#include "test_support.hpp"
+
+#include <sys/wait.h>
+#include <array>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+namespace segcat::test {
+
+std::filesystem::path sharedDataDir() {
+  if (const char* env = std::getenv("SEGCAT_SHARED_DATA"); env != nullptr && *env != '\0') {
+    return std::filesystem::exists(env) ? std::filesystem::path(env) : std::filesystem::path();
+  }
+  const auto dir = std::filesystem::path(SEGCAT_SOURCE_DIR) / ".." / "shared" / "data";
+  return std::filesystem::exists(dir) ? std::filesystem::canonical(dir) : std::filesystem::path();
+}
+
+TempDir::TempDir() {
+  std::random_device rd;
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string stem = info != nullptr ? std::string(info->name()) : std::string("segcat");
+  for (char& c : stem) {
+    if (c == '/') c = '_';
+  }
+  path_ =
+      std::filesystem::temp_directory_path() / ("segcat-test-" + stem + "-" + std::to_string(rd()));
+  std::filesystem::create_directories(path_);
+}
+
+TempDir::~TempDir() {
+  std::error_code ec;
+  std::filesystem::remove_all(path_, ec);
+}
+
+static std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+CommandResult runSegcat(const std::string& args) {
+  TempDir tmp;
+  const auto out = tmp / "stdout";
+  const auto err = tmp / "stderr";
+  const std::string cmd = std::string("'") + SEGCAT_BINARY + "' " + args + " </dev/null >'" +
+                          out.string() + "' 2>'" + err.string() + "'";
+  const int status = std::system(cmd.c_str());
+  CommandResult r;
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+}  // namespace segcat::test

@@ -1,0 +1,49 @@
+// Helpers shared by the tests: where the real data lives, temporary folders, running the CLI.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <string>
+
+namespace segcat::test {
+
+// ../shared/data beside the source tree (or $SEGCAT_SHARED_DATA); empty when absent.
+std::filesystem::path sharedDataDir();
+
+// A fresh empty folder under the system temp dir, removed by the destructor.
+class TempDir {
+ public:
+  TempDir();
+  ~TempDir();
+  TempDir(const TempDir&) = delete;
+  TempDir& operator=(const TempDir&) = delete;
+  const std::filesystem::path& path() const { return path_; }
+  std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+
+ private:
+  std::filesystem::path path_;
+};
+
+// Result of running the segcat binary.
+struct CommandResult {
+  int exit_code = -1;
+  std::string out;  // stdout
+  std::string err;  // stderr
+};
+
+// Runs `segcat ARGS` (ARGS is shell-quoted by the caller) with stdin closed.
+CommandResult runSegcat(const std::string& args);
+
+}  // namespace segcat::test
+
+// Skips the test (visibly) when ../shared/data/SUB is absent; fails instead when
+// SEGCAT_REQUIRE_DATA=1 (set by .ci/run, so CI can never pass by skipping).
+#define SEGCAT_SHARED_DATA(var, sub)                                               \
+  const std::filesystem::path var = ::segcat::test::sharedDataDir() / (sub);       \
+  if (::segcat::test::sharedDataDir().empty() || !std::filesystem::exists(var)) {  \
+    if (std::getenv("SEGCAT_REQUIRE_DATA") != nullptr) {                           \
+      FAIL() << "shared data missing: " << var << " (SEGCAT_REQUIRE_DATA is set)"; \
+    }                                                                              \
+    GTEST_SKIP() << "shared data absent: " << var;                                 \
+  }
