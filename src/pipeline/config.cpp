@@ -31,9 +31,17 @@ void checkKeys(const nlohmann::json& given, const nlohmann::json& defaults, cons
   }
 }
 
+// Reads one stage's section when present; its missing keys keep their defaults.
+template <class Params>
+void readSection(const nlohmann::json& json, const char* key, Params& params) {
+  if (json.contains(key)) json.at(key).get_to(params);
+}
+
 }  // namespace
 
-nlohmann::json configToJson(const Config& /*config*/) {
+// Each stage adds one line to each of the two functions below (its Params has to_json/from_json
+// beside it, written with NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT).
+nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   nlohmann::json j = nlohmann::json::object();
   return j;
 }
@@ -42,7 +50,9 @@ Config configFromJson(const nlohmann::json& json, const std::string& source) {
   Config config;
   checkKeys(json, configToJson(config), "", source);
   try {
-    (void)json;
+    [[maybe_unused]] auto read = [&json](const char* key, auto& params) {
+      readSection(json, key, params);
+    };
   } catch (const nlohmann::json::exception& e) {
     throw Error(source, e.what());
   }
