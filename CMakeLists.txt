@@ -26,12 +26,13 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG QUIET)
 find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
 if(SEGCAT_WITH_PCL)
-  # Only io and common: the rest of PCL drags VTK into every target.
-  find_package(PCL 1.10 REQUIRED COMPONENTS common io segmentation features)
+  # PCL through pkg-config (target PkgConfig::PCL): Debian's PCLConfig.cmake pulls in VTK, whose
+  # exported VTK::mpi target is broken (MPI::MPI_C missing), and we need no VTK.
+  pkg_check_modules(PCL REQUIRED IMPORTED_TARGET pcl_common pcl_io pcl_segmentation pcl_features)
 endif()
 if(SEGCAT_WITH_OPENNI2)
-  find_package(PkgConfig REQUIRED)
   pkg_check_modules(OPENNI2 IMPORTED_TARGET libopenni2)
   if(NOT OPENNI2_FOUND)
     message(STATUS "OpenNI2 not found: live cameras disabled")

@@ -1,0 +1,84 @@
+// Output folders (SPEC §7): labels/, objects/, overlay/ PNGs, frames.jsonl and summary.json, plus
+// the overlay colouring and per-stage timing summary every command shares.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace segcat {
+
+// One run's output folder. Everything is written into a staging folder beside `dir`; commit() moves
+// it into place, so a run that fails (bad input, crash, Ctrl-C) never leaves a half-written folder
+// and never damages the output of an earlier run.
+class OutputFolder {
+ public:
+  // Refuses an existing non-empty `dir` unless `overwrite` (then it is replaced at commit()).
+  OutputFolder(std::filesystem::path dir, bool overwrite);
+  ~OutputFolder();  // removes the staging folder unless committed
+  OutputFolder(const OutputFolder&) = delete;
+  OutputFolder& operator=(const OutputFolder&) = delete;
+
+  // labels/NNNNNN.png: 16-bit segment labels (CV_32S or CV_16U in; 0 = no depth).
+  void writeLabels(int frame, const cv::Mat& labels);
+  // objects/NNNNNN.png: 16-bit object mask (0 background, else the detection's instance number).
+  void writeObjects(int frame, const cv::Mat& mask);
+  // overlay/NNNNNN.png: a picture for people (CV_8UC3 BGR).
+  void writeOverlay(int frame, const cv::Mat& bgr);
+  // One line of frames.jsonl.
+  void appendFrame(const nlohmann::json& record);
+  // summary.json (pretty-printed).
+  void writeSummary(const nlohmann::json& summary);
+  // Any other file of the run (map.json, README, ...), relative to the folder.
+  void writeText(const std::string& relative, const std::string& contents);
+  void writeImage(const std::string& relative, const cv::Mat& image);
+
+  // Moves the finished run to `dir()`. Without it the run leaves nothing behind.
+  void commit();
+
+  const std::filesystem::path& dir() const { return dir_; }
+  const std::filesystem::path& staging() const { return staging_; }
+
+ private:
+  void writePng(const std::string& sub, int frame, const cv::Mat& image);
+  std::filesystem::path dir_;
+  std::filesystem::path staging_;
+  std::ofstream frames_;
+  std::vector<int> png_params_;
+  cv::Mat scratch16_;
+  bool committed_ = false;
+};
+
+// The file name of frame `frame` in labels/, objects/, overlay/: NNNNNN.png.
+std::string frameFileName(int frame);
+
+// Reads a 16-bit label or object PNG back as CV_32S; Error naming the file when it is not 16-bit.
+cv::Mat readLabelImage(const std::filesystem::path& path);
+
+// A stable, well-spread colour for an id (segment label, track id, instance), never black.
+cv::Vec3b idColor(std::int64_t id);
+
+// Blends `color` with one colour per label (colour of label l = idColor(ids[l]) when `ids` is
+// given, else idColor(l)); label 0 is left as it is, and boundaries between labels are drawn dark.
+void drawLabelOverlay(const cv::Mat& color, const cv::Mat& labels,
+                      const std::vector<std::int64_t>* ids, double alpha, cv::Mat& out);
+
+// Per-stage wall times of a run: mean, median, p90 and max per stage, in ms.
+class StageTimes {
+ public:
+  void add(const std::string& stage, double ms);
+  void add(const nlohmann::json& timing_ms);  // every numeric member of a frame's timing_ms
+  nlohmann::json summary() const;
+  double median(const std::string& stage) const;  // NaN when the stage was never timed
+
+ private:
+  std::map<std::string, std::vector<double>> samples_;
+};
+
+}  // namespace segcat
