@@ -7,6 +7,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace segcat {
 
@@ -22,6 +23,11 @@ class FrameSource {
   virtual std::string name() const = 0;
   // The detected format: "tum", "7scenes", "pattern", "pcd", "openni2", ...
   virtual std::string format() const = 0;
+  // Steps over the next frame without delivering it; false at the end. Readers override this to
+  // skip without decoding (used by --start/--step).
+  virtual bool skip();
+  // Every warning raised so far while opening or reading (each was also printed with warn()).
+  virtual std::vector<std::string> warnings() const { return {}; }
 };
 
 // Everything the command line can say about how to read an input (reader flags, SPEC §7).
@@ -41,7 +47,9 @@ struct SourceOptions {
 };
 
 // Opens `path` (a folder, a file, or openni2://...) as a frame source; throws segcat::Error with
-// the file and the reason when it cannot.
+// the file and the reason when it cannot. The format is detected from the path unless
+// options.format forces it; options.start/count/step apply to every format alike (size() accounts
+// for them; RgbdFrame::index stays the index in the underlying stream). See docs/input-formats.md.
 std::unique_ptr<FrameSource> openSource(const std::string& path, const SourceOptions& options);
 
 }  // namespace segcat

@@ -1,0 +1,148 @@
+// The one colour-image and depth-image decoder used by every image-based reader.
+#include "io/detail.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+
+namespace segcat::io {
+
+DepthDecoding depthDecoding(const SourceOptions& options, double default_units_per_metre) {
+  DepthDecoding d;
+  d.units_per_metre = options.depth_scale.value_or(default_units_per_metre);
+  if (options.depth_encoding == "nyu-raw") {
+    d.encoding = DepthDecoding::Encoding::kNyuRaw;
+  } else if (options.depth_encoding == "sun") {
+    d.encoding = DepthDecoding::Encoding::kSun;
+    d.units_per_metre = options.depth_scale.value_or(1000.0);  // SUN RGB-D stores millimetres
+  } else if (!options.depth_encoding.empty()) {
+    throw Error("--depth-encoding", "unknown encoding '" + options.depth_encoding +
+                                        "' (expected nyu-raw or sun)");
+  }
+  if (!(d.units_per_metre > 0) || !std::isfinite(d.units_per_metre)) {
+    throw Error("--depth-scale", "must be a positive number");
+  }
+  return d;
+}
+
+namespace {
+
+bool hasSuffixMarker(const std::vector<unsigned char>& bytes, std::size_t size,
+                     const unsigned char* marker, std::size_t marker_size, std::size_t window) {
+  const std::size_t from = size > window ? size - window : 0;
+  const auto end = bytes.begin() + static_cast<std::ptrdiff_t>(size);
+  return std::search(bytes.begin() + static_cast<std::ptrdiff_t>(from), end, marker,
+                     marker + marker_size) != end;
+}
+
+// 65536-entry table raw value -> metres for one 16-bit decoding.
+void buildTable(const DepthDecoding& d, std::vector<float>& table) {
+  table.resize(65536);
+  for (std::uint32_t raw = 0; raw < 65536; ++raw) {
+    double metres = 0.0;
+    switch (d.encoding) {
+      case DepthDecoding::Encoding::kScaled:
+        // 65535 is the saturation/invalid code of Kinect-style 16-bit depth (7-Scenes).
+        metres = raw == 65535 ? 0.0 : raw / d.units_per_metre;
+        break;
+      case DepthDecoding::Encoding::kSun: {
+        // SUN RGB-D: 16-bit rotate right by 3, then millimetres.
+        const std::uint32_t v = ((raw >> 3) | (raw << 13)) & 0xFFFFu;
+        metres = v == 65535 ? 0.0 : v / d.units_per_metre;
+        break;
+      }
+      case DepthDecoding::Encoding::kNyuRaw: {
+        // NYU v2 raw: little-endian disparity in a (big-endian by spec) PGM, so OpenCV's reader
+        // hands us the bytes swapped. metres = 351.3 / (1092.5 - d) (NYU toolbox).
+        const double disparity = static_cast<double>(((raw >> 8) | (raw << 8)) & 0xFFFFu);
+        metres = 351.3 / (1092.5 - disparity);
+        break;
+      }
+    }
+    table[raw] = std::isfinite(metres) && metres > 0.0 ? static_cast<float>(metres) : 0.0f;
+  }
+}
+
+}  // namespace
+
+void ImageDecoder::load(const fs::path& file, int flags, cv::Mat& out) {
+  std::ifstream in(file, std::ios::binary | std::ios::ate);
+  if (!in) {
+    std::error_code ec;
+    throw Error(file.string(), fs::exists(file, ec) ? "cannot open for reading" : "no such file");
+  }
+  const std::streamsize size = in.tellg();
+  if (size <= 0) throw Error(file.string(), "empty file");
+  bytes_.resize(static_cast<std::size_t>(size));
+  in.seekg(0);
+  if (!in.read(reinterpret_cast<char*>(bytes_.data()), size)) {
+    throw Error(file.string(), "read error");
+  }
+  const auto n = static_cast<std::size_t>(size);
+  // Decoders accept some truncated files silently (libjpeg pads with grey): check the end markers.
+  static constexpr unsigned char kPng[] = {0x89, 'P', 'N', 'G'};
+  static constexpr unsigned char kPngEnd[] = {'I', 'E', 'N', 'D'};
+  static constexpr unsigned char kJpegEnd[] = {0xFF, 0xD9};
+  if (n >= 4 && std::memcmp(bytes_.data(), kPng, 4) == 0 &&
+      !hasSuffixMarker(bytes_, n, kPngEnd, 4, 64)) {
+    throw Error(file.string(), "truncated PNG (no IEND chunk)");
+  }
+  if (n >= 2 && bytes_[0] == 0xFF && bytes_[1] == 0xD8 &&
+      !hasSuffixMarker(bytes_, n, kJpegEnd, 2, 4096)) {
+    throw Error(file.string(), "truncated JPEG (no end-of-image marker)");
+  }
+  cv::imdecode(bytes_, flags, &out);
+  if (out.empty()) throw Error(file.string(), "cannot decode image (corrupt or not an image)");
+}
+
+void ImageDecoder::readColor(const fs::path& file, cv::Mat& color) {
+  load(file, cv::IMREAD_COLOR, color);  // always 8-bit BGR
+}
+
+void ImageDecoder::readDepth(const fs::path& file, const DepthDecoding& decoding,
+                             cv::Mat& depth) {
+  load(file, cv::IMREAD_UNCHANGED, raw_);
+  if (raw_.channels() != 1) {
+    throw Error(file.string(), "depth image has " + std::to_string(raw_.channels()) +
+                                   " channels (expected 1)");
+  }
+  depth.create(raw_.size(), CV_32F);
+  switch (raw_.depth()) {
+    case CV_8U:
+      throw Error(file.string(), "8-bit depth image (a 16-bit depth image is required)");
+    case CV_16U: {
+      if (table_decoding_.encoding != decoding.encoding ||
+          table_decoding_.units_per_metre != decoding.units_per_metre || table_.empty()) {
+        buildTable(decoding, table_);
+        table_decoding_ = decoding;
+      }
+      const float* table = table_.data();
+      for (int r = 0; r < raw_.rows; ++r) {
+        const auto* in = raw_.ptr<std::uint16_t>(r);
+        auto* out = depth.ptr<float>(r);
+        for (int c = 0; c < raw_.cols; ++c) out[c] = table[in[c]];
+      }
+      break;
+    }
+    case CV_32F:
+      if (decoding.encoding != DepthDecoding::Encoding::kScaled) {
+        throw Error(file.string(), "float depth image cannot have a --depth-encoding");
+      }
+      // Float depth images hold metres already.
+      for (int r = 0; r < raw_.rows; ++r) {
+        const auto* in = raw_.ptr<float>(r);
+        auto* out = depth.ptr<float>(r);
+        for (int c = 0; c < raw_.cols; ++c) out[c] = std::isfinite(in[c]) && in[c] > 0 ? in[c] : 0.f;
+      }
+      break;
+    default:
+      throw Error(file.string(), "unsupported depth image type (expected 16-bit unsigned)");
+  }
+}
+
+}  // namespace segcat::io
