@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <fstream>
 
 namespace segcat::io {
 
@@ -173,18 +174,50 @@ class PcdSource final : public FrameSource {
 
  private:
   void load(const fs::path& file) {
+    // PCL's reader trusts the header (a garbage file crashes it), so check the header and the
+    // data size first.
+    pcl::PCDReader reader;
+    Eigen::Vector4f origin;
+    Eigen::Quaternionf orientation;
+    int version = 0, data_type = 0;
+    unsigned int data_index = 0;
     int status = -1;
     try {
-      status = pcl::io::loadPCDFile(file.string(), cloud_);
+      status = reader.readHeader(file.string(), cloud_, origin, orientation, version, data_type,
+                                 data_index);
     } catch (const std::exception& e) {
       throw Error(file.string(), std::string("cannot read PCD: ") + e.what());
     }
-    if (status < 0) throw Error(file.string(), "cannot read PCD (corrupted header or data)");
+    if (status < 0 || cloud_.fields.empty() || cloud_.point_step == 0 ||
+        static_cast<std::size_t>(cloud_.width) * cloud_.height == 0) {
+      throw Error(file.string(), "cannot read PCD (corrupted header)");
+    }
     if (cloud_.height <= 1) {
       throw Error(file.string(), "cloud is not organized (height " + std::to_string(cloud_.height) +
                                      "); organized clouds (width x height images) are required");
     }
-    const std::size_t needed = static_cast<std::size_t>(cloud_.width) * cloud_.height * cloud_.point_step;
+    const std::size_t needed =
+        static_cast<std::size_t>(cloud_.width) * cloud_.height * cloud_.point_step;
+    std::error_code ec;
+    const std::size_t file_size = fs::file_size(file, ec);
+    if (data_type == 1 && file_size < data_index + needed) {  // binary
+      throw Error(file.string(), "cannot read PCD (data shorter than its header says)");
+    }
+    if (data_type == 2) {  // binary_compressed: uint32 compressed size, uint32 size, LZF data
+      std::ifstream in(file, std::ios::binary);
+      in.seekg(data_index);
+      std::uint32_t sizes[2] = {0, 0};
+      in.read(reinterpret_cast<char*>(sizes), sizeof sizes);
+      if (!in || file_size < data_index + 8 + std::size_t{sizes[0]} || sizes[1] < needed) {
+        throw Error(file.string(), "cannot read PCD (compressed data truncated)");
+      }
+    }
+    try {
+      status = reader.read(file.string(), cloud_, origin, orientation, version);
+    } catch (const std::exception& e) {
+      throw Error(file.string(), std::string("cannot read PCD: ") + e.what());
+    }
+    if (status < 0) throw Error(file.string(), "cannot read PCD (corrupted data)");
     if (cloud_.data.size() < needed || cloud_.point_step < 12) {
       throw Error(file.string(), "cannot read PCD (data shorter than its header says)");
     }

@@ -110,7 +110,7 @@ std::optional<double> timestampFromName(const std::string& stem) {
     t.tm_min = std::stoi(m[5]);
     t.tm_sec = std::stoi(m[6]);
     double seconds = static_cast<double>(timegm(&t));
-    if (m[7].matched) seconds += std::stod("0" + m[7].str());
+    if (m[7].matched) seconds += std::stod(m[7].str());  // ".814212"
     return seconds;
   }
   // A plain decimal number with a fraction (TUM names files by their timestamp); "0001" is a frame
