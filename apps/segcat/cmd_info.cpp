@@ -64,11 +64,15 @@ struct InfoReport {
   std::string input, format;
   std::size_t frames = 0, with_pose = 0;
   std::optional<Intrinsics> first_intrinsics;
-  bool intrinsics_vary = false, resolution_varies = false;
+  bool resolution_varies = false;
+  double intrinsics_spread =
+      0.0;  // px: largest difference of fx, fy, cx, cy from the first frame's
   double first_time = 0.0, last_time = 0.0;
   DepthStats depth;
   std::vector<std::string> warnings;
 };
+
+constexpr double kSpreadShown = 0.005;  // px: smaller differences print as equal (2 decimals)
 
 std::string fixed(double v, int digits) {
   std::ostringstream s;
@@ -85,7 +89,10 @@ void printText(const InfoReport& r) {
               << (r.resolution_varies ? " (first frame; varies)" : "") << '\n';
     std::cout << "intrinsics   fx " << fixed(k.fx, 2) << "  fy " << fixed(k.fy, 2) << "  cx "
               << fixed(k.cx, 2) << "  cy " << fixed(k.cy, 2)
-              << (r.intrinsics_vary ? " (first frame; varies)" : "") << '\n';
+              << (r.intrinsics_spread > kSpreadShown ? " (first frame; others differ by up to " +
+                                                           fixed(r.intrinsics_spread, 2) + " px)"
+                                                     : "")
+              << '\n';
   }
   if (r.depth.valid() > 0) {
     std::cout << "depth        min " << fixed(r.depth.min(), 3) << " m  median "
@@ -96,8 +103,8 @@ void printText(const InfoReport& r) {
   std::cout << "valid depth  " << fixed(100.0 * r.depth.validShare(), 1) << " % of pixels\n";
   std::cout << "poses        " << r.with_pose << " of " << r.frames << " frames\n";
   if (r.frames > 0) {
-    std::cout << "time         " << fixed(r.first_time, 6) << " .. " << fixed(r.last_time, 6) << " s ("
-              << fixed(r.last_time - r.first_time, 3) << " s)\n";
+    std::cout << "time         " << fixed(r.first_time, 6) << " .. " << fixed(r.last_time, 6)
+              << " s (" << fixed(r.last_time - r.first_time, 3) << " s)\n";
   }
   std::cout << "warnings     " << r.warnings.size() << '\n';
 }
@@ -111,9 +118,9 @@ void printJson(const InfoReport& r) {
     const Intrinsics& k = *r.first_intrinsics;
     j["width"] = k.width;
     j["height"] = k.height;
-    j["intrinsics"] = {{"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy},
-                       {"width", k.width}, {"height", k.height}};
-    j["intrinsics_vary"] = r.intrinsics_vary;
+    j["intrinsics"] = {{"fx", k.fx}, {"fy", k.fy},       {"cx", k.cx},
+                       {"cy", k.cy}, {"width", k.width}, {"height", k.height}};
+    j["intrinsics_spread_px"] = r.intrinsics_spread;
     j["resolution_varies"] = r.resolution_varies;
   }
   if (r.depth.valid() > 0) {
@@ -155,8 +162,12 @@ void addInfoCommand(CLI::App& app, GlobalOptions& global) {
           report.first_time = frame.timestamp;
         } else {
           const Intrinsics& k = *report.first_intrinsics;
-          report.resolution_varies |= frame.intrinsics.width != k.width || frame.intrinsics.height != k.height;
-          report.intrinsics_vary |= !(frame.intrinsics == k);
+          report.resolution_varies |=
+              frame.intrinsics.width != k.width || frame.intrinsics.height != k.height;
+          for (const double d : {frame.intrinsics.fx - k.fx, frame.intrinsics.fy - k.fy,
+                                 frame.intrinsics.cx - k.cx, frame.intrinsics.cy - k.cy}) {
+            report.intrinsics_spread = std::max(report.intrinsics_spread, std::abs(d));
+          }
         }
         report.last_time = frame.timestamp;
         report.depth.add(frame.depth);

@@ -61,7 +61,7 @@ std::optional<double> timestampFromName(const std::string& stem);
 // ---- poses ------------------------------------------------------------------------------------
 
 struct StampedPose {
-  double timestamp = 0.0;             // seconds
+  double timestamp = 0.0;               // seconds
   Eigen::Isometry3d world_from_camera;  // metres
 };
 

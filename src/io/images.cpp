@@ -21,8 +21,8 @@ DepthDecoding depthDecoding(const SourceOptions& options, double default_units_p
     d.encoding = DepthDecoding::Encoding::kSun;
     d.units_per_metre = options.depth_scale.value_or(1000.0);  // SUN RGB-D stores millimetres
   } else if (!options.depth_encoding.empty()) {
-    throw Error("--depth-encoding", "unknown encoding '" + options.depth_encoding +
-                                        "' (expected nyu-raw or sun)");
+    throw Error("--depth-encoding",
+                "unknown encoding '" + options.depth_encoding + "' (expected nyu-raw or sun)");
   }
   if (!(d.units_per_metre > 0) || !std::isfinite(d.units_per_metre)) {
     throw Error("--depth-scale", "must be a positive number");
@@ -104,12 +104,11 @@ void ImageDecoder::readColor(const fs::path& file, cv::Mat& color) {
   load(file, cv::IMREAD_COLOR, color);  // always 8-bit BGR
 }
 
-void ImageDecoder::readDepth(const fs::path& file, const DepthDecoding& decoding,
-                             cv::Mat& depth) {
+void ImageDecoder::readDepth(const fs::path& file, const DepthDecoding& decoding, cv::Mat& depth) {
   load(file, cv::IMREAD_UNCHANGED, raw_);
   if (raw_.channels() != 1) {
-    throw Error(file.string(), "depth image has " + std::to_string(raw_.channels()) +
-                                   " channels (expected 1)");
+    throw Error(file.string(),
+                "depth image has " + std::to_string(raw_.channels()) + " channels (expected 1)");
   }
   depth.create(raw_.size(), CV_32F);
   switch (raw_.depth()) {
@@ -137,7 +136,8 @@ void ImageDecoder::readDepth(const fs::path& file, const DepthDecoding& decoding
       for (int r = 0; r < raw_.rows; ++r) {
         const auto* in = raw_.ptr<float>(r);
         auto* out = depth.ptr<float>(r);
-        for (int c = 0; c < raw_.cols; ++c) out[c] = std::isfinite(in[c]) && in[c] > 0 ? in[c] : 0.f;
+        for (int c = 0; c < raw_.cols; ++c)
+          out[c] = std::isfinite(in[c]) && in[c] > 0 ? in[c] : 0.f;
       }
       break;
     default:

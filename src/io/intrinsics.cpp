@@ -46,7 +46,8 @@ IntrinsicsSpec readOpen3dJson(const fs::path& file) {
   try {
     in >> j;
     const auto& m = j.at("intrinsic_matrix");  // column-major 3x3
-    if (!m.is_array() || m.size() != 9) throw Error(file.string(), "intrinsic_matrix needs 9 numbers");
+    if (!m.is_array() || m.size() != 9)
+      throw Error(file.string(), "intrinsic_matrix needs 9 numbers");
     IntrinsicsSpec k;
     k.fx = m[0].get<double>();
     k.fy = m[4].get<double>();
@@ -60,7 +61,9 @@ IntrinsicsSpec readOpen3dJson(const fs::path& file) {
   }
 }
 
-bool isWholeNumber(double v) { return v >= 0 && std::floor(v) == v && v < 1e6; }
+bool isWholeNumber(double v) {
+  return v >= 0 && std::floor(v) == v && v < 1e6;
+}
 
 }  // namespace
 
@@ -90,14 +93,16 @@ IntrinsicsSpec readIntrinsicsFile(const fs::path& file) {
     k.fy = v[4];
     k.cy = v[5];
   } else {
-    throw Error(file.string(), "expected 'fx fy cx cy [width height]' or a 3x3 camera matrix, got " +
-                                   std::to_string(v.size()) + " numbers");
+    throw Error(file.string(),
+                "expected 'fx fy cx cy [width height]' or a 3x3 camera matrix, got " +
+                    std::to_string(v.size()) + " numbers");
   }
   return checked(k, file);
 }
 
-std::optional<IntrinsicsSpec> chooseIntrinsics(const SourceOptions& options, const fs::path& folder,
-                                               const std::optional<IntrinsicsSpec>& reader_default) {
+std::optional<IntrinsicsSpec> chooseIntrinsics(
+    const SourceOptions& options, const fs::path& folder,
+    const std::optional<IntrinsicsSpec>& reader_default) {
   if (options.intrinsics) {
     IntrinsicsSpec k;
     k.fx = (*options.intrinsics)[0];

@@ -15,14 +15,18 @@ namespace segcat::io {
 #if SEGCAT_WITH_OPENNI2
 namespace {
 
+constexpr const char* kNoDetail = "no further detail from OpenNI2";
+
 std::string openniError() {
   const char* text = openni::OpenNI::getExtendedError();
   std::string message = text != nullptr ? text : "";
   while (!message.empty() && (message.back() == '\n' || message.back() == ' ')) message.pop_back();
   for (char& c : message) {
-    if (c == '\n') c = ' ';  // errors are one line
+    if (c == '\n' || c == '\t' || c == '\r') c = ' ';  // errors are one line
   }
-  return message.empty() ? "no further detail from OpenNI2" : message;
+  message.erase(0, message.find_first_not_of(' '));
+  if (message.find_first_not_of(' ') == std::string::npos) message.clear();
+  return message.empty() ? kNoDetail : message;
 }
 
 // Prefers 640x480 at 30 Hz in the given pixel format.
@@ -41,7 +45,8 @@ class OpenNI2Source final : public FrameSource {
  public:
   explicit OpenNI2Source(const std::string& uri) : name_("openni2://" + uri) {
     if (openni::OpenNI::initialize() != openni::STATUS_OK) {
-      const std::string reason = "no OpenNI2 device found: OpenNI2 initialisation failed: " + openniError();
+      const std::string reason =
+          "no OpenNI2 device found: OpenNI2 initialisation failed: " + openniError();
       openni::OpenNI::shutdown();
       throw Error(name_, reason);
     }
@@ -61,9 +66,9 @@ class OpenNI2Source final : public FrameSource {
         color_stream_.readFrame(&color_frame_) != openni::STATUS_OK) {
       throw Error(name_, "reading a frame failed: " + openniError());
     }
-    const double units = depth_frame_.getVideoMode().getPixelFormat() == openni::PIXEL_FORMAT_DEPTH_100_UM
-                             ? 1e-4
-                             : 1e-3;
+    const double units =
+        depth_frame_.getVideoMode().getPixelFormat() == openni::PIXEL_FORMAT_DEPTH_100_UM ? 1e-4
+                                                                                          : 1e-3;
     const cv::Mat raw(depth_frame_.getHeight(), depth_frame_.getWidth(), CV_16UC1,
                       const_cast<void*>(depth_frame_.getData()),
                       static_cast<std::size_t>(depth_frame_.getStrideInBytes()));
@@ -81,8 +86,12 @@ class OpenNI2Source final : public FrameSource {
     const int w = frame.color.cols, h = frame.color.rows;
     const double hfov = color_stream_.getHorizontalFieldOfView();
     const double vfov = color_stream_.getVerticalFieldOfView();
-    frame.intrinsics = {w / (2.0 * std::tan(hfov / 2.0)), h / (2.0 * std::tan(vfov / 2.0)),
-                        (w - 1) / 2.0, (h - 1) / 2.0, w, h};
+    frame.intrinsics = {w / (2.0 * std::tan(hfov / 2.0)),
+                        h / (2.0 * std::tan(vfov / 2.0)),
+                        (w - 1) / 2.0,
+                        (h - 1) / 2.0,
+                        w,
+                        h};
     frame.timestamp = static_cast<double>(depth_frame_.getTimestamp()) * 1e-6;
     frame.world_from_camera.reset();
     frame.name = std::to_string(index_);
@@ -100,7 +109,11 @@ class OpenNI2Source final : public FrameSource {
       openni::Array<openni::DeviceInfo> devices;
       openni::OpenNI::enumerateDevices(&devices);
       if (devices.getSize() == 0) {
-        throw Error(name_, "no OpenNI2 device found: " + openniError());
+        const std::string detail = openniError();
+        throw Error(name_,
+                    "no OpenNI2 device found: " +
+                        (detail == kNoDetail ? std::string("none attached (0 devices enumerated)")
+                                             : detail));
       }
     }
     if (device_.open(uri.empty() ? openni::ANY_DEVICE : uri.c_str()) != openni::STATUS_OK) {

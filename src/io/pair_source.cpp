@@ -45,12 +45,11 @@ class PairSource final : public FrameSource {
     decoder_.readColor(e.color, frame.color);
     decoder_.readDepth(e.depth, decoding_, frame.depth);
     if (frame.color.size() != frame.depth.size()) {
-      throw Error(e.depth.string(), "depth " + std::to_string(frame.depth.cols) + "x" +
-                                        std::to_string(frame.depth.rows) +
-                                        " does not match colour " +
-                                        std::to_string(frame.color.cols) + "x" +
-                                        std::to_string(frame.color.rows) + " (" +
-                                        e.color.string() + ")");
+      throw Error(e.depth.string(),
+                  "depth " + std::to_string(frame.depth.cols) + "x" +
+                      std::to_string(frame.depth.rows) + " does not match colour " +
+                      std::to_string(frame.color.cols) + "x" + std::to_string(frame.color.rows) +
+                      " (" + e.color.string() + ")");
     }
     frame.intrinsics = intrinsics_.forImage(frame.color.cols, frame.color.rows);
     frame.timestamp = e.timestamp;

@@ -28,7 +28,8 @@ FilePattern parsePattern(const std::string& flag, const std::string& text, const
   const fs::path full = fs::path(text).is_absolute() ? fs::path(text) : base / text;
   p.folder = full.parent_path();
   const std::string folder = p.folder.string();
-  if (folder.find('*') != std::string::npos || std::regex_search(folder, std::regex("%0?\\d*[diu]"))) {
+  if (folder.find('*') != std::string::npos ||
+      std::regex_search(folder, std::regex("%0?\\d*[diu]"))) {
     throw Error(flag, "'" + text + "': the frame number (%d) or * must be in the file name");
   }
   const std::string name = full.filename().string();
@@ -73,7 +74,8 @@ FilePattern parsePattern(const std::string& flag, const std::string& text, const
 // Files matching a numbered or glob pattern, by their variable part.
 std::map<std::string, fs::path> listMatches(const FilePattern& p) {
   std::error_code ec;
-  if (!fs::is_directory(p.folder, ec)) throw Error(p.folder.string(), "no such folder (" + p.flag + ")");
+  if (!fs::is_directory(p.folder, ec))
+    throw Error(p.folder.string(), "no such folder (" + p.flag + ")");
   std::map<std::string, fs::path> matches;
   for (const auto& item : fs::directory_iterator(p.folder, ec)) {
     const std::string name = item.path().filename().string();
@@ -81,17 +83,20 @@ std::map<std::string, fs::path> listMatches(const FilePattern& p) {
         name.compare(name.size() - p.suffix.size(), p.suffix.size(), p.suffix) != 0) {
       continue;
     }
-    const std::string middle = name.substr(p.prefix.size(), name.size() - p.prefix.size() - p.suffix.size());
+    const std::string middle =
+        name.substr(p.prefix.size(), name.size() - p.prefix.size() - p.suffix.size());
     if (p.kind == FilePattern::Kind::kNumber) {
-      if (middle.find_first_not_of("0123456789") != std::string::npos || middle.size() > 9) continue;
+      if (middle.find_first_not_of("0123456789") != std::string::npos || middle.size() > 9)
+        continue;
       // Exactly what the printf pattern would produce for that number (so %04d skips "12").
       char formatted[32];
       std::snprintf(formatted, sizeof formatted, p.conversion.c_str(), std::stoi(middle));
       if (middle != formatted) continue;
     }
     // Numbered files are keyed by their number, so %04d colour pairs with %d depth.
-    matches.emplace(p.kind == FilePattern::Kind::kNumber ? std::to_string(std::stoi(middle)) : middle,
-                    item.path());
+    matches.emplace(
+        p.kind == FilePattern::Kind::kNumber ? std::to_string(std::stoi(middle)) : middle,
+        item.path());
   }
   return matches;
 }
@@ -101,9 +106,10 @@ std::map<std::string, fs::path> listMatches(const FilePattern& p) {
 std::unique_ptr<FrameSource> openPattern(const fs::path& folder, const SourceOptions& options) {
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) {
-    throw Error(folder.string(), fs::exists(folder, ec)
-                                     ? "not a folder (--color/--depth patterns are relative to a folder)"
-                                     : "no such folder");
+    throw Error(folder.string(),
+                fs::exists(folder, ec)
+                    ? "not a folder (--color/--depth patterns are relative to a folder)"
+                    : "no such folder");
   }
   const FilePattern color = parsePattern("--color", options.color_pattern, folder);
   const FilePattern depth = parsePattern("--depth", options.depth_pattern, folder);
@@ -156,7 +162,8 @@ std::unique_ptr<FrameSource> openPattern(const fs::path& folder, const SourceOpt
       if (numbered) {
         e.timestamp = static_cast<double>(std::stol(key)) / kAssumedFrameRate;
       } else {
-        e.timestamp = timestampFromName(key).value_or(static_cast<double>(entries.size()) / kAssumedFrameRate);
+        e.timestamp = timestampFromName(key).value_or(static_cast<double>(entries.size()) /
+                                                      kAssumedFrameRate);
       }
       entries.push_back(std::move(e));
     }
@@ -167,7 +174,8 @@ std::unique_ptr<FrameSource> openPattern(const fs::path& folder, const SourceOpt
     const std::vector<StampedPose> poses = readTumTrajectory(file);
     if (poses.size() != entries.size()) {
       warnings.add(file.string() + ": " + std::to_string(poses.size()) + " poses for " +
-                   std::to_string(entries.size()) + " frames (line i = frame i; the rest have none)");
+                   std::to_string(entries.size()) +
+                   " frames (line i = frame i; the rest have none)");
     }
     for (std::size_t i = 0; i < entries.size() && i < poses.size(); ++i) {
       entries[i].timestamp = poses[i].timestamp;

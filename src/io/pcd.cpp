@@ -17,8 +17,8 @@ std::vector<fs::path> listPcdFiles(const fs::path& path) {
   std::error_code ec;
   if (fs::is_regular_file(path, ec)) return {path};
   std::vector<fs::path> files;
-  for (auto it = fs::recursive_directory_iterator(path, ec); !ec && it != fs::recursive_directory_iterator();
-       it.increment(ec)) {
+  for (auto it = fs::recursive_directory_iterator(path, ec);
+       !ec && it != fs::recursive_directory_iterator(); it.increment(ec)) {
     if (it->is_regular_file(ec) && lower(it->path().extension().string()) == ".pcd") {
       files.push_back(it->path());
     }
@@ -40,13 +40,15 @@ constexpr double kMaxIntrinsicsResidual = 1.0;  // px rms: above, the cloud is n
 // cloud (u, v = column, row). Returns nullopt with too few points; `rms` gets the residual in px.
 std::optional<IntrinsicsSpec> estimateIntrinsics(const float* xyz_base, std::size_t point_step,
                                                  int width, int height, double& rms) {
-  double n = 0, sa = 0, saa = 0, su = 0, sau = 0, suu = 0, sb = 0, sbb = 0, sv = 0, sbv = 0, svv = 0;
+  double n = 0, sa = 0, saa = 0, su = 0, sau = 0, suu = 0, sb = 0, sbb = 0, sv = 0, sbv = 0,
+         svv = 0;
   const auto* base = reinterpret_cast<const unsigned char*>(xyz_base);
   for (int r = 0; r < height; ++r) {
     for (int c = 0; c < width; ++c) {
       float p[3];
       std::memcpy(p, base + (static_cast<std::size_t>(r) * width + c) * point_step, sizeof p);
-      if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !(p[2] > 0) || !std::isfinite(p[2])) continue;
+      if (!std::isfinite(p[0]) || !std::isfinite(p[1]) || !(p[2] > 0) || !std::isfinite(p[2]))
+        continue;
       const double a = p[0] / p[2], b = p[1] / p[2];
       n += 1;
       sa += a, saa += a * a, su += c, sau += a * c, suu += static_cast<double>(c) * c;
@@ -65,7 +67,8 @@ std::optional<IntrinsicsSpec> estimateIntrinsics(const float* xyz_base, std::siz
   k.width = width;
   k.height = height;
   k.origin = "estimated from the organized XYZ";
-  const double residual = std::max(0.0, var_u - k.fx * cov_au) + std::max(0.0, var_v - k.fy * cov_bv);
+  const double residual =
+      std::max(0.0, var_u - k.fx * cov_au) + std::max(0.0, var_v - k.fy * cov_bv);
   rms = std::sqrt(residual / n);
   if (!(k.fx > 0) || !(k.fy > 0)) return std::nullopt;
   return k;
@@ -134,18 +137,20 @@ class PcdSource final : public FrameSource {
       frame.intrinsics = intrinsics_->forImage(width, height);
     } else {
       double rms = 0.0;
-      const auto k = estimateIntrinsics(reinterpret_cast<const float*>(data + x->offset), step, width,
-                                        height, rms);
+      const auto k = estimateIntrinsics(reinterpret_cast<const float*>(data + x->offset), step,
+                                        width, height, rms);
       if (!k) {
         if (!warned_estimate_) {
-          warnings_.add(file.string() + ": too few valid points to estimate intrinsics; using the "
-                                        "PrimeSense default (pass --intrinsics)");
+          warnings_.add(file.string() +
+                        ": too few valid points to estimate intrinsics; using the "
+                        "PrimeSense default (pass --intrinsics)");
           warned_estimate_ = true;
         }
         frame.intrinsics = primeSenseDefault().forImage(width, height);
       } else {
         if (rms > kMaxIntrinsicsResidual && !warned_estimate_) {
-          warnings_.add(file.string() + ": the XYZ is not a pinhole image of its grid (fit residual " +
+          warnings_.add(file.string() +
+                        ": the XYZ is not a pinhole image of its grid (fit residual " +
                         std::to_string(rms) + " px); estimated intrinsics are approximate");
           warned_estimate_ = true;
         }
@@ -153,7 +158,8 @@ class PcdSource final : public FrameSource {
       }
     }
     const std::string stem = file.stem().string();
-    frame.timestamp = timestampFromName(stem).value_or(static_cast<double>(position_) / kAssumedFrameRate);
+    frame.timestamp =
+        timestampFromName(stem).value_or(static_cast<double>(position_) / kAssumedFrameRate);
     frame.world_from_camera.reset();
     frame.name = stem;
     frame.index = static_cast<int>(position_);
@@ -245,7 +251,8 @@ std::unique_ptr<FrameSource> openPcd(const fs::path& path, const SourceOptions& 
   const fs::path folder = fs::is_directory(path, ec) ? path : path.parent_path();
   auto k = chooseIntrinsics(options, folder, std::nullopt);
   if (options.depth_scale || !options.depth_encoding.empty()) {
-    throw Error(path.string(), "--depth-scale and --depth-encoding do not apply to PCD (z is metres)");
+    throw Error(path.string(),
+                "--depth-scale and --depth-encoding do not apply to PCD (z is metres)");
   }
   return std::make_unique<PcdSource>(path, std::move(files), std::move(k));
 }

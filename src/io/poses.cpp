@@ -13,7 +13,8 @@ StampedPose parseTumPose(const TableRow& row, const fs::path& file) {
                                    std::to_string(row.fields.size()) + " fields");
   }
   double v[8];
-  for (int i = 0; i < 8; ++i) v[i] = parseNumber(row.fields[static_cast<std::size_t>(i)], file, row.line);
+  for (int i = 0; i < 8; ++i)
+    v[i] = parseNumber(row.fields[static_cast<std::size_t>(i)], file, row.line);
   Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);  // Eigen order: w, x, y, z
   const double norm = q.norm();
   if (!std::isfinite(norm) || norm < 1e-9) {
@@ -54,9 +55,9 @@ std::optional<Eigen::Isometry3d> readPoseMatrix(const fs::path& file) {
 std::optional<Eigen::Isometry3d> poseAt(const std::vector<StampedPose>& trajectory, double t,
                                         const PoseLookupParams& params) {
   if (trajectory.empty()) return std::nullopt;
-  const auto after = std::lower_bound(
-      trajectory.begin(), trajectory.end(), t,
-      [](const StampedPose& p, double time) { return p.timestamp < time; });
+  const auto after =
+      std::lower_bound(trajectory.begin(), trajectory.end(), t,
+                       [](const StampedPose& p, double time) { return p.timestamp < time; });
   if (after != trajectory.end() && after->timestamp == t) return after->world_from_camera;
   if (after != trajectory.begin() && after != trajectory.end()) {
     const StampedPose& a = *(after - 1);
@@ -79,7 +80,8 @@ std::optional<Eigen::Isometry3d> poseAt(const std::vector<StampedPose>& trajecto
     nearest = &*after;
     distance = after->timestamp - t;
   }
-  if (after != trajectory.begin() && t - (after - 1)->timestamp <= distance) nearest = &*(after - 1);
+  if (after != trajectory.begin() && t - (after - 1)->timestamp <= distance)
+    nearest = &*(after - 1);
   if (nearest == nullptr) return std::nullopt;
   return nearest->world_from_camera;
 }

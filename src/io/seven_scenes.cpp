@@ -47,8 +47,9 @@ bool looksLikeSevenScenes(const fs::path& folder) {
 std::unique_ptr<FrameSource> openSevenScenes(const fs::path& folder, const SourceOptions& options) {
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) {
-    throw Error(folder.string(), fs::exists(folder, ec) ? "not a folder (7-Scenes input is a folder)"
-                                                        : "no such folder");
+    throw Error(folder.string(), fs::exists(folder, ec)
+                                     ? "not a folder (7-Scenes input is a folder)"
+                                     : "no such folder");
   }
   const std::vector<Numbered> frames = listColorFrames(folder);
   if (frames.empty()) throw Error(folder.string(), "no frame-NNNNNN.color.png|jpg files");
@@ -59,7 +60,8 @@ std::unique_ptr<FrameSource> openSevenScenes(const fs::path& folder, const Sourc
   for (const Numbered& f : frames) {
     if (f.number == last) continue;  // both .png and .jpg of one frame: take the first
     last = f.number;
-    const std::string stem = f.color.filename().string().substr(0, f.color.filename().string().find(".color."));
+    const std::string stem =
+        f.color.filename().string().substr(0, f.color.filename().string().find(".color."));
     PairEntry e;
     e.color = f.color;
     e.name = stem;
@@ -78,8 +80,8 @@ std::unique_ptr<FrameSource> openSevenScenes(const fs::path& folder, const Sourc
                  ": no camera-intrinsics.txt; using 7-Scenes' published fx=fy=585 cx=320 cy=240");
     k = IntrinsicsSpec{585.0, 585.0, 320.0, 240.0, 640, 480, "7-Scenes published default"};
   }
-  return makePairSource(folder.string(), "7scenes", std::move(entries), depthDecoding(options, 1000.0),
-                        std::move(*k), std::move(warnings));
+  return makePairSource(folder.string(), "7scenes", std::move(entries),
+                        depthDecoding(options, 1000.0), std::move(*k), std::move(warnings));
 }
 
 }  // namespace segcat::io

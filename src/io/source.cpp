@@ -33,7 +33,8 @@ class SubsetSource final : public FrameSource {
     if (!n) return std::nullopt;
     const std::size_t start = static_cast<std::size_t>(start_);
     const std::size_t remaining = *n > start ? *n - start : 0;
-    std::size_t k = (remaining + static_cast<std::size_t>(step_) - 1) / static_cast<std::size_t>(step_);
+    std::size_t k =
+        (remaining + static_cast<std::size_t>(step_) - 1) / static_cast<std::size_t>(step_);
     if (count_ >= 0) k = std::min(k, static_cast<std::size_t>(count_));
     return k;
   }
@@ -73,15 +74,17 @@ std::unique_ptr<FrameSource> openUnsubset(const std::string& path, const SourceO
   }
   if (!fs::is_directory(p, ec)) {
     if (lower(p.extension().string()) == ".pcd") return openPcd(p, options);
-    throw Error(path, "not a recognised input file (a .pcd file, or a folder; image pairs need "
-                      "--color and --depth)");
+    throw Error(path,
+                "not a recognised input file (a .pcd file, or a folder; image pairs need "
+                "--color and --depth)");
   }
   if (looksLikeTum(p)) return openTum(p, options);
   if (looksLikeSevenScenes(p)) return openSevenScenes(p, options);
   if (!listPcdFiles(p).empty()) return openPcd(p, options);
-  throw Error(path, "unknown input layout: looked for rgb.txt + depth.txt or associations.txt "
-                    "(TUM), frame-NNNNNN.color.png|jpg (7-Scenes), *.pcd files (PCD); for image "
-                    "pairs pass --color and --depth");
+  throw Error(path,
+              "unknown input layout: looked for rgb.txt + depth.txt or associations.txt "
+              "(TUM), frame-NNNNNN.color.png|jpg (7-Scenes), *.pcd files (PCD); for image "
+              "pairs pass --color and --depth");
 }
 
 }  // namespace

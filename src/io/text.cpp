@@ -52,7 +52,8 @@ double parseNumber(const std::string& token, const fs::path& file, int line) {
   double value = 0.0;
   const auto [ptr, ec] = std::from_chars(begin, end, value);
   if (ec != std::errc() || ptr != end || begin == end) {
-    throw Error(file.string(), "line " + std::to_string(line) + ": '" + token + "' is not a number");
+    throw Error(file.string(),
+                "line " + std::to_string(line) + ": '" + token + "' is not a number");
   }
   return value;
 }
@@ -60,7 +61,8 @@ double parseNumber(const std::string& token, const fs::path& file, int line) {
 std::vector<double> readNumbers(const fs::path& file) {
   std::vector<double> numbers;
   for (const TableRow& row : readTable(file)) {
-    for (const std::string& field : row.fields) numbers.push_back(parseNumber(field, file, row.line));
+    for (const std::string& field : row.fields)
+      numbers.push_back(parseNumber(field, file, row.line));
   }
   return numbers;
 }

@@ -129,9 +129,15 @@ std::optional<IntrinsicsSpec> tumIntrinsicsFromName(const fs::path& folder) {
     k.width = 640;
     k.height = 480;
     switch (m[3].str()[0]) {
-      case '1': k.fx = 517.3, k.fy = 516.5, k.cx = 318.6, k.cy = 255.3; break;
-      case '2': k.fx = 520.9, k.fy = 521.0, k.cx = 325.1, k.cy = 249.7; break;
-      default: k.fx = 535.4, k.fy = 539.2, k.cx = 320.1, k.cy = 247.6; break;
+      case '1':
+        k.fx = 517.3, k.fy = 516.5, k.cx = 318.6, k.cy = 255.3;
+        break;
+      case '2':
+        k.fx = 520.9, k.fy = 521.0, k.cx = 325.1, k.cy = 249.7;
+        break;
+      default:
+        k.fx = 535.4, k.fy = 539.2, k.cx = 320.1, k.cy = 247.6;
+        break;
     }
     k.origin = std::string("TUM fr") + m[3].str() + " (folder name)";
     return k;
@@ -151,38 +157,44 @@ std::optional<fs::path> associationFile(const fs::path& folder) {
 
 bool looksLikeTum(const fs::path& folder) {
   std::error_code ec;
-  return associationFile(folder).has_value() ||
-         (fs::is_regular_file(folder / "rgb.txt", ec) && fs::is_regular_file(folder / "depth.txt", ec));
+  return associationFile(folder).has_value() || (fs::is_regular_file(folder / "rgb.txt", ec) &&
+                                                 fs::is_regular_file(folder / "depth.txt", ec));
 }
 
 std::unique_ptr<FrameSource> openTum(const fs::path& folder, const SourceOptions& options) {
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) {
-    throw Error(folder.string(), fs::exists(folder, ec) ? "not a folder (TUM input is a folder)"
-                                                        : "no such folder");
+    throw Error(folder.string(),
+                fs::exists(folder, ec) ? "not a folder (TUM input is a folder)" : "no such folder");
   }
   Warnings warnings;
   std::vector<PairEntry> entries;
   if (const auto assoc = associationFile(folder)) {
     entries = readAssociations(*assoc, folder, warnings);
-  } else if (fs::is_regular_file(folder / "rgb.txt", ec) || fs::is_regular_file(folder / "depth.txt", ec)) {
-    entries = associate(readFileList(folder / "rgb.txt", folder),
-                        readFileList(folder / "depth.txt", folder));
+  } else if (fs::is_regular_file(folder / "rgb.txt", ec) ||
+             fs::is_regular_file(folder / "depth.txt", ec)) {
+    std::vector<Stamped> rgb =
+        readFileList(folder / "rgb.txt", folder);  // rgb first: errors in order
+    std::vector<Stamped> depth = readFileList(folder / "depth.txt", folder);
+    entries = associate(std::move(rgb), std::move(depth));
     if (entries.empty()) {
       throw Error(folder.string(), "no rgb.txt/depth.txt stamps within 0.02 s of each other");
     }
   } else {
-    throw Error(folder.string(), "not a TUM RGB-D folder: no rgb.txt + depth.txt or associations.txt");
+    throw Error(folder.string(),
+                "not a TUM RGB-D folder: no rgb.txt + depth.txt or associations.txt");
   }
   if (fs::is_regular_file(folder / "groundtruth.txt", ec)) {
     std::vector<StampedPose> trajectory = readTumTrajectory(folder / "groundtruth.txt");
-    std::stable_sort(trajectory.begin(), trajectory.end(),
-                     [](const StampedPose& a, const StampedPose& b) { return a.timestamp < b.timestamp; });
+    std::stable_sort(
+        trajectory.begin(), trajectory.end(),
+        [](const StampedPose& a, const StampedPose& b) { return a.timestamp < b.timestamp; });
     for (PairEntry& e : entries) e.world_from_camera = poseAt(trajectory, e.timestamp);
   }
   dropMissingFiles(entries, folder.string(), warnings);
   const DepthDecoding decoding = depthDecoding(options, kTumDepthUnitsPerMetre);
-  IntrinsicsSpec k = chooseIntrinsicsOrDefault(options, folder, tumIntrinsicsFromName(folder), warnings);
+  IntrinsicsSpec k =
+      chooseIntrinsicsOrDefault(options, folder, tumIntrinsicsFromName(folder), warnings);
   return makePairSource(folder.string(), "tum", std::move(entries), decoding, std::move(k),
                         std::move(warnings));
 }

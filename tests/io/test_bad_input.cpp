@@ -57,8 +57,8 @@ TEST(BadInput, MissingFolder) {
   expectError([] { return openSource("/nonexistent/segcat/recording", {}); },
               "/nonexistent/segcat/recording", "no such file or folder");
   SourceOptions o = pairOptions("%04d.png", "%04d_d.png");
-  expectError([&] { return openSource("/nonexistent/segcat/pairs", o); }, "/nonexistent/segcat/pairs",
-              "no such folder");
+  expectError([&] { return openSource("/nonexistent/segcat/pairs", o); },
+              "/nonexistent/segcat/pairs", "no such folder");
 }
 
 TEST(BadInput, UnknownLayoutSaysWhatWasLookedFor) {
@@ -145,9 +145,11 @@ TEST(BadInput, NonNumericIntrinsicsFile) {
 
 TEST(BadInput, SevenScenesBrokenPoseAndMissingDepth) {
   test::TempDir dir;
-  cv::imwrite((dir / "frame-000000.color.png").string(), cv::Mat(6, 8, CV_8UC3, cv::Scalar::all(9)));
+  cv::imwrite((dir / "frame-000000.color.png").string(),
+              cv::Mat(6, 8, CV_8UC3, cv::Scalar::all(9)));
   cv::imwrite((dir / "frame-000000.depth.png").string(), cv::Mat(6, 8, CV_16U, cv::Scalar(65535)));
-  cv::imwrite((dir / "frame-000001.color.png").string(), cv::Mat(6, 8, CV_8UC3, cv::Scalar::all(9)));
+  cv::imwrite((dir / "frame-000001.color.png").string(),
+              cv::Mat(6, 8, CV_8UC3, cv::Scalar::all(9)));
   writeText(dir / "frame-000000.pose.txt", "1 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
   auto source = openSource(dir.path().string(), {});
   EXPECT_EQ(source->size(), 1u);  // frame 1 has no depth: reported and skipped
@@ -166,10 +168,11 @@ const char* kPcdHeader =
 
 TEST(Pcd, SmallAsciiOrganizedCloud) {
   test::TempDir dir;
-  writeText(dir / "cloud.pcd", std::string(kPcdHeader) +
-                                   "WIDTH 2\nHEIGHT 2\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4\nDATA ascii\n"
-                                   "-0.5 -0.5 1 16711680\n0.5 -0.5 1 65280\nnan nan nan 255\n"
-                                   "0.5 0.5 2 4294967295\n");
+  writeText(dir / "cloud.pcd",
+            std::string(kPcdHeader) +
+                "WIDTH 2\nHEIGHT 2\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4\nDATA ascii\n"
+                "-0.5 -0.5 1 16711680\n0.5 -0.5 1 65280\nnan nan nan 255\n"
+                "0.5 0.5 2 4294967295\n");
   auto source = openSource((dir / "cloud.pcd").string(), {});
   EXPECT_EQ(source->format(), "pcd");
   RgbdFrame f;
@@ -184,10 +187,10 @@ TEST(Pcd, SmallAsciiOrganizedCloud) {
 
 TEST(BadInput, PcdCorruptedHeader) {
   test::TempDir dir;
-  writeText(dir / "bad.pcd", std::string(kPcdHeader) +
-                                 "WIDTH two\nHEIGHT 2\nPOINTS 4\nDATA ascii\n1 2 3 4\n");
-  expectError([&] { return openSource((dir / "bad.pcd").string(), {}); }, (dir / "bad.pcd").string(),
-              "cannot read PCD");
+  writeText(dir / "bad.pcd",
+            std::string(kPcdHeader) + "WIDTH two\nHEIGHT 2\nPOINTS 4\nDATA ascii\n1 2 3 4\n");
+  expectError([&] { return openSource((dir / "bad.pcd").string(), {}); },
+              (dir / "bad.pcd").string(), "cannot read PCD");
   writeText(dir / "garbage.pcd", "\x01\x02 not a point cloud\n");
   expectError([&] { return openSource((dir / "garbage.pcd").string(), {}); },
               (dir / "garbage.pcd").string(), "cannot read PCD");
@@ -197,17 +200,18 @@ TEST(BadInput, PcdTruncatedBinaryData) {
   SEGCAT_SHARED_DATA(cloud, "pcl-organized/office1.pcd");
   test::TempDir dir;
   truncate(cloud, dir / "cut.pcd");
-  expectError([&] { return openSource((dir / "cut.pcd").string(), {}); }, (dir / "cut.pcd").string(),
-              "cannot read PCD");
+  expectError([&] { return openSource((dir / "cut.pcd").string(), {}); },
+              (dir / "cut.pcd").string(), "cannot read PCD");
 }
 
 TEST(BadInput, UnorganizedCloud) {
   test::TempDir dir;
-  writeText(dir / "flat.pcd", std::string(kPcdHeader) +
-                                  "WIDTH 3\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 3\nDATA ascii\n"
-                                  "0 0 1 0\n0 0 1 0\n0 0 1 0\n");
-  expectError([&] { return openSource((dir / "flat.pcd").string(), {}); }, (dir / "flat.pcd").string(),
-              "cloud is not organized (height 1)");
+  writeText(dir / "flat.pcd",
+            std::string(kPcdHeader) +
+                "WIDTH 3\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 3\nDATA ascii\n"
+                "0 0 1 0\n0 0 1 0\n0 0 1 0\n");
+  expectError([&] { return openSource((dir / "flat.pcd").string(), {}); },
+              (dir / "flat.pcd").string(), "cloud is not organized (height 1)");
 }
 
 TEST(BadInput, PatternMistakes) {
@@ -215,8 +219,8 @@ TEST(BadInput, PatternMistakes) {
   writeImages(dir.path());
   expectError([&] { return openSource(dir.path().string(), pairOptions("%04d.png", "d.png")); },
               "--color/--depth", "both need a frame number");
-  expectError([&] { return openSource(dir.path().string(), pairOptions("%s.png", "%s.png")); }, "--color",
-              "only an integer conversion");
+  expectError([&] { return openSource(dir.path().string(), pairOptions("%s.png", "%s.png")); },
+              "--color", "only an integer conversion");
   expectError([&] { return openSource(dir.path().string(), pairOptions("c.png", "")); }, "--depth",
               "missing");
   expectError([&] { return openSource(dir.path().string(), pairOptions("%d_c.png", "%d_d.png")); },

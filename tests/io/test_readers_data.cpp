@@ -35,9 +35,13 @@ TEST(SevenScenes, ReadsAllFramesWithDepthIntrinsicsAndPoses) {
   EXPECT_DOUBLE_EQ(f.world_from_camera->matrix()(0, 0), 9.093128999999999795e-01);
   EXPECT_DOUBLE_EQ(f.world_from_camera->matrix()(0, 3), -3.404563400000000239e-01);
   EXPECT_TRUE(test::depthIsClean(f.depth));
-  std::size_t n = 1;
-  while (source->next(f)) ++n;
-  EXPECT_EQ(n, 300u);
+  // The last frame (the CLI test reads all 300).
+  SourceOptions last;
+  last.start = 299;
+  source = openSource(dir.string(), last);
+  EXPECT_EQ(source->size(), 1u);
+  ASSERT_TRUE(source->next(f));
+  EXPECT_FALSE(source->next(f));
   EXPECT_EQ(f.name, "frame-000299");
   EXPECT_EQ(f.index, 299);
   EXPECT_NEAR(f.timestamp, 299 / 30.0, 1e-9);
@@ -86,7 +90,8 @@ TEST(Pattern, TumCabinetKeyframesWithPosesAndIntrinsics) {
   EXPECT_NEAR(f.world_from_camera->translation().x(), -2.5508, 1e-12);
   EXPECT_NEAR(f.world_from_camera->translation().z(), 1.1019, 1e-12);
   const Eigen::Quaterniond q(f.world_from_camera->rotation());
-  const Eigen::Quaterniond expected = Eigen::Quaterniond(0.2239, -0.4871, 0.7673, -0.3519).normalized();
+  const Eigen::Quaterniond expected =
+      Eigen::Quaterniond(0.2239, -0.4871, 0.7673, -0.3519).normalized();
   EXPECT_NEAR(q.angularDistance(expected), 0.0, 1e-9);
   EXPECT_EQ(frames.back().name, "0057_rgb_raw");
   EXPECT_NEAR(frames.back().timestamp, 1341841317.25, 0.01);
@@ -127,8 +132,9 @@ TEST(Pcd, MosdFolderIsThirteenOrganizedClouds) {
 
 TEST(Pcd, SingleOrganizedCloudsWithRgbAndRgba) {
   SEGCAT_SHARED_DATA(dir, "pcl-organized");
-  for (const char* name : {"milk_cartoon_all_small_clorox.pcd", "table_scene_mug_stereo_textured.pcd",
-                           "office1.pcd", "five_people.pcd", "region_growing_rgb_tutorial.pcd"}) {
+  for (const char* name :
+       {"milk_cartoon_all_small_clorox.pcd", "table_scene_mug_stereo_textured.pcd", "office1.pcd",
+        "five_people.pcd", "region_growing_rgb_tutorial.pcd"}) {
     SCOPED_TRACE(name);
     auto source = openSource((dir / name).string(), {});
     ASSERT_EQ(source->size(), 1u);

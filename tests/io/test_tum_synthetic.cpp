@@ -19,7 +19,8 @@ using test::readAll;
 using test::writeText;
 
 // Colour and depth images whose depth value identifies the file: depth = raw / 5000 m.
-void writePair(const fs::path& folder, const std::string& color, const std::string& depth, int raw) {
+void writePair(const fs::path& folder, const std::string& color, const std::string& depth,
+               int raw) {
   fs::create_directories((folder / color).parent_path());
   fs::create_directories((folder / depth).parent_path());
   cv::imwrite((folder / color).string(), cv::Mat(6, 8, CV_8UC3, cv::Scalar(10, 20, 30)));
@@ -43,8 +44,9 @@ void writeTum(const fs::path& folder, const TumFolder& t) {
   depth << "# depth maps\n";
   for (std::size_t i = 0; i < t.rgb_times.size(); ++i) {
     rgb << stamp(t.rgb_times[i]) << " rgb/" << stamp(t.rgb_times[i]) << ".png\n";
-    cv::imwrite((folder / "rgb" / (stamp(t.rgb_times[i]) + ".png")).string(),
-                (fs::create_directories(folder / "rgb"), cv::Mat(6, 8, CV_8UC3, cv::Scalar::all(50))));
+    cv::imwrite(
+        (folder / "rgb" / (stamp(t.rgb_times[i]) + ".png")).string(),
+        (fs::create_directories(folder / "rgb"), cv::Mat(6, 8, CV_8UC3, cv::Scalar::all(50))));
   }
   for (std::size_t j = 0; j < t.depth_times.size(); ++j) {
     depth << stamp(t.depth_times[j]) << " depth/" << stamp(t.depth_times[j]) << ".png\n";
@@ -140,8 +142,10 @@ TEST(TumPoses, GroundTruthInterpolatedAtFrameTimes) {
   writeText(dir / "groundtruth.txt",
             "# timestamp tx ty tz qx qy qz qw\n"
             "1.0 0 0 0 0 0 0 1\n"
-            "1.1 1 0 0 0 0 " + std::to_string(s) + " " + std::to_string(s) + "\n"
-            "2.1 5 0 0 0 0 0 1\n");
+            "1.1 1 0 0 0 0 " +
+                std::to_string(s) + " " + std::to_string(s) +
+                "\n"
+                "2.1 5 0 0 0 0 0 1\n");
   const auto frames = readAll(*openSource(dir.path().string(), {}));
   ASSERT_EQ(frames.size(), 5u);  // sorted by time: 0.99, 1.05, 1.115, 1.30, 2.0
   // 0.99: 10 ms before the first sample -> that sample.
@@ -243,8 +247,9 @@ TEST(IntrinsicsFile, AllAcceptedForms) {
   test::TempDir dir;
   writeText(dir / "four.txt", "500 501 300 200\n");
   writeText(dir / "matrix.txt", "500 0 300\n0 501 200\n0 0 1\n");
-  writeText(dir / "o3d.json",
-            R"({"width": 640, "height": 480, "intrinsic_matrix": [500, 0, 0, 0, 501, 0, 300, 200, 1]})");
+  writeText(
+      dir / "o3d.json",
+      R"({"width": 640, "height": 480, "intrinsic_matrix": [500, 0, 0, 0, 501, 0, 300, 200, 1]})");
   for (const char* name : {"four.txt", "matrix.txt", "o3d.json"}) {
     SCOPED_TRACE(name);
     const io::IntrinsicsSpec k = io::readIntrinsicsFile(dir / name);
