@@ -3,6 +3,10 @@
 
 #include "segcat/core.hpp"
 
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <string>
 #include <vector>
 
 namespace segcat {
@@ -19,6 +23,94 @@ struct Segmentation {
   cv::Mat labels;                     // CV_32S, same size as the frame
   std::vector<SegmentInfo> segments;  // segments[l - 1] describes label l
   int count() const { return static_cast<int>(segments.size()); }
+};
+
+// Parameters of the segmenter. Colour distances are Euclidean distances in the HSV cone
+// (v·s·cos h, v·s·sin h, v) with s, v in [0, 1], so they lie in [0, 2].
+struct SegmenterParams {
+  float T =
+      0.03f;  // initial per-node threshold (thesis rule), HSV-cone distance; tuned on mOSD learn*
+  float k = 0.05f;  // threshold growth: thesis T_root += k/N_root, original T = w + k/N; tuned
+                    // (docs/segmentation.md)
+  float A = 0.06f;  // superpixel joining threshold (thesis 4.4), HSV-cone distance; tuned
+  int D = 30;  // minimum segment size at 640×480, px; scales with the pixel count (thesis 4.4)
+  float depth_threshold = 0.05f;  // contour filter: cut an edge when |Δz| > this, m (thesis 4.2)
+  bool depth_adaptive =
+      false;  // cut at max(depth_threshold, depth_noise_coeff·z²) instead (noise ~z²)
+  float depth_noise_coeff =
+      0.0125f;          // 1/m: adaptive threshold per z², 5 cm at 2 m (Kinect σ≈1.4e-3·z²)
+  int hsv_bins = 1024;  // quantisation bins of the distance range [0, 2] for the counting sort
+  std::string rule =
+      "thesis";  // "thesis" (join when w < T_a and w < T_b) or "felzenszwalb" (original)
+  int threads =
+      1;  // threads for the per-pixel stages (colour conversion, edge weights); same output
+};
+void to_json(nlohmann::json& j, const SegmenterParams& p);
+void from_json(const nlohmann::json& j, SegmenterParams& p);
+
+// Wall time of each stage of the last segment() call, ms.
+struct SegmenterTiming {
+  double graph = 0.0;           // HSV-cone conversion and edge weights
+  double contour_filter = 0.0;  // depth-discontinuity cuts
+  double sort = 0.0;            // counting sort of the uncut edges
+  double union_find = 0.0;      // Felzenszwalb superpixels
+  double joining = 0.0;         // superpixel joining at A
+  double cleanup = 0.0;         // small-segment merging, compact labels, segment info
+  double total = 0.0;           // the whole call
+};
+
+// The thesis segmenter: 4-connected HSV-distance graph, contour filter, Felzenszwalb superpixels
+// over counting-sorted edges, superpixel joining and small-segment cleanup. All buffers are members
+// reused across frames; the output does not depend on `threads`.
+class Segmenter {
+ public:
+  explicit Segmenter(SegmenterParams params = {});
+  // Segments `frame` (colour CV_8UC3 and depth CV_32F of the same size; empty gives no segments).
+  // Throws Error on a size or type mismatch.
+  void segment(const RgbdFrame& frame, Segmentation& out);
+  const SegmenterTiming& lastTiming() const { return timing_; }
+  const SegmenterParams& params() const { return params_; }
+
+  // Edge ids (2·pixel + {0 right, 1 down}) of the last frame: the uncut edges by weight, then the
+  // depth-cut ones by weight; and the quantised weight of an edge id (for tests and tools).
+  const std::vector<std::uint32_t>& sortedEdges() const { return sorted_; }
+  std::size_t uncutEdgeCount() const { return uncut_count_; }
+  int edgeBin(std::uint32_t edge) const;
+
+ private:
+  void buildGraph(const cv::Mat& color, const cv::Mat& depth);
+  void contourFilter(const cv::Mat& depth);
+  void sortEdges();
+  void superpixels();
+  void joinSuperpixels();
+  void cleanup(Segmentation& out);
+  int find(int x);
+  int unite(int a, int b);  // roots a != b; returns the new root
+
+  SegmenterParams params_;
+  SegmenterTiming timing_;
+  int width_ = 0;
+  int height_ = 0;
+  int bins_ = 1024;
+  float bin_width_ = 0.0f;  // HSV-cone distance per bin
+
+  struct Node {
+    int parent;
+    int size;
+    float threshold;
+  };
+
+  std::vector<float> cone_x_, cone_y_, cone_v_;            // per pixel HSV-cone coordinates
+  std::vector<std::uint16_t> weight_right_, weight_down_;  // per pixel: bin of the edge to x+1, y+1
+  std::vector<std::uint8_t> state_right_, state_down_;  // per pixel edge: 0 absent, 1 uncut, 2 cut
+  std::vector<std::uint8_t> valid_;                     // per pixel: has depth
+  std::vector<std::uint32_t> bin_start_;  // counting sort: first sorted index per (state, bin)
+  std::vector<std::uint32_t> sorted_;     // uncut then cut edge ids, each part by weight
+  std::size_t uncut_count_ = 0;
+  std::vector<Node> nodes_;               // union-find forest, one node per pixel
+  std::vector<int> label_of_root_;        // compact label per root pixel, 0 = not yet seen
+  std::vector<int> bounds_;               // per label x0, y0, x1, y1 while building the output
+  std::vector<float> cos_lut_, sin_lut_;  // cos/sin of the HSV hue, 512 steps per 60° sector
 };
 
 }  // namespace segcat
