@@ -22,8 +22,8 @@ void renderOfficeTour(benchmark::State& state, bool noise, int width, int height
     benchmark::DoNotOptimize(frame.depth.data);
     i += 7;  // spread the measured frames over the whole path
   }
-  state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                             benchmark::Counter::kIsRate);
+  state.counters["fps"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["parts"] = [&] {
     double n = 0;
     for (const auto& o : scene.objects) n += static_cast<double>(o.parts.size());
@@ -31,9 +31,15 @@ void renderOfficeTour(benchmark::State& state, bool noise, int width, int height
   }();
 }
 
-void BM_SynthOfficeTour640(benchmark::State& s) { renderOfficeTour(s, true, 640, 480); }
-void BM_SynthOfficeTour640NoNoise(benchmark::State& s) { renderOfficeTour(s, false, 640, 480); }
-void BM_SynthOfficeTour320(benchmark::State& s) { renderOfficeTour(s, true, 320, 240); }
+void BM_SynthOfficeTour640(benchmark::State& s) {
+  renderOfficeTour(s, true, 640, 480);
+}
+void BM_SynthOfficeTour640NoNoise(benchmark::State& s) {
+  renderOfficeTour(s, false, 640, 480);
+}
+void BM_SynthOfficeTour320(benchmark::State& s) {
+  renderOfficeTour(s, true, 320, 240);
+}
 
 }  // namespace
 

@@ -169,8 +169,8 @@ struct PathParams {
   double height_max = 1.6;          // m
   double pan_amplitude_deg = 30.0;  // deg, slow pan to both sides of the driving direction
   double pan_period = 9.0;          // s
-  double tilt_deg = -8.0;           // deg, mean tilt (negative = looking down)
-  double tilt_amplitude_deg = 4.0;  // deg
+  double tilt_deg = -6.0;           // deg, mean tilt (negative = looking down)
+  double tilt_amplitude_deg = 3.0;  // deg
   double tilt_period = 13.0;        // s
   double handheld_speed = 0.35;     // m/s along the route
   double handheld_wobble = 0.25;    // m, lateral/vertical wander of the hand-held camera

@@ -476,8 +476,8 @@ Scene officeTour(std::uint32_t seed) {
   scene.ambient = rng.uniform(0.28, 0.38);
   const Structure st = pickStructure(rng);
   const Rgb office_floor = vary(rng, Rgb{88, 98, 120}, 0.1);
-  constexpr double kLen = 11.0, kHalf = 1.5, kH = 2.7;  // corridor x ∈ [0, 11], y ∈ ±1.5
-  constexpr double kRoomX = 19.0, kRoomHalf = 4.5;      // office x ∈ [11, 19], y ∈ ±4.5
+  constexpr double kLen = 12.6, kHalf = 1.5, kH = 2.7;  // corridor x ∈ [0, 12.6], y ∈ ±1.5
+  constexpr double kRoomX = 20.6, kRoomHalf = 4.5;      // office x ∈ [12.6, 20.6], y ∈ ±4.5
   // Floors, ceiling, walls (each its own background instance).
   addSlab(scene, "floor_corridor", {0, -kHalf, -0.1}, {kLen, kHalf, 0}, st.floor, Texture::tiles);
   addSlab(scene, "floor_office", {kLen, -kRoomHalf, -0.1}, {kRoomX, kRoomHalf, 0}, office_floor,
@@ -494,28 +494,42 @@ Scene officeTour(std::uint32_t seed) {
   addWallY(scene, "wall_office_east", -kRoomHalf, kRoomHalf, kRoomX, +1, kH, st.wall);
 
   // Corridor: 7 slots per side; every category at least twice in the first metres.
-  std::vector<Kind> north = {Kind::door,  Kind::cabinet, Kind::fridge, Kind::door,
-                             Kind::chair, Kind::poster,  Kind::cabinet};
-  std::vector<Kind> south = {Kind::cabinet, Kind::chair,  Kind::door, Kind::door,
-                             Kind::box,     Kind::fridge, Kind::bin};
-  shuffle(north, rng);
-  shuffle(south, rng);
+  // Shuffled in groups so that the first five slots of each side (passed within the first
+  // 300 frames) hold a door, a file cabinet, a chair and a refrigerator.
+  auto groups = [&rng](std::vector<std::vector<Kind>> parts) {
+    std::vector<Kind> out;
+    for (auto& g : parts) {
+      shuffle(g, rng);
+      out.insert(out.end(), g.begin(), g.end());
+    }
+    return out;
+  };
+  const std::vector<Kind> north = groups({{Kind::door, Kind::cabinet, Kind::fridge},
+                                          {Kind::door, Kind::chair},
+                                          {Kind::door, Kind::cabinet}});
+  const std::vector<Kind> south = groups({{Kind::cabinet, Kind::door, Kind::chair},
+                                          {Kind::door, Kind::fridge},
+                                          {Kind::box, Kind::door}});
   for (int i = 0; i < 7; ++i) {
-    const double x = 2.0 + 1.35 * i + rng.uniform(-0.12, 0.12);
+    const double x = 3.2 + 1.35 * i + rng.uniform(-0.12, 0.12);
     addAtWall(scene, rng, north[static_cast<std::size_t>(i)], 1, kHalf, x);
     addAtWall(scene, rng, south[static_cast<std::size_t>(i)], 0, -kHalf, x + 0.3);
   }
   for (int i = 0; i < 3; ++i) {  // notices between the slots
-    addPaperOnWall(scene, rng, 1, kHalf, 2.0 + 1.35 * (2 * i + 0.5) + rng.uniform(-0.05, 0.05));
-    addPaperOnWall(scene, rng, 0, -kHalf, 2.3 + 1.35 * (2 * i + 1.5) + rng.uniform(-0.05, 0.05));
+    addPaperOnWall(scene, rng, 1, kHalf, 3.2 + 1.35 * (2 * i + 0.5) + rng.uniform(-0.05, 0.05));
+    addPaperOnWall(scene, rng, 0, -kHalf, 3.5 + 1.35 * (2 * i + 1.5) + rng.uniform(-0.05, 0.05));
   }
   addAtWall(scene, rng, Kind::door, 2, 0.0, rng.uniform(-0.4, 0.4));  // corridor end door
+  // Near the start (seen on the way back): a poster, a bin and a notice.
+  addAtWall(scene, rng, Kind::poster, 1, kHalf, 1.5 + rng.uniform(-0.2, 0.2));
+  addAtWall(scene, rng, Kind::bin, 0, -kHalf, 1.4 + rng.uniform(-0.2, 0.2));
+  addPaperOnWall(scene, rng, 0, -kHalf, 2.3 + rng.uniform(-0.1, 0.1));
 
   // Office: a meeting table with chairs and papers, cabinets and a fridge on the walls.
   {
     SceneObject table = makeTable(rng, rng.uniform(1.4, 1.8), rng.uniform(0.8, 0.95));
     table.world_from_object =
-        pose(15.0 + rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), 0, rng.uniform(-0.15, 0.15));
+        pose(16.6 + rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), 0, rng.uniform(-0.15, 0.15));
     const SceneObject& t = scene.add(std::move(table));
     const SceneObject table_copy = t;
     dressTable(scene, rng, table_copy, 2);
@@ -534,7 +548,7 @@ Scene officeTour(std::uint32_t seed) {
   }
   {
     SceneObject desk = makeTable(rng, rng.uniform(1.2, 1.5), 0.75);
-    desk.world_from_object = pose(17.6, -3.2, 0, kPi / 2 + rng.uniform(-0.1, 0.1));
+    desk.world_from_object = pose(19.2, -3.2, 0, kPi / 2 + rng.uniform(-0.1, 0.1));
     const SceneObject d = scene.add(std::move(desk));
     dressTable(scene, rng, d, 1);
   }
@@ -544,24 +558,24 @@ Scene officeTour(std::uint32_t seed) {
   shuffle(office_north, rng);
   for (int i = 0; i < 4; ++i) {
     addAtWall(scene, rng, office_south[static_cast<std::size_t>(i)], 0, -kRoomHalf,
-              12.0 + 1.3 * i + rng.uniform(-0.1, 0.1));
+              13.6 + 1.3 * i + rng.uniform(-0.1, 0.1));
     addAtWall(scene, rng, office_north[static_cast<std::size_t>(i)], 1, kRoomHalf,
-              12.2 + 1.4 * i + rng.uniform(-0.1, 0.1));
+              13.8 + 1.4 * i + rng.uniform(-0.1, 0.1));
   }
   addAtWall(scene, rng, Kind::door, 3, kRoomX, rng.uniform(-1.5, 1.5));
   addAtWall(scene, rng, Kind::cabinet, 3, kRoomX, 2.8);
   addPaperOnWall(scene, rng, 3, kRoomX, -2.6);
-  addPaperOnWall(scene, rng, 1, kRoomHalf, 12.9);
-  addPaperOnWall(scene, rng, 0, -kRoomHalf, 13.95);
+  addPaperOnWall(scene, rng, 1, kRoomHalf, 14.5);
+  addPaperOnWall(scene, rng, 0, -kRoomHalf, 15.55);
 
   for (double x = 1.5; x < kLen; x += 2.6) addLight(scene, rng, x, 0, kH - 0.1);
-  for (double x : {13.0, 17.0}) {
+  for (double x : {14.6, 18.6}) {
     for (double y : {-2.2, 2.2}) addLight(scene, rng, x, y, kH - 0.1);
   }
   scene.rig.default_path = "robot";
-  scene.rig.route = {{0.6, 0.0},  {10.4, 0.0}, {12.6, 0.0}, {12.6, -2.5}, {16.4, -2.3},
-                     {17.6, 0.0}, {16.4, 2.5}, {12.6, 2.6}, {12.6, 0.0},  {10.4, 0.0}};
-  scene.rig.target = Eigen::Vector3d(15.0, 0, 0.8);
+  scene.rig.route = {{0.6, 0.0},  {12.0, 0.0}, {14.2, 0.0}, {14.2, -2.5}, {18.0, -2.3},
+                     {19.2, 0.0}, {18.0, 2.5}, {14.2, 2.6}, {14.2, 0.0},  {12.0, 0.0}};
+  scene.rig.target = Eigen::Vector3d(16.6, 0, 0.8);
   scene.rig.orbit_radius = 2.6;
   scene.rig.orbit_height = 1.4;
   scene.rig.static_eye = Eigen::Vector3d(0.6, 0, 1.4);

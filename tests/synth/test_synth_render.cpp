@@ -40,7 +40,9 @@ SceneObject boxObject(const Eigen::Isometry3d& pose, const Eigen::Vector3d& size
   return o;
 }
 
-Eigen::Isometry3d lookingAlongX() { return lookAt({0, 0, 0}, {1, 0, 0}); }
+Eigen::Isometry3d lookingAlongX() {
+  return lookAt({0, 0, 0}, {1, 0, 0});
+}
 
 SynthParams exactParams(int width, int height) {
   SynthParams params;
@@ -137,8 +139,10 @@ TEST(SynthRender, InstanceMaskMatchesProjectedRectangle) {
   for (int v = 0; v < k.height; ++v) {
     for (int u = 0; u < k.width; ++u) {
       const bool in_mask = r.truth.instances.at<std::uint16_t>(v, u) == 2;
-      const bool strictly_in = u > u_lo + 0.01 && u < u_hi - 0.01 && v > v_lo + 0.01 && v < v_hi - 0.01;
-      const bool strictly_out = u < u_lo - 0.01 || u > u_hi + 0.01 || v < v_lo - 0.01 || v > v_hi + 0.01;
+      const bool strictly_in =
+          u > u_lo + 0.01 && u < u_hi - 0.01 && v > v_lo + 0.01 && v < v_hi - 0.01;
+      const bool strictly_out =
+          u < u_lo - 0.01 || u > u_hi + 0.01 || v < v_lo - 0.01 || v > v_hi + 0.01;
       if ((strictly_in && !in_mask) || (strictly_out && in_mask)) ++mismatches;
       inside += in_mask;
     }
@@ -267,8 +271,8 @@ TEST(SynthRender, ShadowBandLeftOfADepthEdge) {
 
 TEST(SynthRender, NoReturnsBeyondRangeOrTooClose) {
   SynthParams params = onlyEffect(80, 60, &SensorParams::range_limits);
-  for (const auto& [distance, valid] :
-       std::vector<std::pair<double, bool>>{{5.0, false}, {4.6, false}, {4.4, true}, {0.45, false}, {0.6, true}}) {
+  for (const auto& [distance, valid] : std::vector<std::pair<double, bool>>{
+           {5.0, false}, {4.6, false}, {4.4, true}, {0.45, false}, {0.6, true}}) {
     Scene scene;
     scene.add(wallAt(distance));
     const Rendered r = render(scene, params, lookingAlongX());
@@ -279,11 +283,13 @@ TEST(SynthRender, NoReturnsBeyondRangeOrTooClose) {
 
 TEST(SynthRender, NoReturnsAtGrazingIncidence) {
   SynthParams params = onlyEffect(80, 60, &SensorParams::grazing_dropout);
-  for (const auto& [yaw_deg, valid] : std::vector<std::pair<double, bool>>{{80.0, false}, {60.0, true}}) {
+  for (const auto& [yaw_deg, valid] :
+       std::vector<std::pair<double, bool>>{{80.0, false}, {60.0, true}}) {
     Scene scene;
     SceneObject wall = wallAt(0.0);
     wall.world_from_object.translation() = Eigen::Vector3d(2.0, 0, 0);
-    wall.world_from_object.rotate(Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitZ()));
+    wall.world_from_object.rotate(
+        Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitZ()));
     scene.add(wall);
     const Rendered r = render(scene, params, lookingAlongX());
     EXPECT_EQ(r.frame.depth.at<float>(30, 40) > 0, valid) << yaw_deg;
