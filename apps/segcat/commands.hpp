@@ -21,5 +21,6 @@ void addSourceOptions(CLI::App& cmd, SourceOptions& options);
 
 void addConfigCommand(CLI::App& app, GlobalOptions& global);
 void addInfoCommand(CLI::App& app, GlobalOptions& global);
+void addSynthCommand(CLI::App& app, GlobalOptions& global);
 
 }  // namespace segcat::cli

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "segcat/segmentation.hpp"
+#include "segcat/synth.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -13,6 +14,7 @@ namespace segcat {
 // One member per stage's Params struct (each with documented in-class defaults in its own header).
 struct Config {
   SegmenterParams segmenter;
+  synth::SynthParams synth;  // `segcat synth`: camera, sensor model, paths (docs/synth.md)
 };
 
 // All parameters with their current values, grouped by stage.
