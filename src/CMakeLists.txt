@@ -12,9 +12,26 @@ if(SEGCAT_WITH_OPENNI2 AND io_type STREQUAL "STATIC_LIBRARY")
   target_link_libraries(segcat_io PRIVATE PkgConfig::OPENNI2)
 endif()
 segcat_module(segmentation segcat_core)
+# No errno from sqrt and no FP-trap semantics: lets the per-pixel kernels vectorise (same results).
+target_compile_options(segcat_segmentation PRIVATE -fno-math-errno -fno-trapping-math)
 segcat_module(features segcat_segmentation)
 segcat_module(tracking segcat_features)
 segcat_module(objects segcat_tracking)
 segcat_module(synth segcat_io)
 segcat_module(pipeline segcat_objects segcat_io)
 segcat_module(eval segcat_pipeline segcat_synth)
+# The segmentation peers and the labelled mOSD loader live in eval only (SPEC §8).
+get_target_property(eval_type segcat_eval TYPE)
+if(eval_type STREQUAL "STATIC_LIBRARY")
+  target_link_libraries(segcat_eval PRIVATE opencv_ximgproc)
+  if(SEGCAT_WITH_PCL)
+    target_compile_definitions(segcat_eval PRIVATE SEGCAT_WITH_PCL=1)
+    target_include_directories(segcat_eval SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+    # pcl_io and pcl_features by file: their imported targets' link interface names VTK::mpi ->
+    # MPI::MPI_C, which Debian's VTK cannot resolve without MPI headers (generate step fails).
+    find_library(SEGCAT_PCL_IO_LIBRARY pcl_io REQUIRED)
+    find_library(SEGCAT_PCL_FEATURES_LIBRARY pcl_features REQUIRED)
+    target_link_libraries(segcat_eval PRIVATE pcl_common pcl_segmentation ${SEGCAT_PCL_IO_LIBRARY}
+                                              ${SEGCAT_PCL_FEATURES_LIBRARY})
+  endif()
+endif()

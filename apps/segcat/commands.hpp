@@ -20,5 +20,8 @@ struct GlobalOptions {
 void addSourceOptions(CLI::App& cmd, SourceOptions& options);
 
 void addConfigCommand(CLI::App& app, GlobalOptions& global);
+void addEvalCommand(CLI::App& app, GlobalOptions& global);
+// `eval` subcommands, added by addEvalCommand.
+void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global);
 
 }  // namespace segcat::cli

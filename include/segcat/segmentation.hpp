@@ -100,17 +100,22 @@ class Segmenter {
     float threshold;
   };
 
+  std::vector<float> row_scratch_;  // per thread planar B, G, R of one row
   std::vector<float> cone_x_, cone_y_, cone_v_;            // per pixel HSV-cone coordinates
-  std::vector<std::uint16_t> weight_right_, weight_down_;  // per pixel: bin of the edge to x+1, y+1
-  std::vector<std::uint8_t> state_right_, state_down_;  // per pixel edge: 0 absent, 1 uncut, 2 cut
+  // Per pixel, the edge to x+1 and to y+1: its bin after the graph stage, then its sort key
+  // (bin if uncut, bins + bin if cut by depth, kAbsent without depth or off the image).
+  std::vector<std::uint16_t> weight_right_, weight_down_;
+  static constexpr std::uint16_t kAbsent = 0xFFFF;
   std::vector<std::uint8_t> valid_;                     // per pixel: has depth
-  std::vector<std::uint32_t> bin_start_;  // counting sort: first sorted index per (state, bin)
+  std::vector<std::uint32_t> bin_start_;  // counting sort: first sorted index per key
+  std::vector<std::uint32_t> cursor_;     // counting sort scratch
   std::vector<std::uint32_t> sorted_;     // uncut then cut edge ids, each part by weight
+  std::vector<std::uint32_t> candidates_;       // cleanup: edges touching a small segment
+  std::vector<std::uint32_t> candidate_order_;  // cleanup: their order by weight
   std::size_t uncut_count_ = 0;
   std::vector<Node> nodes_;               // union-find forest, one node per pixel
   std::vector<int> label_of_root_;        // compact label per root pixel, 0 = not yet seen
   std::vector<int> bounds_;               // per label x0, y0, x1, y1 while building the output
-  std::vector<float> cos_lut_, sin_lut_;  // cos/sin of the HSV hue, 512 steps per 60° sector
 };
 
 }  // namespace segcat

@@ -34,8 +34,6 @@ double msSince(Clock::time_point& start) {
   return ms;
 }
 
-constexpr int kHueStepsPerSector = 512;  // cos/sin table resolution: 60°/512 = 0.12°
-constexpr int kHueSteps = 6 * kHueStepsPerSector;
 constexpr float kMaxConeDistance = 2.0f;  // two opposite fully saturated hues
 constexpr int kReferencePixels = 640 * 480;
 
@@ -60,9 +58,79 @@ void parallelRows(int rows, int threads, Fn fn) {
   for (auto& w : workers) w.join();
 }
 
-inline bool validDepth(float z) {
-  return z > 0.0f && z < 1e30f;
-}  // false for NaN too
+constexpr std::uint16_t kAbsentKey = 0xFFFF;  // == Segmenter::kAbsent
+
+// Depth 0, NaN and inf are no reading.
+inline bool validDepth(float z) { return z > 0.0f && z < 1e30f; }
+
+// The per-pixel kernels are branch-free so that they vectorise; target_clones adds an AVX2 version
+// picked at run time. No FMA is enabled, so both versions give bit-identical results.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(__SANITIZE_ADDRESS__)
+#define SEGCAT_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define SEGCAT_CLONES
+#endif
+
+// HSV-cone coordinates (v·s·cos h, v·s·sin h, v) of one row, s and v in [0, 1], from planar
+// float B, G, R in 0..255. Selections are arithmetic so the loop vectorises; cos/sin by Taylor
+// polynomials on [-π/2, π/2] (error < 3e-5, far below one bin of 0.002).
+SEGCAT_CLONES void coneRow(const float* __restrict pb, const float* __restrict pg,
+                           const float* __restrict pr, int w, float* __restrict cx,
+                           float* __restrict cy, float* __restrict cv) {
+  constexpr float kPi = 3.14159265358979f;
+  constexpr float kInv255 = 1.0f / 255.0f;
+  for (int x = 0; x < w; ++x) {
+    const float b = pb[x], g = pg[x], r = pr[x];
+    const float mx = std::max(r, std::max(g, b));
+    const float mn = std::min(r, std::min(g, b));
+    const float chroma = mx - mn;  // v·s·255
+    const float is_r = mx == r ? 1.0f : 0.0f;
+    const float is_g = (mx == g ? 1.0f : 0.0f) * (1.0f - is_r);
+    const float is_b = 1.0f - is_r - is_g;
+    const float num = is_r * (g - b) + is_g * (b - r) + is_b * (r - g);
+    const float h0 = (2.0f * is_g + 4.0f * is_b) + num / std::max(chroma, 1.0f);  // [-1, 5]
+    const float hue = h0 - (h0 > 3.0f ? 6.0f : 0.0f);                             // [-3, 3]
+    const float angle = hue * (kPi / 3.0f);                                       // [-π, π]
+    // Reflect into [-π/2, π/2]; cos changes sign there.
+    const float reflect = std::fabs(angle) > 0.5f * kPi ? 1.0f : 0.0f;
+    const float a = angle + reflect * ((angle > 0.0f ? kPi : -kPi) - 2.0f * angle);
+    const float a2 = a * a;
+    const float sin_a =
+        a * (1.0f + a2 * (-1.0f / 6 + a2 * (1.0f / 120 + a2 * (-1.0f / 5040 + a2 / 362880))));
+    const float cos_a =
+        1.0f + a2 * (-0.5f + a2 * (1.0f / 24 + a2 * (-1.0f / 720 + a2 * (1.0f / 40320))));
+    const float vs = chroma * kInv255;
+    cx[x] = vs * (1.0f - 2.0f * reflect) * cos_a;
+    cy[x] = vs * sin_a;
+    cv[x] = mx * kInv255;
+  }
+}
+
+// Contour filter of one row of edges (a[i], b[i]): turns each bin in `key` into its sort key.
+SEGCAT_CLONES void keyRow(const float* __restrict za, const float* __restrict zb, int count,
+                          float fixed, float coeff, int bins, std::uint16_t* __restrict key) {
+  for (int i = 0; i < count; ++i) {
+    const float a = za[i], b = zb[i];
+    // Bitwise & of the comparisons (not &&): no branches, so the loop vectorises.
+    const int present = (a > 0.0f) & (a < 1e30f) & (b > 0.0f) & (b < 1e30f);
+    const float threshold = std::max(fixed, coeff * (a + b) * (a + b));
+    const int cut = (std::fabs(a - b) > threshold) ? bins : 0;
+    const int k = key[i] + cut;
+    key[i] = static_cast<std::uint16_t>(present ? k : kAbsentKey);
+  }
+}
+
+// Quantised Euclidean distance between points (ax, ay, av)[i] and (bx, by, bv)[i].
+SEGCAT_CLONES void weightRow(const float* ax, const float* ay, const float* av, const float* bx,
+                             const float* by, const float* bv, int count, float inv_bin,
+                             int max_bin, std::uint16_t* out) {
+  for (int i = 0; i < count; ++i) {
+    const float dx = bx[i] - ax[i], dy = by[i] - ay[i], dv = bv[i] - av[i];
+    const int bin = static_cast<int>(std::sqrt(dx * dx + dy * dy + dv * dv) * inv_bin + 0.5f);
+    out[i] = static_cast<std::uint16_t>(std::min(bin, max_bin));
+  }
+}
 
 }  // namespace
 
@@ -79,18 +147,12 @@ Segmenter::Segmenter(SegmenterParams params) : params_(std::move(params)) {
   }
   bins_ = params_.hsv_bins;
   bin_width_ = kMaxConeDistance / static_cast<float>(bins_ - 1);
-  cos_lut_.resize(kHueSteps);
-  sin_lut_.resize(kHueSteps);
-  for (int i = 0; i < kHueSteps; ++i) {
-    const double angle = 2.0 * M_PI * i / kHueSteps;
-    cos_lut_[i] = static_cast<float>(std::cos(angle));
-    sin_lut_[i] = static_cast<float>(std::sin(angle));
-  }
 }
 
 int Segmenter::edgeBin(std::uint32_t edge) const {
   const std::size_t p = edge >> 1;
-  return (edge & 1u) ? weight_down_[p] : weight_right_[p];
+  const int key = (edge & 1u) ? weight_down_[p] : weight_right_[p];
+  return key == kAbsent ? -1 : key % bins_;
 }
 
 void Segmenter::segment(const RgbdFrame& frame, Segmentation& out) {
@@ -122,8 +184,6 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out) {
     cone_v_.resize(n);
     weight_right_.resize(n);
     weight_down_.resize(n);
-    state_right_.resize(n);
-    state_down_.resize(n);
     valid_.resize(n);
     nodes_.resize(n);
     label_of_root_.resize(n);
@@ -149,37 +209,22 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out) {
 // its right and lower neighbour. Edges off the image get weight 0 and state "absent" later.
 void Segmenter::buildGraph(const cv::Mat& color, const cv::Mat& /*depth*/) {
   const int w = width_;
-  const float inv255 = 1.0f / 255.0f;
+  row_scratch_.resize(static_cast<std::size_t>(3) * w * params_.threads);
+  const int block = (height_ + params_.threads - 1) / params_.threads;
   parallelRows(height_, params_.threads, [&](int row_begin, int row_end) {
+    // Each thread's own three scratch rows (planar B, G, R as float).
+    float* pb = row_scratch_.data() + static_cast<std::size_t>(3) * w * (row_begin / block);
+    float* pg = pb + w;
+    float* pr = pg + w;
     for (int y = row_begin; y < row_end; ++y) {
       const std::uint8_t* bgr = color.ptr<std::uint8_t>(y);
-      float* cx = cone_x_.data() + static_cast<std::size_t>(y) * w;
-      float* cy = cone_y_.data() + static_cast<std::size_t>(y) * w;
-      float* cv = cone_v_.data() + static_cast<std::size_t>(y) * w;
       for (int x = 0; x < w; ++x) {
-        const int b = bgr[3 * x], g = bgr[3 * x + 1], r = bgr[3 * x + 2];
-        const int mx = std::max(r, std::max(g, b));
-        const int mn = std::min(r, std::min(g, b));
-        const int chroma = mx - mn;  // v·s·255
-        float hue = 0.0f;            // in sectors of 60°, [0, 6)
-        if (chroma > 0) {
-          const float inv = 1.0f / static_cast<float>(chroma);
-          if (mx == r) {
-            hue = static_cast<float>(g - b) * inv;  // [-1, 1]
-            if (hue < 0.0f) hue += 6.0f;
-          } else if (mx == g) {
-            hue = 2.0f + static_cast<float>(b - r) * inv;
-          } else {
-            hue = 4.0f + static_cast<float>(r - g) * inv;
-          }
-        }
-        int step = static_cast<int>(hue * kHueStepsPerSector + 0.5f);
-        if (step >= kHueSteps) step -= kHueSteps;
-        const float vs = static_cast<float>(chroma) * inv255;
-        cx[x] = vs * cos_lut_[step];
-        cy[x] = vs * sin_lut_[step];
-        cv[x] = static_cast<float>(mx) * inv255;
+        pb[x] = bgr[3 * x];
+        pg[x] = bgr[3 * x + 1];
+        pr[x] = bgr[3 * x + 2];
       }
+      const std::size_t row = static_cast<std::size_t>(y) * w;
+      coneRow(pb, pg, pr, w, cone_x_.data() + row, cone_y_.data() + row, cone_v_.data() + row);
     }
   });
   const float inv_bin = 1.0f / bin_width_;
@@ -190,78 +235,72 @@ void Segmenter::buildGraph(const cv::Mat& color, const cv::Mat& /*depth*/) {
       const float* cx = cone_x_.data() + row;
       const float* cy = cone_y_.data() + row;
       const float* cv = cone_v_.data() + row;
-      std::uint16_t* wr = weight_right_.data() + row;
-      std::uint16_t* wd = weight_down_.data() + row;
-      for (int x = 0; x + 1 < w; ++x) {
-        const float dx = cx[x + 1] - cx[x], dy = cy[x + 1] - cy[x], dv = cv[x + 1] - cv[x];
-        const int bin = static_cast<int>(std::sqrt(dx * dx + dy * dy + dv * dv) * inv_bin + 0.5f);
-        wr[x] = static_cast<std::uint16_t>(std::min(bin, max_bin));
-      }
-      wr[w - 1] = 0;
+      weightRow(cx, cy, cv, cx + 1, cy + 1, cv + 1, w - 1, inv_bin, max_bin,
+                weight_right_.data() + row);
+      weight_right_[row + w - 1] = 0;
       if (y + 1 < height_) {
-        for (int x = 0; x < w; ++x) {
-          const float dx = cx[x + w] - cx[x], dy = cy[x + w] - cy[x], dv = cv[x + w] - cv[x];
-          const int bin = static_cast<int>(std::sqrt(dx * dx + dy * dy + dv * dv) * inv_bin + 0.5f);
-          wd[x] = static_cast<std::uint16_t>(std::min(bin, max_bin));
-        }
+        weightRow(cx, cy, cv, cx + w, cy + w, cv + w, w, inv_bin, max_bin,
+                  weight_down_.data() + row);
       } else {
-        std::fill(wd, wd + w, std::uint16_t{0});
+        std::fill_n(weight_down_.data() + row, w, std::uint16_t{0});
       }
     }
   });
 }
 
 // Contour filter (thesis 4.2): an edge with an endpoint without depth is absent; an edge across a
-// depth step larger than the threshold is cut (kept only for the small-segment cleanup).
+// depth step larger than the threshold is cut (kept only for the small-segment cleanup). The
+// weight arrays become sort keys in place: bin (uncut), bins + bin (cut) or kAbsent.
 void Segmenter::contourFilter(const cv::Mat& depth) {
   const int w = width_;
   const float fixed = params_.depth_threshold;
-  const bool adaptive = params_.depth_adaptive;
-  const float coeff = params_.depth_noise_coeff * 0.25f;  // applied to (z_a + z_b)², i.e. 4·z_mean²
-  auto state = [fixed, adaptive, coeff](float za, float zb) -> std::uint8_t {
-    if (!validDepth(za) || !validDepth(zb)) return 0;
-    float threshold = fixed;
-    if (adaptive) threshold = std::max(fixed, coeff * (za + zb) * (za + zb));
-    return std::fabs(za - zb) > threshold ? 2 : 1;
-  };
+  // Adaptive: max(fixed, c·z_mean²) = max(fixed, c/4·(z_a + z_b)²); coefficient 0 = fixed only.
+  const float coeff = params_.depth_adaptive ? params_.depth_noise_coeff * 0.25f : 0.0f;
+  const int bins = bins_;
   parallelRows(height_, params_.threads, [&](int row_begin, int row_end) {
     for (int y = row_begin; y < row_end; ++y) {
       const float* z = depth.ptr<float>(y);
       const std::size_t row = static_cast<std::size_t>(y) * w;
-      std::uint8_t* sr = state_right_.data() + row;
-      std::uint8_t* sd = state_down_.data() + row;
+      std::uint16_t* kr = weight_right_.data() + row;
+      std::uint16_t* kd = weight_down_.data() + row;
       std::uint8_t* valid = valid_.data() + row;
       for (int x = 0; x < w; ++x) valid[x] = validDepth(z[x]) ? 1 : 0;
-      for (int x = 0; x + 1 < w; ++x) sr[x] = state(z[x], z[x + 1]);
-      sr[w - 1] = 0;
+      keyRow(z, z + 1, w - 1, fixed, coeff, bins, kr);
+      kr[w - 1] = kAbsent;
       if (y + 1 < height_) {
-        const float* z_below = depth.ptr<float>(y + 1);
-        for (int x = 0; x < w; ++x) sd[x] = state(z[x], z_below[x]);
+        keyRow(z, depth.ptr<float>(y + 1), w, fixed, coeff, bins, kd);
       } else {
-        std::fill(sd, sd + w, std::uint8_t{0});
+        std::fill(kd, kd + w, kAbsent);
       }
     }
   });
 }
 
-// Counting sort (thesis 4.3) of all present edges by (uncut before cut, bin), stable in edge id.
+// Counting sort (thesis 4.3) of all present edges by key (uncut bins, then cut bins), stable in
+// edge id (2·pixel + direction). Same order as detail::countingSort, unrolled per pixel.
 void Segmenter::sortEdges() {
-  const std::uint8_t* sr = state_right_.data();
-  const std::uint8_t* sd = state_down_.data();
-  const std::uint16_t* wr = weight_right_.data();
-  const std::uint16_t* wd = weight_down_.data();
-  const int bins = bins_;
-  const auto count = static_cast<std::uint32_t>(2 * cone_x_.size());
-  detail::countingSort(
-      count, 2 * bins,
-      [=](std::uint32_t e) -> int {
-        const std::size_t p = e >> 1;
-        const int s = (e & 1u) ? sd[p] : sr[p];
-        const int bin = (e & 1u) ? wd[p] : wr[p];
-        return s == 0 ? -1 : (s - 1) * bins + bin;
-      },
-      bin_start_, sorted_);
-  uncut_count_ = bin_start_[bins];
+  const std::uint16_t* kr = weight_right_.data();
+  const std::uint16_t* kd = weight_down_.data();
+  const std::size_t n = cone_x_.size();
+  const int keys = 2 * bins_;
+  bin_start_.assign(static_cast<std::size_t>(keys) + 1, 0);
+  std::uint32_t* count = bin_start_.data() + 1;
+  for (std::size_t p = 0; p < n; ++p) {
+    if (kr[p] != kAbsent) ++count[kr[p]];
+    if (kd[p] != kAbsent) ++count[kd[p]];
+  }
+  for (int k = 0; k < keys; ++k) bin_start_[k + 1] += bin_start_[k];
+  const std::uint32_t total = bin_start_[keys];
+  sorted_.resize(total);
+  cursor_.assign(bin_start_.begin(), bin_start_.begin() + keys);
+  std::uint32_t* cursor = cursor_.data();
+  std::uint32_t* out = sorted_.data();
+  for (std::size_t p = 0; p < n; ++p) {
+    const auto e = static_cast<std::uint32_t>(2 * p);
+    if (kr[p] != kAbsent) out[cursor[kr[p]]++] = e;
+    if (kd[p] != kAbsent) out[cursor[kd[p]]++] = e + 1;
+  }
+  uncut_count_ = bin_start_[bins_];
 }
 
 int Segmenter::find(int x) {
@@ -298,8 +337,11 @@ void Segmenter::superpixels() {
       const std::uint32_t e = sorted_[i];
       const int p = static_cast<int>(e >> 1);
       const int q = p + ((e & 1u) ? w : 1);
-      const int a = find(p);
-      const int b = find(q);
+      if (nodes[p].parent == nodes[q].parent) continue;  // common case, no find needed
+      const int a = find(nodes[p].parent);
+      const int b = find(nodes[q].parent);
+      nodes[p].parent = a;  // point the endpoints at their roots: raster neighbours share them
+      nodes[q].parent = b;
       if (a == b) continue;
       if (thesis) {
         if (weight < nodes[a].threshold && weight < nodes[b].threshold) {
@@ -318,6 +360,7 @@ void Segmenter::superpixels() {
 // below A joins them. Only the sorted prefix below A needs visiting.
 void Segmenter::joinSuperpixels() {
   const int w = width_;
+  Node* nodes = nodes_.data();
   // Bins whose quantised weight b·bin_width is < A.
   int last_bin = static_cast<int>(std::ceil(params_.A / bin_width_));
   while (last_bin > 0 && static_cast<float>(last_bin - 1) * bin_width_ >= params_.A) --last_bin;
@@ -328,15 +371,20 @@ void Segmenter::joinSuperpixels() {
     const std::uint32_t e = sorted_[i];
     const int p = static_cast<int>(e >> 1);
     const int q = p + ((e & 1u) ? w : 1);
-    const int a = find(p);
-    const int b = find(q);
+    if (nodes[p].parent == nodes[q].parent) continue;
+    const int a = find(nodes[p].parent);
+    const int b = find(nodes[q].parent);
+    nodes[p].parent = a;
+    nodes[q].parent = b;
     if (a != b) unite(a, b);
   }
 }
 
 // Cleanup: segments below D pixels (scaled with the pixel count) join the neighbour across their
-// lowest-weight edge, cut or not, by visiting all edges in weight order (uncut and cut lists
-// merged). Then compact labels in raster order and the per-segment info.
+// lowest-weight edge, cut or not: edges in (bin, uncut before cut, id) order, merging while one side
+// is small. Only edges touching a small segment can ever merge (segments only grow), so those are
+// collected by one raster scan and counting-sorted instead of visiting all edges. Then compact
+// labels in raster order and the per-segment info.
 void Segmenter::cleanup(Segmentation& out) {
   const int n = static_cast<int>(nodes_.size());
   const int w = width_;
@@ -344,32 +392,40 @@ void Segmenter::cleanup(Segmentation& out) {
   const int min_size =
       static_cast<int>(std::lround(static_cast<double>(params_.D) * n / kReferencePixels));
   if (min_size > 1) {
-    // Only pixels with depth count: one without is a lone root that never merges.
-    int small = 0;
-    for (int i = 0; i < n; ++i) {
-      if (valid_[i] && nodes[i].parent == i && nodes[i].size < min_size) ++small;
-    }
-    const std::uint32_t uncut_end = static_cast<std::uint32_t>(uncut_count_);
-    const auto total = static_cast<std::uint32_t>(sorted_.size());
-    std::uint32_t u = 0, c = uncut_end;
-    while (small > 0 && (u < uncut_end || c < total)) {
-      std::uint32_t e;
-      if (c >= total || (u < uncut_end && edgeBin(sorted_[u]) <= edgeBin(sorted_[c]))) {
-        e = sorted_[u++];
-      } else {
-        e = sorted_[c++];
+    for (int p = 0; p < n; ++p) nodes[p].parent = find(p);  // flatten: one hop from here on
+    const std::uint16_t* kr = weight_right_.data();
+    const std::uint16_t* kd = weight_down_.data();
+    candidates_.clear();
+    auto small = [nodes, min_size](int root) { return nodes[root].size < min_size; };
+    for (int p = 0; p < n; ++p) {
+      const int a = nodes[p].parent;
+      if (kr[p] != kAbsent) {
+        const int b = nodes[p + 1].parent;
+        if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p);
       }
-      const int p = static_cast<int>(e >> 1);
-      const int q = p + ((e & 1u) ? w : 1);
-      const int a = find(p);
-      const int b = find(q);
-      if (a == b) continue;
-      const bool small_a = nodes[a].size < min_size;
-      const bool small_b = nodes[b].size < min_size;
-      if (!small_a && !small_b) continue;
-      const int root = unite(a, b);
-      small -= static_cast<int>(small_a) + static_cast<int>(small_b);
-      if (nodes[root].size < min_size) ++small;
+      if (kd[p] != kAbsent) {
+        const int b = nodes[p + w].parent;
+        if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p + 1u);
+      }
+    }
+    if (!candidates_.empty()) {
+      const int bins = bins_;
+      const std::uint32_t* cand = candidates_.data();
+      detail::countingSort(
+          static_cast<std::uint32_t>(candidates_.size()), 2 * bins,
+          [&](std::uint32_t i) {
+            const std::uint32_t e = cand[i];
+            const int key = (e & 1u) ? kd[e >> 1] : kr[e >> 1];
+            return key < bins ? 2 * key : 2 * (key - bins) + 1;  // uncut before cut per bin
+          },
+          cursor_, candidate_order_);
+      for (std::uint32_t i : candidate_order_) {
+        const std::uint32_t e = cand[i];
+        const int p = static_cast<int>(e >> 1);
+        const int a = find(p);
+        const int b = find(p + ((e & 1u) ? w : 1));
+        if (a != b && (small(a) || small(b))) unite(a, b);
+      }
     }
   }
 

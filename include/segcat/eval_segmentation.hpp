@@ -1,0 +1,151 @@
+// Segmentation quality (SPEC §8): labelled mOSD clouds, the best-IoU metric, and the peers we
+// compare against (OpenCV ximgproc GraphSegmentation, PCL OrganizedConnectedComponentSegmentation).
+#pragma once
+
+#include "segcat/core.hpp"
+#include "segcat/segmentation.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace segcat::eval {
+
+// One labelled organized cloud as an RGB-D frame plus its ground truth.
+struct LabelledFrame {
+  RgbdFrame frame;  // colour from rgba, depth = z (NaN -> 0), intrinsics fitted to x/z, y/z
+  cv::Mat objects;  // CV_32S ground-truth object per pixel: 0 none, 1 table, 2.. objects
+};
+
+// Reads one mOSD PCD (FIELDS label x y z rgba, organized). Label mapping of its SOURCE.md:
+// 0 -> 0 (NaN), 1–9 -> 1 (table parts), else label / 10 (20–29 -> 2 = object 1, ...).
+// Throws Error naming the file when it cannot be read, is unorganized or lacks a label field.
+LabelledFrame loadMosdCloud(const std::string& path);
+
+// Every `prefix`*.pcd in `dir`, sorted by the number after the prefix (learn0, learn17, ...).
+std::vector<LabelledFrame> loadMosdFolder(const std::string& dir, const std::string& prefix);
+
+// For every ground-truth object of `truth` (ids >= first_object; 2 skips the table), the best IoU
+// of one predicted segment of `predicted` (CV_32S, 0 = unlabelled), appended to `best_iou`. Only
+// pixels with a ground-truth label (= valid depth) count, for us and the peers alike.
+void appendBestIou(const cv::Mat& predicted, const cv::Mat& truth, int first_object,
+                   std::vector<double>& best_iou);
+
+// Mean best IoU and the shares of objects at IoU >= 0.5 and >= 0.8.
+struct QualityScore {
+  int objects = 0;
+  double mean_best_iou = 0.0;
+  double share_50 = 0.0;
+  double share_80 = 0.0;
+};
+QualityScore summarise(const std::vector<double>& best_iou);
+
+// OpenCV cv::ximgproc::segmentation::GraphSegmentation (Felzenszwalb & Huttenlocher on the colour
+// image, optionally with depth as a 4th channel).
+struct OpencvGraphParams {
+  double sigma = 0.5;      // Gaussian pre-smoothing, px (OpenCV default)
+  float k = 300.0f;        // F&H scale constant (OpenCV default)
+  int min_size = 100;      // minimum component size, px (OpenCV default)
+  double depth_scale = 0;  // 0 = RGB only; else 4th channel = depth (m) × this (units per metre)
+};
+// Labels (CV_32S, 1-based; 0 where the frame has no depth) of the OpenCV segmentation.
+void opencvGraphSegment(const RgbdFrame& frame, const OpencvGraphParams& params, cv::Mat& labels);
+
+// PCL pcl::OrganizedConnectedComponentSegmentation on the back-projected organized cloud.
+struct PclOrganizedParams {
+  // "euclidean": EuclideanClusterComparator (3-D distance between neighbours);
+  // "rgb-plane": RGBPlaneCoefficientComparator on integral-image normals (plane + colour).
+  std::string comparator = "euclidean";
+  float distance_threshold = 0.01f;  // m (euclidean: per z² when depth_dependent; plane: offset)
+  bool depth_dependent = true;       // euclidean: threshold × z²
+  float angular_threshold = 0.05f;   // rgb-plane: normal angle, rad
+  float color_threshold = 30.0f;     // rgb-plane: RGB Euclidean distance, 0..255 units
+  int min_size = 30;                 // components smaller than this stay unlabelled (0), px
+};
+class PclOrganizedSegmenter {
+ public:
+  explicit PclOrganizedSegmenter(PclOrganizedParams params = {});
+  ~PclOrganizedSegmenter();
+  PclOrganizedSegmenter(const PclOrganizedSegmenter&) = delete;
+  PclOrganizedSegmenter& operator=(const PclOrganizedSegmenter&) = delete;
+  // Labels (CV_32S, 1-based, 0 = no depth or below min_size). Throws Error when built without PCL.
+  void segment(const RgbdFrame& frame, cv::Mat& labels);
+  // Wall time of the last call spent in building the cloud (and normals), and in PCL's segmentation.
+  double lastPrepareMs() const { return prepare_ms_; }
+  double lastSegmentMs() const { return segment_ms_; }
+
+ private:
+  struct Impl;
+  PclOrganizedParams params_;
+  std::unique_ptr<Impl> impl_;
+  double prepare_ms_ = 0.0;
+  double segment_ms_ = 0.0;
+};
+
+void to_json(nlohmann::json& j, const OpencvGraphParams& p);
+void from_json(const nlohmann::json& j, OpencvGraphParams& p);
+void to_json(nlohmann::json& j, const PclOrganizedParams& p);
+void from_json(const nlohmann::json& j, PclOrganizedParams& p);
+
+// One method's result on a set of labelled frames.
+struct MethodQuality {
+  std::string method;       // e.g. "segcat (thesis rule)", "OpenCV GraphSegmentation RGB"
+  std::string params;       // the parameters used, as compact JSON
+  QualityScore objects;     // ground-truth objects without the table
+  QualityScore with_table;  // the table counted as one more object
+  double median_ms = 0.0;   // median wall time per frame of the method
+};
+
+// The quality of a labelling function over `frames`: fn(frame, labels) fills CV_32S labels.
+template <class Fn>
+MethodQuality measureQuality(const std::vector<LabelledFrame>& frames, Fn fn);
+
+// A method to tune: a name, candidate parameter sets (as JSON) and how to label with one of them.
+struct TuningResult {
+  nlohmann::json best;       // the candidate with the highest mean best IoU (objects) on `frames`
+  double best_score = 0.0;   // that mean best IoU
+  int candidates = 0;        // how many were tried
+};
+
+// Grid search of SegmenterParams on `frames` (objects' mean best IoU): both rules, T, k, A, and
+// the depth-adaptive threshold. `rule` = "" tries both, else only that one.
+TuningResult tuneSegmenter(const std::vector<LabelledFrame>& frames, const std::string& rule,
+                           const SegmenterParams& base = {});
+TuningResult tuneOpencvGraph(const std::vector<LabelledFrame>& frames, bool with_depth);
+TuningResult tunePclOrganized(const std::vector<LabelledFrame>& frames,
+                              const std::string& comparator);
+
+// Our segmenter's quality with `params` on `frames`.
+MethodQuality segmenterQuality(const std::vector<LabelledFrame>& frames,
+                               const SegmenterParams& params, const std::string& method);
+
+}  // namespace segcat::eval
+
+// Template definition (header, so any labelling callable works).
+template <class Fn>
+segcat::eval::MethodQuality segcat::eval::measureQuality(const std::vector<LabelledFrame>& frames,
+                                                         Fn fn) {
+  MethodQuality result;
+  std::vector<double> objects, with_table, ms;
+  cv::Mat labels;
+  for (const LabelledFrame& f : frames) {
+    const auto start = std::chrono::steady_clock::now();
+    fn(f.frame, labels);
+    ms.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+            .count());
+    appendBestIou(labels, f.objects, 2, objects);
+    appendBestIou(labels, f.objects, 1, with_table);
+  }
+  result.objects = summarise(objects);
+  result.with_table = summarise(with_table);
+  if (!ms.empty()) {
+    std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
+    result.median_ms = ms[ms.size() / 2];
+  }
+  return result;
+}
