@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   segcat::cli::addConfigCommand(app, global);
   segcat::cli::addInfoCommand(app, global);
   segcat::cli::addSynthCommand(app, global);
+  segcat::cli::addEvalCommand(app, global);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
