@@ -263,3 +263,47 @@ TEST(Pattern, NumberedFramesPairByNumberAndSkipUnpaired) {
 
 }  // namespace
 }  // namespace segcat
+
+namespace segcat {
+namespace {
+
+TEST(Subset, StartCountStepSkipWithoutDecoding) {
+  test::TempDir dir;
+  for (int i = 0; i < 10; ++i) {
+    cv::imwrite((dir / cv::format("c%d.png", i)).string(),
+                cv::Mat(6, 8, CV_8UC3, cv::Scalar::all(i)));
+    cv::imwrite((dir / cv::format("d%d.png", i)).string(),
+                cv::Mat(6, 8, CV_16U, cv::Scalar(100 * (i + 1))));
+  }
+  // Frames 1 and 4 are broken, but never delivered: skipped frames are not decoded.
+  std::ofstream(dir / "d1.png") << "broken";
+  std::ofstream(dir / "c4.png") << "broken";
+  SourceOptions o;
+  o.color_pattern = "c%d.png";
+  o.depth_pattern = "d%d.png";
+  o.intrinsics = std::array<double, 4>{5, 5, 3.5, 2.5};
+  o.start = 2;
+  o.step = 3;
+  auto source = openSource(dir.path().string(), o);
+  EXPECT_EQ(source->size(), 3u);  // 2, 5, 8
+  const auto frames = test::readAll(*source);
+  ASSERT_EQ(frames.size(), 3u);
+  EXPECT_EQ(frames[0].index, 2);
+  EXPECT_EQ(frames[1].index, 5);
+  EXPECT_EQ(frames[2].index, 8);
+  EXPECT_FLOAT_EQ(frames[2].depth.at<float>(0, 0), 0.9f);
+  o.count = 2;
+  EXPECT_EQ(openSource(dir.path().string(), o)->size(), 2u);
+  EXPECT_EQ(test::readAll(*openSource(dir.path().string(), o)).size(), 2u);
+  o.start = 20;
+  o.count = -1;
+  EXPECT_EQ(openSource(dir.path().string(), o)->size(), 0u);
+  EXPECT_TRUE(test::readAll(*openSource(dir.path().string(), o)).empty());
+  // Delivering a broken frame is an error naming it.
+  o.start = 1;
+  o.count = 1;
+  EXPECT_THROW(test::readAll(*openSource(dir.path().string(), o)), Error);
+}
+
+}  // namespace
+}  // namespace segcat
