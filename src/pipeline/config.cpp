@@ -2,6 +2,8 @@
 
 #include "segcat/core.hpp"
 
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 
 namespace segcat {
@@ -23,12 +25,33 @@ void checkKeys(const nlohmann::json& given, const nlohmann::json& defaults, cons
     const auto& def = defaults.at(key);
     if (def.is_object()) {
       checkKeys(value, def, where, source);
+    } else if (def.is_number_integer() && value.is_number_float()) {
+      throw Error(source, "parameter '" + where + "' should be an integer, got " + value.dump());
     } else if (def.is_number() != value.is_number() || def.is_boolean() != value.is_boolean() ||
                def.is_string() != value.is_string() || def.is_array() != value.is_array()) {
       throw Error(source, "parameter '" + where + "' should be " + std::string(def.type_name()) +
                               ", got " + value.type_name());
     }
   }
+}
+
+// Parameters held as float print as 0.05 rather than 0.05000000074505806: each value that is exactly a
+// float becomes the shortest decimal that reads back as the same float.
+void shortenFloats(nlohmann::json& j) {
+  if (j.is_structured()) {
+    for (auto& item : j) shortenFloats(item);
+    return;
+  }
+  if (!j.is_number_float()) return;
+  const double v = j.get<double>();
+  const auto f = static_cast<float>(v);
+  if (static_cast<double>(f) != v) return;
+  char text[32];
+  for (int digits = 6; digits <= 9; ++digits) {
+    std::snprintf(text, sizeof text, "%.*g", digits, v);
+    if (std::strtof(text, nullptr) == f) break;
+  }
+  j = std::strtod(text, nullptr);
 }
 
 // Reads one stage's section when present; its missing keys keep their defaults.
@@ -45,6 +68,7 @@ nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   nlohmann::json j = nlohmann::json::object();
   j["segmenter"] = config.segmenter;
   j["synth"] = config.synth;
+  shortenFloats(j);
   return j;
 }
 

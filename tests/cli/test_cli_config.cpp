@@ -53,3 +53,36 @@ TEST(CliConfig, MissingConfigFileIsAnError) {
 
 }  // namespace
 }  // namespace segcat
+
+namespace segcat {
+namespace {
+
+TEST(CliConfig, FloatParametersPrintShort) {
+  const auto r = test::runSegcat("config");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(r.out.find("0000000"), std::string::npos) << "a float printed at double precision";
+  EXPECT_EQ(nlohmann::json::parse(r.out)["segmenter"]["depth_threshold"].get<double>(), 0.05);
+}
+
+TEST(CliConfig, FractionalValueForAnIntegerParameterIsRejected) {
+  test::TempDir tmp;
+  const auto file = (tmp / "int.json").string();
+  std::ofstream(file) << R"({"segmenter": {"D": 30.5}})";
+  const auto r = test::runSegcat("config --config '" + file + "'");
+  EXPECT_NE(r.exit_code, 0);
+  EXPECT_NE(r.err.find("'segmenter.D' should be an integer"), std::string::npos) << r.err;
+}
+
+TEST(CliConfig, LoadedValuesAreApplied) {
+  test::TempDir tmp;
+  const auto file = (tmp / "k.json").string();
+  std::ofstream(file) << R"({"segmenter": {"depth_threshold": 0.08}})";
+  const auto r = test::runSegcat("config --config '" + file + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["segmenter"]["depth_threshold"].get<double>(), 0.08);
+  EXPECT_EQ(j["segmenter"]["D"].get<int>(), 30);  // untouched keys keep their defaults
+}
+
+}  // namespace
+}  // namespace segcat
