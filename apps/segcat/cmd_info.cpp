@@ -61,7 +61,7 @@ class DepthStats {
 };
 
 struct InfoReport {
-  std::string input, format;
+  std::string input, format, intrinsics_origin;
   std::size_t frames = 0, with_pose = 0;
   std::optional<Intrinsics> first_intrinsics;
   bool resolution_varies = false;
@@ -93,6 +93,7 @@ void printText(const InfoReport& r) {
                                                            fixed(r.intrinsics_spread, 2) + " px)"
                                                      : "")
               << '\n';
+    if (!r.intrinsics_origin.empty()) std::cout << "calibration  " << r.intrinsics_origin << '\n';
   }
   if (r.depth.valid() > 0) {
     std::cout << "depth        min " << fixed(r.depth.min(), 3) << " m  median "
@@ -121,6 +122,7 @@ void printJson(const InfoReport& r) {
     j["intrinsics"] = {{"fx", k.fx}, {"fy", k.fy},       {"cx", k.cx},
                        {"cy", k.cy}, {"width", k.width}, {"height", k.height}};
     j["intrinsics_spread_px"] = r.intrinsics_spread;
+    j["intrinsics_origin"] = r.intrinsics_origin;
     j["resolution_varies"] = r.resolution_varies;
   }
   if (r.depth.valid() > 0) {
@@ -177,6 +179,7 @@ void addInfoCommand(CLI::App& app, GlobalOptions& global) {
       }
     }
     report.warnings = source->warnings();
+    report.intrinsics_origin = source->intrinsicsOrigin();
     if (global.json) {
       printJson(report);
     } else {

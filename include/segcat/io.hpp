@@ -28,6 +28,9 @@ class FrameSource {
   virtual bool skip();
   // Every warning raised so far while opening or reading (each was also printed with warn()).
   virtual std::vector<std::string> warnings() const { return {}; }
+  // Where the frames' intrinsics come from: "--intrinsics", a file path, "TUM fr3 (folder name)",
+  // "estimated from the organized XYZ", "PrimeSense default", ...
+  virtual std::string intrinsicsOrigin() const { return {}; }
 };
 
 // Everything the command line can say about how to read an input (reader flags, SPEC §7).

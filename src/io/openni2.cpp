@@ -47,7 +47,6 @@ class OpenNI2Source final : public FrameSource {
     if (openni::OpenNI::initialize() != openni::STATUS_OK) {
       const std::string reason =
           "no OpenNI2 device found: OpenNI2 initialisation failed: " + openniError();
-      openni::OpenNI::shutdown();
       throw Error(name_, reason);
     }
     try {
@@ -102,6 +101,7 @@ class OpenNI2Source final : public FrameSource {
   std::optional<std::size_t> size() const override { return std::nullopt; }
   std::string name() const override { return name_; }
   std::string format() const override { return "openni2"; }
+  std::string intrinsicsOrigin() const override { return "the colour stream's field of view"; }
 
  private:
   void open(const std::string& uri) {
@@ -147,7 +147,9 @@ class OpenNI2Source final : public FrameSource {
       color_stream_.destroy();
     }
     if (device_.isValid()) device_.close();
-    openni::OpenNI::shutdown();
+    // No OpenNI::shutdown(): it unloads the driver plugins, whose allocations then leak (LeakSanitizer
+    // reports them from unloaded modules). initialize() is idempotent, so the drivers simply stay
+    // loaded for the life of the process.
   }
 
   std::string name_;

@@ -70,6 +70,7 @@ class PairSource final : public FrameSource {
   std::string name() const override { return name_; }
   std::string format() const override { return format_; }
   std::vector<std::string> warnings() const override { return warnings_.all(); }
+  std::string intrinsicsOrigin() const override { return intrinsics_.origin; }
 
  private:
   std::string name_;

@@ -177,6 +177,9 @@ class PcdSource final : public FrameSource {
   std::string name() const override { return path_.string(); }
   std::string format() const override { return "pcd"; }
   std::vector<std::string> warnings() const override { return warnings_.all(); }
+  std::string intrinsicsOrigin() const override {
+    return intrinsics_ ? intrinsics_->origin : "estimated from the organized XYZ (per cloud)";
+  }
 
  private:
   void load(const fs::path& file) {

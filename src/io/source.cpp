@@ -42,6 +42,7 @@ class SubsetSource final : public FrameSource {
   std::string name() const override { return inner_->name(); }
   std::string format() const override { return inner_->format(); }
   std::vector<std::string> warnings() const override { return inner_->warnings(); }
+  std::string intrinsicsOrigin() const override { return inner_->intrinsicsOrigin(); }
 
  private:
   std::unique_ptr<FrameSource> inner_;

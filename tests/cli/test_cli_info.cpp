@@ -35,6 +35,7 @@ TEST(CliInfo, SevenScenes) {
   EXPECT_EQ(j["width"], 640);
   EXPECT_EQ(j["height"], 480);
   EXPECT_DOUBLE_EQ(j["intrinsics"]["fx"].get<double>(), 585.0);
+  EXPECT_EQ(j["intrinsics_origin"], (dir / "camera-intrinsics.txt").string());
   EXPECT_EQ(j["frames_with_pose"], 300);
   EXPECT_NEAR(j["depth"]["median"].get<double>(), 1.8995, 0.0006);  // measured, 1 mm bins
   EXPECT_GT(j["valid_depth_share"].get<double>(), 0.85);
@@ -66,6 +67,7 @@ TEST(CliInfo, PcdFoldersAndFiles) {
   EXPECT_EQ(j["format"], "pcd");
   EXPECT_EQ(j["frames"], 13);
   EXPECT_NEAR(j["intrinsics"]["fx"].get<double>(), 525.0, 0.01);
+  EXPECT_EQ(j["intrinsics_origin"], "estimated from the organized XYZ (per cloud)");
   EXPECT_EQ(j["frames_with_pose"], 0);
   j = infoJson(quote(organized));
   EXPECT_EQ(j["frames"], 8);  // 5 single clouds + the 3-frame grabber sequence
