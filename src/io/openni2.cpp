@@ -10,9 +10,19 @@
 
 #include <cmath>
 
+#if SEGCAT_WITH_OPENNI2 && defined(__SANITIZE_ADDRESS__)
+// Debian's OpenNI2 PrimeSense drivers leak a few hundred bytes while enumerating devices; this hook
+// of LeakSanitizer (linked into every binary that can open OpenNI2) keeps sanitizer runs about our
+// own code. Read by the sanitizer runtime only.
+extern "C" const char* __lsan_default_suppressions() {
+  return "leak:libPSLink.so\nleak:libPS1080.so\nleak:libOniFile.so\nleak:libDummyDevice.so\n";
+}
+#endif
+
 namespace segcat::io {
 
 #if SEGCAT_WITH_OPENNI2
+
 namespace {
 
 constexpr const char* kNoDetail = "no further detail from OpenNI2";
