@@ -17,6 +17,8 @@
 extern "C" const char* __lsan_default_suppressions() {
   return "leak:libPSLink.so\nleak:libPS1080.so\nleak:libOniFile.so\nleak:libDummyDevice.so\n";
 }
+// ...without a statistics block on stderr (errors stay one line).
+extern "C" const char* __lsan_default_options() { return "print_suppressions=0"; }
 #endif
 
 namespace segcat::io {
