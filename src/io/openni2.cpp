@@ -10,9 +10,21 @@
 
 #include <cmath>
 
+#if SEGCAT_WITH_OPENNI2 && defined(__SANITIZE_ADDRESS__)
+// Debian's OpenNI2 PrimeSense drivers leak a few hundred bytes while enumerating devices; this hook
+// of LeakSanitizer (linked into every binary that can open OpenNI2) keeps sanitizer runs about our
+// own code. Read by the sanitizer runtime only.
+extern "C" const char* __lsan_default_suppressions() {
+  return "leak:libPSLink.so\nleak:libPS1080.so\nleak:libOniFile.so\nleak:libDummyDevice.so\n";
+}
+// ...without a statistics block on stderr (errors stay one line).
+extern "C" const char* __lsan_default_options() { return "print_suppressions=0"; }
+#endif
+
 namespace segcat::io {
 
 #if SEGCAT_WITH_OPENNI2
+
 namespace {
 
 constexpr const char* kNoDetail = "no further detail from OpenNI2";
@@ -47,7 +59,6 @@ class OpenNI2Source final : public FrameSource {
     if (openni::OpenNI::initialize() != openni::STATUS_OK) {
       const std::string reason =
           "no OpenNI2 device found: OpenNI2 initialisation failed: " + openniError();
-      openni::OpenNI::shutdown();
       throw Error(name_, reason);
     }
     try {
@@ -102,6 +113,7 @@ class OpenNI2Source final : public FrameSource {
   std::optional<std::size_t> size() const override { return std::nullopt; }
   std::string name() const override { return name_; }
   std::string format() const override { return "openni2"; }
+  std::string intrinsicsOrigin() const override { return "the colour stream's field of view"; }
 
  private:
   void open(const std::string& uri) {
@@ -147,7 +159,9 @@ class OpenNI2Source final : public FrameSource {
       color_stream_.destroy();
     }
     if (device_.isValid()) device_.close();
-    openni::OpenNI::shutdown();
+    // No OpenNI::shutdown(): it unloads the driver plugins, whose allocations then leak (LeakSanitizer
+    // reports them from unloaded modules). initialize() is idempotent, so the drivers simply stay
+    // loaded for the life of the process.
   }
 
   std::string name_;
