@@ -47,7 +47,7 @@ TEST(CliSynth, EveryPresetAndPathRuns) {
   int i = 0;
   for (const char* preset : {"tabletop-static", "cabinet-orbit"}) {
     for (const char* path : {"robot", "handheld", "orbit", "static"}) {
-      const fs::path out = tmp / ("s" + std::to_string(i++));
+      const fs::path out = tmp / std::string("s").append(std::to_string(i++));
       const CommandResult r = runSegcat(
           std::string("synth --scene ") + preset + " --path " + path +
           " --frames 2 --width 64 --height 48 --no-noise --quiet -o '" + out.string() + "'");
