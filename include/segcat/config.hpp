@@ -2,6 +2,7 @@
 // loads it.
 #pragma once
 
+#include "segcat/segmentation.hpp"
 #include "segcat/synth.hpp"
 
 #include <nlohmann/json.hpp>
@@ -12,6 +13,7 @@ namespace segcat {
 
 // One member per stage's Params struct (each with documented in-class defaults in its own header).
 struct Config {
+  SegmenterParams segmenter;
   synth::SynthParams synth;  // `segcat synth`: camera, sensor model, paths (docs/synth.md)
 };
 

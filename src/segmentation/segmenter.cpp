@@ -1,0 +1,469 @@
+#include "segcat/segmentation.hpp"
+
+#include "segmentation/counting_sort.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+namespace segcat {
+
+namespace json_detail {
+// The macro defines inline functions; the exported ones below forward to them.
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SegmenterParams, T, k, A, D, depth_threshold,
+                                                depth_adaptive, depth_noise_coeff, hsv_bins, rule,
+                                                threads)
+}  // namespace json_detail
+
+void to_json(nlohmann::json& j, const SegmenterParams& p) {
+  json_detail::to_json(j, p);
+}
+void from_json(const nlohmann::json& j, SegmenterParams& p) {
+  json_detail::from_json(j, p);
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point& start) {
+  const auto now = Clock::now();
+  const double ms = std::chrono::duration<double, std::milli>(now - start).count();
+  start = now;
+  return ms;
+}
+
+constexpr float kMaxConeDistance = 2.0f;  // two opposite fully saturated hues
+constexpr int kReferencePixels = 640 * 480;
+
+// Runs fn(row_begin, row_end) over [0, rows) on `threads` threads (contiguous row blocks, so the
+// result is identical whatever the thread count as long as fn writes only its own rows).
+template <class Fn>
+void parallelRows(int rows, int threads, Fn fn) {
+  threads = std::clamp(threads, 1, std::max(1, rows));
+  if (threads == 1) {
+    fn(0, rows);
+    return;
+  }
+  std::vector<std::thread> workers;
+  workers.reserve(static_cast<std::size_t>(threads - 1));
+  const int block = (rows + threads - 1) / threads;
+  for (int t = 1; t < threads; ++t) {
+    const int begin = std::min(rows, t * block);
+    const int end = std::min(rows, begin + block);
+    workers.emplace_back([&fn, begin, end] { fn(begin, end); });
+  }
+  fn(0, std::min(rows, block));
+  for (auto& w : workers) w.join();
+}
+
+constexpr std::uint16_t kAbsentKey = 0xFFFF;  // == Segmenter::kAbsent
+
+// Depth 0, NaN and inf are no reading.
+inline bool validDepth(float z) { return z > 0.0f && z < 1e30f; }
+
+// The per-pixel kernels are branch-free so that they vectorise; target_clones adds an AVX2 version
+// picked at run time. No FMA is enabled, so both versions give bit-identical results.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(__SANITIZE_ADDRESS__)
+#define SEGCAT_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define SEGCAT_CLONES
+#endif
+
+// HSV-cone coordinates (v·s·cos h, v·s·sin h, v) of one row, s and v in [0, 1], from planar
+// float B, G, R in 0..255. Selections are arithmetic so the loop vectorises; cos/sin by Taylor
+// polynomials on [-π/2, π/2] (error < 3e-5, far below one bin of 0.002).
+SEGCAT_CLONES void coneRow(const float* __restrict pb, const float* __restrict pg,
+                           const float* __restrict pr, int w, float* __restrict cx,
+                           float* __restrict cy, float* __restrict cv) {
+  constexpr float kPi = 3.14159265358979f;
+  constexpr float kInv255 = 1.0f / 255.0f;
+  for (int x = 0; x < w; ++x) {
+    const float b = pb[x], g = pg[x], r = pr[x];
+    const float mx = std::max(r, std::max(g, b));
+    const float mn = std::min(r, std::min(g, b));
+    const float chroma = mx - mn;  // v·s·255
+    const float is_r = mx == r ? 1.0f : 0.0f;
+    const float is_g = (mx == g ? 1.0f : 0.0f) * (1.0f - is_r);
+    const float is_b = 1.0f - is_r - is_g;
+    const float num = is_r * (g - b) + is_g * (b - r) + is_b * (r - g);
+    const float h0 = (2.0f * is_g + 4.0f * is_b) + num / std::max(chroma, 1.0f);  // [-1, 5]
+    const float hue = h0 - (h0 > 3.0f ? 6.0f : 0.0f);                             // [-3, 3]
+    const float angle = hue * (kPi / 3.0f);                                       // [-π, π]
+    // Reflect into [-π/2, π/2]; cos changes sign there.
+    const float reflect = std::fabs(angle) > 0.5f * kPi ? 1.0f : 0.0f;
+    const float a = angle + reflect * ((angle > 0.0f ? kPi : -kPi) - 2.0f * angle);
+    const float a2 = a * a;
+    const float sin_a =
+        a * (1.0f + a2 * (-1.0f / 6 + a2 * (1.0f / 120 + a2 * (-1.0f / 5040 + a2 / 362880))));
+    const float cos_a =
+        1.0f + a2 * (-0.5f + a2 * (1.0f / 24 + a2 * (-1.0f / 720 + a2 * (1.0f / 40320))));
+    const float vs = chroma * kInv255;
+    cx[x] = vs * (1.0f - 2.0f * reflect) * cos_a;
+    cy[x] = vs * sin_a;
+    cv[x] = mx * kInv255;
+  }
+}
+
+// Contour filter of one row of edges (a[i], b[i]): turns each bin in `key` into its sort key.
+SEGCAT_CLONES void keyRow(const float* __restrict za, const float* __restrict zb, int count,
+                          float fixed, float coeff, int bins, std::uint16_t* __restrict key) {
+  for (int i = 0; i < count; ++i) {
+    const float a = za[i], b = zb[i];
+    // Bitwise & of the comparisons (not &&): no branches, so the loop vectorises.
+    const int present = (a > 0.0f) & (a < 1e30f) & (b > 0.0f) & (b < 1e30f);
+    const float threshold = std::max(fixed, coeff * (a + b) * (a + b));
+    const int cut = (std::fabs(a - b) > threshold) ? bins : 0;
+    const int k = key[i] + cut;
+    key[i] = static_cast<std::uint16_t>(present ? k : kAbsentKey);
+  }
+}
+
+// Quantised Euclidean distance between points (ax, ay, av)[i] and (bx, by, bv)[i].
+SEGCAT_CLONES void weightRow(const float* ax, const float* ay, const float* av, const float* bx,
+                             const float* by, const float* bv, int count, float inv_bin,
+                             int max_bin, std::uint16_t* out) {
+  for (int i = 0; i < count; ++i) {
+    const float dx = bx[i] - ax[i], dy = by[i] - ay[i], dv = bv[i] - av[i];
+    const int bin = static_cast<int>(std::sqrt(dx * dx + dy * dy + dv * dv) * inv_bin + 0.5f);
+    out[i] = static_cast<std::uint16_t>(std::min(bin, max_bin));
+  }
+}
+
+}  // namespace
+
+Segmenter::Segmenter(SegmenterParams params) : params_(std::move(params)) {
+  if (params_.rule != "thesis" && params_.rule != "felzenszwalb") {
+    throw Error("segmenter", "rule must be 'thesis' or 'felzenszwalb', got '" + params_.rule + "'");
+  }
+  if (params_.hsv_bins < 2 || params_.hsv_bins > 65535) {
+    throw Error("segmenter",
+                "hsv_bins must be in [2, 65535], got " + std::to_string(params_.hsv_bins));
+  }
+  if (!(params_.depth_threshold > 0.0f) || params_.D < 0 || params_.threads < 1) {
+    throw Error("segmenter", "depth_threshold must be > 0, D >= 0 and threads >= 1");
+  }
+  bins_ = params_.hsv_bins;
+  bin_width_ = kMaxConeDistance / static_cast<float>(bins_ - 1);
+}
+
+int Segmenter::edgeBin(std::uint32_t edge) const {
+  const std::size_t p = edge >> 1;
+  const int key = (edge & 1u) ? weight_down_[p] : weight_right_[p];
+  return key == kAbsent ? -1 : key % bins_;
+}
+
+void Segmenter::segment(const RgbdFrame& frame, Segmentation& out) {
+  auto start = Clock::now();
+  const auto call_start = start;
+  timing_ = {};
+  const cv::Mat& color = frame.color;
+  const cv::Mat& depth = frame.depth;
+  if (color.empty() && depth.empty()) {
+    out.labels.release();
+    out.segments.clear();
+    return;
+  }
+  const std::string where = frame.name.empty() ? std::string("frame") : frame.name;
+  if (color.size() != depth.size()) {
+    throw Error(where, "colour " + std::to_string(color.cols) + "x" + std::to_string(color.rows) +
+                           " and depth " + std::to_string(depth.cols) + "x" +
+                           std::to_string(depth.rows) + " differ in size");
+  }
+  if (color.type() != CV_8UC3 || depth.type() != CV_32F) {
+    throw Error(where, "segmenter needs colour CV_8UC3 and depth CV_32F");
+  }
+  width_ = color.cols;
+  height_ = color.rows;
+  const std::size_t n = static_cast<std::size_t>(width_) * height_;
+  if (cone_x_.size() != n) {
+    cone_x_.resize(n);
+    cone_y_.resize(n);
+    cone_v_.resize(n);
+    weight_right_.resize(n);
+    weight_down_.resize(n);
+    valid_.resize(n);
+    nodes_.resize(n);
+    label_of_root_.resize(n);
+    sorted_.reserve(2 * n);
+  }
+
+  buildGraph(color, depth);
+  timing_.graph = msSince(start);
+  contourFilter(depth);
+  timing_.contour_filter = msSince(start);
+  sortEdges();
+  timing_.sort = msSince(start);
+  superpixels();
+  timing_.union_find = msSince(start);
+  joinSuperpixels();
+  timing_.joining = msSince(start);
+  cleanup(out);
+  timing_.cleanup = msSince(start);
+  timing_.total = std::chrono::duration<double, std::milli>(Clock::now() - call_start).count();
+}
+
+// Graph (thesis 4.1): HSV-cone coordinates per pixel, then the quantised distance of each pixel to
+// its right and lower neighbour. Edges off the image get weight 0 and state "absent" later.
+void Segmenter::buildGraph(const cv::Mat& color, const cv::Mat& /*depth*/) {
+  const int w = width_;
+  row_scratch_.resize(static_cast<std::size_t>(3) * w * params_.threads);
+  const int block = (height_ + params_.threads - 1) / params_.threads;
+  parallelRows(height_, params_.threads, [&](int row_begin, int row_end) {
+    // Each thread's own three scratch rows (planar B, G, R as float).
+    float* pb = row_scratch_.data() + static_cast<std::size_t>(3) * w * (row_begin / block);
+    float* pg = pb + w;
+    float* pr = pg + w;
+    for (int y = row_begin; y < row_end; ++y) {
+      const std::uint8_t* bgr = color.ptr<std::uint8_t>(y);
+      for (int x = 0; x < w; ++x) {
+        pb[x] = bgr[3 * x];
+        pg[x] = bgr[3 * x + 1];
+        pr[x] = bgr[3 * x + 2];
+      }
+      const std::size_t row = static_cast<std::size_t>(y) * w;
+      coneRow(pb, pg, pr, w, cone_x_.data() + row, cone_y_.data() + row, cone_v_.data() + row);
+    }
+  });
+  const float inv_bin = 1.0f / bin_width_;
+  const int max_bin = bins_ - 1;
+  parallelRows(height_, params_.threads, [&](int row_begin, int row_end) {
+    for (int y = row_begin; y < row_end; ++y) {
+      const std::size_t row = static_cast<std::size_t>(y) * w;
+      const float* cx = cone_x_.data() + row;
+      const float* cy = cone_y_.data() + row;
+      const float* cv = cone_v_.data() + row;
+      weightRow(cx, cy, cv, cx + 1, cy + 1, cv + 1, w - 1, inv_bin, max_bin,
+                weight_right_.data() + row);
+      weight_right_[row + w - 1] = 0;
+      if (y + 1 < height_) {
+        weightRow(cx, cy, cv, cx + w, cy + w, cv + w, w, inv_bin, max_bin,
+                  weight_down_.data() + row);
+      } else {
+        std::fill_n(weight_down_.data() + row, w, std::uint16_t{0});
+      }
+    }
+  });
+}
+
+// Contour filter (thesis 4.2): an edge with an endpoint without depth is absent; an edge across a
+// depth step larger than the threshold is cut (kept only for the small-segment cleanup). The
+// weight arrays become sort keys in place: bin (uncut), bins + bin (cut) or kAbsent.
+void Segmenter::contourFilter(const cv::Mat& depth) {
+  const int w = width_;
+  const float fixed = params_.depth_threshold;
+  // Adaptive: max(fixed, c·z_mean²) = max(fixed, c/4·(z_a + z_b)²); coefficient 0 = fixed only.
+  const float coeff = params_.depth_adaptive ? params_.depth_noise_coeff * 0.25f : 0.0f;
+  const int bins = bins_;
+  parallelRows(height_, params_.threads, [&](int row_begin, int row_end) {
+    for (int y = row_begin; y < row_end; ++y) {
+      const float* z = depth.ptr<float>(y);
+      const std::size_t row = static_cast<std::size_t>(y) * w;
+      std::uint16_t* kr = weight_right_.data() + row;
+      std::uint16_t* kd = weight_down_.data() + row;
+      std::uint8_t* valid = valid_.data() + row;
+      for (int x = 0; x < w; ++x) valid[x] = validDepth(z[x]) ? 1 : 0;
+      keyRow(z, z + 1, w - 1, fixed, coeff, bins, kr);
+      kr[w - 1] = kAbsent;
+      if (y + 1 < height_) {
+        keyRow(z, depth.ptr<float>(y + 1), w, fixed, coeff, bins, kd);
+      } else {
+        std::fill(kd, kd + w, kAbsent);
+      }
+    }
+  });
+}
+
+// Counting sort (thesis 4.3) of all present edges by key (uncut bins, then cut bins), stable in
+// edge id (2·pixel + direction). Same order as detail::countingSort, unrolled per pixel.
+void Segmenter::sortEdges() {
+  const std::uint16_t* kr = weight_right_.data();
+  const std::uint16_t* kd = weight_down_.data();
+  const std::size_t n = cone_x_.size();
+  const int keys = 2 * bins_;
+  bin_start_.assign(static_cast<std::size_t>(keys) + 1, 0);
+  std::uint32_t* count = bin_start_.data() + 1;
+  for (std::size_t p = 0; p < n; ++p) {
+    if (kr[p] != kAbsent) ++count[kr[p]];
+    if (kd[p] != kAbsent) ++count[kd[p]];
+  }
+  for (int k = 0; k < keys; ++k) bin_start_[k + 1] += bin_start_[k];
+  const std::uint32_t total = bin_start_[keys];
+  sorted_.resize(total);
+  cursor_.assign(bin_start_.begin(), bin_start_.begin() + keys);
+  std::uint32_t* cursor = cursor_.data();
+  std::uint32_t* out = sorted_.data();
+  for (std::size_t p = 0; p < n; ++p) {
+    const auto e = static_cast<std::uint32_t>(2 * p);
+    if (kr[p] != kAbsent) out[cursor[kr[p]]++] = e;
+    if (kd[p] != kAbsent) out[cursor[kd[p]]++] = e + 1;
+  }
+  uncut_count_ = bin_start_[bins_];
+}
+
+int Segmenter::find(int x) {
+  Node* nodes = nodes_.data();
+  while (nodes[x].parent != x) {  // path halving
+    nodes[x].parent = nodes[nodes[x].parent].parent;
+    x = nodes[x].parent;
+  }
+  return x;
+}
+
+int Segmenter::unite(int a, int b) {
+  Node* nodes = nodes_.data();
+  if (nodes[a].size < nodes[b].size || (nodes[a].size == nodes[b].size && b < a)) std::swap(a, b);
+  nodes[b].parent = a;
+  nodes[a].size += nodes[b].size;
+  return a;
+}
+
+// Felzenszwalb superpixels over the uncut edges in weight order (thesis Algorithm 1, or the
+// original rule of Felzenszwalb & Huttenlocher 2004).
+void Segmenter::superpixels() {
+  const int n = static_cast<int>(nodes_.size());
+  const bool thesis = params_.rule == "thesis";
+  const float initial = thesis ? params_.T : params_.k;  // original: Int(C) = 0, τ = k/1
+  Node* nodes = nodes_.data();
+  for (int i = 0; i < n; ++i) nodes[i] = {i, 1, initial};
+  const int w = width_;
+  const float k = params_.k;
+  for (int bin = 0; bin < bins_; ++bin) {
+    const float weight = static_cast<float>(bin) * bin_width_;
+    const std::uint32_t end = bin_start_[bin + 1];
+    for (std::uint32_t i = bin_start_[bin]; i < end; ++i) {
+      const std::uint32_t e = sorted_[i];
+      const int p = static_cast<int>(e >> 1);
+      const int q = p + ((e & 1u) ? w : 1);
+      if (nodes[p].parent == nodes[q].parent) continue;  // common case, no find needed
+      const int a = find(nodes[p].parent);
+      const int b = find(nodes[q].parent);
+      nodes[p].parent = a;  // point the endpoints at their roots: raster neighbours share them
+      nodes[q].parent = b;
+      if (a == b) continue;
+      if (thesis) {
+        if (weight < nodes[a].threshold && weight < nodes[b].threshold) {
+          const int root = unite(a, b);
+          nodes[root].threshold += k / static_cast<float>(nodes[root].size);
+        }
+      } else if (weight <= nodes[a].threshold && weight <= nodes[b].threshold) {
+        const int root = unite(a, b);
+        nodes[root].threshold = weight + k / static_cast<float>(nodes[root].size);
+      }
+    }
+  }
+}
+
+// Superpixel joining (thesis 4.4): every uncut edge between different superpixels with weight
+// below A joins them. Only the sorted prefix below A needs visiting.
+void Segmenter::joinSuperpixels() {
+  const int w = width_;
+  Node* nodes = nodes_.data();
+  // Bins whose quantised weight b·bin_width is < A.
+  int last_bin = static_cast<int>(std::ceil(params_.A / bin_width_));
+  while (last_bin > 0 && static_cast<float>(last_bin - 1) * bin_width_ >= params_.A) --last_bin;
+  while (last_bin < bins_ && static_cast<float>(last_bin) * bin_width_ < params_.A) ++last_bin;
+  last_bin = std::clamp(last_bin, 0, bins_);
+  const std::uint32_t end = bin_start_[last_bin];
+  for (std::uint32_t i = 0; i < end; ++i) {
+    const std::uint32_t e = sorted_[i];
+    const int p = static_cast<int>(e >> 1);
+    const int q = p + ((e & 1u) ? w : 1);
+    if (nodes[p].parent == nodes[q].parent) continue;
+    const int a = find(nodes[p].parent);
+    const int b = find(nodes[q].parent);
+    nodes[p].parent = a;
+    nodes[q].parent = b;
+    if (a != b) unite(a, b);
+  }
+}
+
+// Cleanup: segments below D pixels (scaled with the pixel count) join the neighbour across their
+// lowest-weight edge, cut or not: edges in (bin, uncut before cut, id) order, merging while one side
+// is small. Only edges touching a small segment can ever merge (segments only grow), so those are
+// collected by one raster scan and counting-sorted instead of visiting all edges. Then compact
+// labels in raster order and the per-segment info.
+void Segmenter::cleanup(Segmentation& out) {
+  const int n = static_cast<int>(nodes_.size());
+  const int w = width_;
+  Node* nodes = nodes_.data();
+  const int min_size =
+      static_cast<int>(std::lround(static_cast<double>(params_.D) * n / kReferencePixels));
+  if (min_size > 1) {
+    for (int p = 0; p < n; ++p) nodes[p].parent = find(p);  // flatten: one hop from here on
+    const std::uint16_t* kr = weight_right_.data();
+    const std::uint16_t* kd = weight_down_.data();
+    candidates_.clear();
+    auto small = [nodes, min_size](int root) { return nodes[root].size < min_size; };
+    for (int p = 0; p < n; ++p) {
+      const int a = nodes[p].parent;
+      if (kr[p] != kAbsent) {
+        const int b = nodes[p + 1].parent;
+        if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p);
+      }
+      if (kd[p] != kAbsent) {
+        const int b = nodes[p + w].parent;
+        if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p + 1u);
+      }
+    }
+    if (!candidates_.empty()) {
+      const int bins = bins_;
+      const std::uint32_t* cand = candidates_.data();
+      detail::countingSort(
+          static_cast<std::uint32_t>(candidates_.size()), 2 * bins,
+          [&](std::uint32_t i) {
+            const std::uint32_t e = cand[i];
+            const int key = (e & 1u) ? kd[e >> 1] : kr[e >> 1];
+            return key < bins ? 2 * key : 2 * (key - bins) + 1;  // uncut before cut per bin
+          },
+          cursor_, candidate_order_);
+      for (std::uint32_t i : candidate_order_) {
+        const std::uint32_t e = cand[i];
+        const int p = static_cast<int>(e >> 1);
+        const int a = find(p);
+        const int b = find(p + ((e & 1u) ? w : 1));
+        if (a != b && (small(a) || small(b))) unite(a, b);
+      }
+    }
+  }
+
+  out.labels.create(height_, w, CV_32S);
+  out.segments.clear();
+  bounds_.clear();
+  std::fill(label_of_root_.begin(), label_of_root_.end(), 0);
+  for (int y = 0; y < height_; ++y) {
+    int* labels = out.labels.ptr<int>(y);
+    const bool border_row = y == 0 || y == height_ - 1;
+    for (int x = 0; x < w; ++x) {
+      const int p = y * w + x;
+      if (!valid_[p]) {
+        labels[x] = 0;
+        continue;
+      }
+      const int root = find(p);
+      int label = label_of_root_[root];
+      if (label == 0) {
+        out.segments.push_back({});
+        bounds_.insert(bounds_.end(), {x, y, x, y});
+        label = static_cast<int>(out.segments.size());
+        label_of_root_[root] = label;
+      }
+      labels[x] = label;
+      SegmentInfo& info = out.segments[label - 1];
+      ++info.pixels;
+      int* b = &bounds_[4 * (label - 1)];
+      b[0] = std::min(b[0], x);
+      b[2] = std::max(b[2], x);
+      b[3] = y;  // raster order: y only grows
+      if (border_row || x == 0 || x == w - 1) info.touches_border = true;
+    }
+  }
+  for (std::size_t i = 0; i < out.segments.size(); ++i) {
+    const int* b = &bounds_[4 * i];
+    out.segments[i].bbox = cv::Rect(b[0], b[1], b[2] - b[0] + 1, b[3] - b[1] + 1);
+  }
+}
+
+}  // namespace segcat
