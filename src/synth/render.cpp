@@ -466,6 +466,8 @@ void Renderer::Impl::shade(const Eigen::Isometry3d& world_from_camera, int frame
             valid = false;
           }
         }
+        // The range limits hold for the measured depth too (the sensor reports nothing beyond).
+        if (sp.range_limits && (depth < sp.min_range || depth > sp.max_range)) valid = false;
         if (!valid || !(depth > 0)) depth = 0;
       }
       drow[u] = static_cast<float>(depth);

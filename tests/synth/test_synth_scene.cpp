@@ -414,3 +414,41 @@ TEST(SynthConfig, ParamsRoundTripThroughJson) {
 
 }  // namespace
 }  // namespace segcat::synth
+
+namespace segcat::synth {
+namespace {
+
+// The io module's TUM reader takes the written folder as an ordinary input: same frames, poses
+// and intrinsics as rendering in memory.
+TEST(SynthSequence, TumReaderReadsTheWrittenFolder) {
+  const test::TempDir tmp;
+  const std::filesystem::path out = tmp / "seq";
+  const Scene scene = makeScene("cabinet-orbit", 9);
+  SynthParams params;
+  params.setResolution(96, 72);
+  WriteOptions options;
+  options.frames = 3;
+  options.seed = 9;
+  options.path = PathKind::orbit;
+  writeSequence(scene, params, options, out);
+  const auto source = openSource(out.string(), SourceOptions{});
+  EXPECT_EQ(source->format(), "tum");
+  ASSERT_TRUE(source->size().has_value());
+  EXPECT_EQ(*source->size(), 3u);
+  SynthSource memory(scene, makeCameraPath(scene, PathKind::orbit, 3, 9, params.path), params, 9);
+  RgbdFrame read, rendered;
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(source->next(read)) << i;
+    ASSERT_TRUE(memory.next(rendered));
+    EXPECT_EQ(read.intrinsics, params.intrinsics());
+    EXPECT_NEAR(read.timestamp, rendered.timestamp, 1e-6);
+    ASSERT_TRUE(read.world_from_camera.has_value());
+    EXPECT_TRUE(read.world_from_camera->isApprox(*rendered.world_from_camera, 1e-6));
+    EXPECT_EQ(cv::norm(read.color, rendered.color, cv::NORM_INF), 0);
+    EXPECT_LE(cv::norm(read.depth, rendered.depth, cv::NORM_INF), 0.5 / 5000 + 1e-6);
+  }
+  EXPECT_FALSE(source->next(read));
+}
+
+}  // namespace
+}  // namespace segcat::synth
