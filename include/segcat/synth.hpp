@@ -147,8 +147,8 @@ struct SensorParams {
   bool grazing_dropout = true;
   double max_incidence_deg = 75.0;  // deg between ray and normal beyond which depth is missing
   bool material_dropout = true;
-  double dark_dropout = 0.7;   // share of missing pixels on dark parts (spatially coherent blobs)
-  double shiny_dropout = 0.15; // share of missing pixels on shiny parts, plus the mirror spot
+  double dark_dropout = 0.7;    // share of missing pixels on dark parts (spatially coherent blobs)
+  double shiny_dropout = 0.15;  // share of missing pixels on shiny parts, plus the mirror spot
   double shiny_mirror_deg = 12.0;  // deg: incidence below this on shiny parts saturates (no depth)
   bool projector_shadow = true;
   double projector_offset = 0.075;  // m, projector to the camera's +x (shadows fall left of edges)
