@@ -26,6 +26,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG QUIET)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
 if(SEGCAT_WITH_PCL)
   # Only io and common: the rest of PCL drags VTK into every target.
   find_package(PCL 1.10 REQUIRED COMPONENTS common io segmentation features)

@@ -1,11 +1,18 @@
-// Segment Feature Vectors (thesis 4.5, SPEC §4).
+// Segment Feature Vectors (thesis 4.5, SPEC §4): extraction in one pass over the pixels, and the
+// 47-byte wire record with a framed stream format.
 #pragma once
 
 #include "segcat/segmentation.hpp"
 
 #include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
+#include <array>
 #include <cstdint>
+#include <iosfwd>
+#include <span>
+#include <string>
+#include <vector>
 
 namespace segcat {
 
@@ -22,5 +29,94 @@ struct SegmentFeatureVector {
   Eigen::Vector3f normal = Eigen::Vector3f::Zero();    // third eigenvector, towards the camera
   Eigen::Vector3f centroid = Eigen::Vector3f::Zero();  // XYZ mean, camera frame, m
 };
+
+struct FeatureParams {
+  // Smallest |cos| of the angle between the segment's normal and the viewing ray used in the area
+  // (SPEC §4 "clamped"): a surface seen at > ~78° would otherwise get an unbounded area from a
+  // handful of noisy pixels. 0.2 caps the correction at 5x; our choice.
+  double min_abs_cos = 0.2;
+};
+void to_json(nlohmann::json& j, const FeatureParams& p);
+void from_json(const nlohmann::json& j, FeatureParams& p);
+
+// Computes one SFV per segment of a Segmentation (SFV l-1 describes label l).
+//
+// One pass over the pixels accumulates, per segment, in double: the count, the sums of x, y, z and
+// of their products relative to the segment's first pixel in raster order (a point of the segment,
+// so the offsets are bounded by the segment's own extent and the covariance does not suffer from
+// cancellation 5 m away), and the integer sums of R, G, B and max(R, G, B) for the colour. The
+// covariance's eigen-decomposition is Eigen's closed-form 3x3 solver (computeDirect).
+//
+// The moments are area-weighted: each pixel counts with the surface area it covers, which on a
+// plane is ∝ z³ (below), so the centroid and the PCA describe the surface and not the pixel grid.
+// Unweighted, a plane tilted by 40° at 3 m has its centroid pulled 5 cm towards its near edge
+// (measured in the tests) and its length changes with the viewing angle: the invariants would not
+// be invariant.
+//
+// Area: a pixel of a surface with unit normal n at depth z covers z²/(fx·fy) / |n·d| m², where
+// d = (x/z, y/z, 1) is its viewing ray scaled to z = 1 (SPEC §4's z²/(fx·fy)/|cos| with the exact
+// obliquity factor). On a plane n·P = ρ for every point P, so n·d = ρ/z and the sum is
+// Σ z³ / (fx·fy·|ρ|) — exact for planar segments, and for curved ones the area projected through
+// the segment's PCA plane ρ = n·centroid. |ρ| is clamped below by min_abs_cos · |centroid|.
+//
+// Colour: the mean in the HSV hexcone (Smith 1978) with Cartesian coordinates (chroma plane, V).
+// The hexcone's chroma plane is a linear projection of RGB, so the mean chroma is the chroma of the
+// mean RGB; V is the mean of max(R, G, B). hue = hexagonal hue of the mean chroma as OpenCV's
+// COLOR_BGR2HSV_FULL encodes it (256 steps per turn), sat = mean chroma / mean V, val = mean V.
+//
+// Segments with < 3 pixels that have depth get a zero SFV except for the centroid and colour.
+class FeatureExtractor {
+ public:
+  explicit FeatureExtractor(FeatureParams params = {});
+  const FeatureParams& params() const { return params_; }
+
+  // Fills `out` (resized to segmentation.count(), capacity reused). Throws Error when the label
+  // image does not match the frame or holds a label outside 0..count().
+  void extract(const RgbdFrame& frame, const Segmentation& segmentation,
+               std::vector<SegmentFeatureVector>& out);
+
+ private:
+  struct Accumulator {
+    double n, w, x, y, z, xx, xy, xz, yy, yz, zz;  // w: Σ z³; x..zz: weighted by z³
+    double ref_x, ref_y, ref_z;
+    std::uint64_t r, g, b, v, colour_n;
+  };
+  FeatureParams params_;
+  std::vector<Accumulator> acc_;
+  std::vector<float> ray_x_;  // (u - cx) / fx per column
+  std::vector<float> ray_y_;  // (v - cy) / fy per row
+};
+
+// --- wire format -------------------------------------------------------------------------------
+
+// Size of one SFV record: 5 float32 (length, width, area, flatness, elongation), 3 uint8 (hue, sat,
+// val), 3 float32 normal, 3 float32 centroid; little-endian, packed.
+inline constexpr std::size_t kSfvRecordSize = 47;
+using SfvRecord = std::array<std::uint8_t, kSfvRecordSize>;
+
+SfvRecord serialize(const SegmentFeatureVector& sfv);
+SegmentFeatureVector deserialize(const SfvRecord& record);
+
+// One frame of a SFV stream.
+//
+// Stream layout, per frame (all little-endian):
+//   magic "SFVS" (4 bytes) | version uint8 (= kSfvStreamVersion) | frame index uint32 |
+//   timestamp float64 | count uint32 | count × 47-byte records | CRC-32 (zlib) of everything
+//   from the magic to the last record (uint32).
+// A stream is the concatenation of frames. ~50 segments at 30 Hz give ~72 kB/s (thesis 7.1).
+struct SfvFrame {
+  std::uint32_t frame_index = 0;
+  double timestamp = 0.0;  // s
+  std::vector<SegmentFeatureVector> sfvs;
+};
+inline constexpr std::uint8_t kSfvStreamVersion = 1;
+inline constexpr std::uint32_t kSfvStreamMaxCount = 1u << 20;  // guards against corrupt counts
+
+void writeSfvFrame(std::ostream& out, std::uint32_t frame_index, double timestamp,
+                   std::span<const SegmentFeatureVector> sfvs);
+// Reads the next frame into `frame` (reusing its buffer). Returns false at a clean end of stream;
+// throws Error(stream_name, reason) on a bad magic, unknown version, corrupt record, checksum
+// mismatch or truncation.
+bool readSfvFrame(std::istream& in, SfvFrame& frame, const std::string& stream_name);
 
 }  // namespace segcat
