@@ -2,6 +2,9 @@
 // loads it.
 #pragma once
 
+#include "segcat/features.hpp"
+#include "segcat/tracking.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <string>
@@ -9,7 +12,10 @@
 namespace segcat {
 
 // One member per stage's Params struct (each with documented in-class defaults in its own header).
-struct Config {};
+struct Config {
+  FeatureParams features;
+  TrackerParams tracker;
+};
 
 // All parameters with their current values, grouped by stage.
 nlohmann::json configToJson(const Config& config);

@@ -1,0 +1,120 @@
+// Temporal data association and consistency (thesis 5.1–5.2, SPEC §5): particle voting gives every
+// segment a stable track ID, particle lifetimes say which segments are consistent.
+#pragma once
+
+#include "segcat/features.hpp"
+#include "segcat/segmentation.hpp"
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <random>
+#include <vector>
+
+namespace segcat {
+
+struct TrackerParams {
+  int cell_size = 8;        // px: one particle per cell, 1/64 of the pixels at any size (5.1.1)
+  int history = 4;          // M: (SFV, ID) pairs each particle remembers (5.1)
+  double alpha = 0.5;       // weight of older votes, α^(j-1) (5.1)
+  double beta = 0.05;       // σ_i = β·|μ_i| (5.1)
+  double tau = 1e-6;        // winning vote / number of votes below this resets lifetimes (5.2)
+  double min_lifetime = 3;  // L: consistent when the mean particle lifetime is > L (5.2)
+  bool new_id_below_tau = true;  // a vote that weak is no evidence: new ID too (ours; scene cuts)
+  std::uint32_t seed = 1;        // particle placement RNG seed (runs are reproducible)
+  // Features that take part in the score (SPEC §5 default: invariant shape, colour, centroid).
+  bool use_length = true;
+  bool use_width = true;
+  bool use_area = true;
+  bool use_flatness = true;
+  bool use_elongation = true;
+  bool use_color = true;     // hue (circular, weighted by saturation), saturation, value
+  bool use_centroid = true;  // x, y, z, each a feature
+  bool use_normal = false;   // x, y, z of the normal, each a feature
+  // σ floors, so that features near zero stay usable (ours; see docs/tracking.md). Lengths in m.
+  double floor_length = 0.02;      // m: segmentation jitter of a segment's extent between frames
+  double floor_width = 0.02;       // m
+  double floor_area = 0.005;       // m²: 0.02 m ⨯ a 0.25 m side
+  double floor_flatness = 0.005;   // flatness of planes is depth noise, ~1e-3 on Kinect
+  double floor_elongation = 0.05;  // λ2/λ1 of a square jitters by ±0.05
+  double floor_hue = 8;            // hue units (256 per turn): ~11°
+  double floor_sat = 10;           // 0..255
+  double floor_val = 12;           // 0..255: auto-exposure moves V by ~5 % between frames
+  double floor_centroid = 0.05;    // m: ~1.5 frames of hand-held motion at 30 Hz
+  double floor_normal = 0.1;       // unit-vector components (~6°)
+};
+void to_json(nlohmann::json& j, const TrackerParams& p);
+void from_json(const nlohmann::json& j, TrackerParams& p);
+
+// Score in [0, 1] of a new SFV against a remembered one: ∏ over the features that take part of
+// erfc(δ_i / (σ_i·√2)), δ_i = |μ_i − κ_i|, σ_i = max(β·|μ_i|, floor_i); μ = remembered, κ = new.
+double pairScore(const SegmentFeatureVector& remembered, const SegmentFeatureVector& candidate,
+                 const TrackerParams& params);
+
+// Tracking result of one segment.
+struct TrackedSegment {
+  int label = 0;            // label in the Segmentation (1..S)
+  std::int64_t id = 0;      // stable track ID (≥ 1), new when the segment could not be associated
+  bool consistent = false;  // mean particle lifetime > L
+  float mean_lifetime = 0.0f;  // over the segment's particles this frame; 0 with no particle
+  int particles = 0;           // particles that fell in the segment this frame
+};
+
+// Tracking result of one frame: segments[l - 1] describes label l.
+struct TrackedFrame {
+  std::int64_t frame = 0;  // frames seen by the tracker before this one
+  std::vector<TrackedSegment> segments;
+};
+
+// The thesis's weighted random particle voting (5.1.1) with consistent segment filtering (5.2).
+class ParticleTracker {
+ public:
+  explicit ParticleTracker(TrackerParams params = {});
+  const TrackerParams& params() const { return params_; }
+
+  // Associates this frame's segments with the previous frames'. `sfvs[l - 1]` describes label l.
+  // The first frame (and the first after a resolution change or reset()) gets new IDs everywhere.
+  void track(const Segmentation& segmentation, const std::vector<SegmentFeatureVector>& sfvs,
+             TrackedFrame& out);
+  // Forgets every particle and frame (IDs keep counting up, so they stay unique).
+  void reset();
+
+ private:
+  struct Entry {           // one remembered (SFV, ID) pair: the SFV is frames_[slot][segment]
+    std::int32_t segment;  // segment index in that frame, -1 = the particle saw no segment
+    std::int64_t id;
+  };
+  struct Memo {  // pair score cache for one old segment: valid for new segment `segment`
+    std::int32_t segment;
+    float score;
+  };
+  struct Candidate {
+    std::int64_t id;
+    double vote;
+  };
+  void resize(int width, int height);
+
+  TrackerParams params_;
+  std::mt19937 rng_;
+  std::int64_t next_id_ = 1;
+  std::int64_t frame_ = 0;  // frames tracked since the last reset
+  int width_ = 0, height_ = 0, cell_ = 0, cells_x_ = 0, cells_y_ = 0;
+  // Particles, structure of arrays.
+  std::vector<std::int32_t> segment_of_;  // this frame's segment index, -1 = none
+  std::vector<std::int32_t> lifetime_;    // ≥ 1 once the particle has seen a segment
+  std::vector<std::int64_t> last_id_;     // ID of the last segment it was in, 0 = none yet
+  std::vector<Entry> history_;            // particle p, frame f: history_[p * M + f % M]
+  // The last M frames' SFVs (slot f % M) and pair-score memo.
+  std::vector<std::vector<SegmentFeatureVector>> frames_;
+  std::vector<std::int64_t> frame_numbers_;  // which frame each slot holds, -1 = none
+  std::vector<std::vector<Memo>> memo_;
+  // Per-frame scratch.
+  std::vector<std::int32_t> segment_start_, order_;  // particles grouped by segment
+  std::vector<Candidate> candidates_;
+  std::vector<std::int64_t> best_id_;
+  std::vector<double> normalised_vote_;
+  std::vector<std::int32_t> by_size_;
+  std::vector<std::int64_t> taken_;  // open-addressing set of IDs taken this frame, 0 = empty
+};
+
+}  // namespace segcat
