@@ -9,7 +9,17 @@
 
 namespace segcat {
 
+namespace json_detail {
+// The macro defines inline functions; the exported ones below forward to them.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(FeatureParams, min_abs_cos)
+}  // namespace json_detail
+
+void to_json(nlohmann::json& j, const FeatureParams& p) {
+  json_detail::to_json(j, p);
+}
+void from_json(const nlohmann::json& j, FeatureParams& p) {
+  json_detail::from_json(j, p);
+}
 
 FeatureExtractor::FeatureExtractor(FeatureParams params) : params_(params) {}
 

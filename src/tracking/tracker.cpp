@@ -6,6 +6,8 @@
 
 namespace segcat {
 
+namespace json_detail {
+// The macro defines inline functions; the exported ones below forward to them.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrackerParams, cell_size, history, alpha, beta, tau,
                                                 min_lifetime, new_id_below_tau, seed, use_length,
                                                 use_width, use_area, use_flatness, use_elongation,
@@ -13,6 +15,14 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrackerParams, cell_size, histor
                                                 floor_width, floor_area, floor_flatness,
                                                 floor_elongation, floor_hue, floor_sat, floor_val,
                                                 floor_centroid, floor_normal)
+}  // namespace json_detail
+
+void to_json(nlohmann::json& j, const TrackerParams& p) {
+  json_detail::to_json(j, p);
+}
+void from_json(const nlohmann::json& j, TrackerParams& p) {
+  json_detail::from_json(j, p);
+}
 
 namespace {
 
