@@ -3,6 +3,7 @@
 #pragma once
 
 #include "segcat/features.hpp"
+#include "segcat/segmentation.hpp"
 #include "segcat/tracking.hpp"
 
 #include <nlohmann/json.hpp>
@@ -13,6 +14,7 @@ namespace segcat {
 
 // One member per stage's Params struct (each with documented in-class defaults in its own header).
 struct Config {
+  SegmenterParams segmenter;
   FeatureParams features;
   TrackerParams tracker;
 };
