@@ -21,5 +21,8 @@ void addSourceOptions(CLI::App& cmd, SourceOptions& options);
 
 void addConfigCommand(CLI::App& app, GlobalOptions& global);
 void addInfoCommand(CLI::App& app, GlobalOptions& global);
+void addTrackCommand(CLI::App& app, GlobalOptions& global);
+// Adds `consistency` and `tracking` under `eval` (creating `eval` when no one has yet).
+void addEvalTrackingCommands(CLI::App& app, GlobalOptions& global);
 
 }  // namespace segcat::cli

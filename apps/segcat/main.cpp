@@ -10,6 +10,8 @@ int main(int argc, char** argv) {
   segcat::cli::GlobalOptions global;
   segcat::cli::addConfigCommand(app, global);
   segcat::cli::addInfoCommand(app, global);
+  segcat::cli::addTrackCommand(app, global);
+  segcat::cli::addEvalTrackingCommands(app, global);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

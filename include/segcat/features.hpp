@@ -83,8 +83,8 @@ class FeatureExtractor {
   };
   FeatureParams params_;
   std::vector<Accumulator> acc_;
-  std::vector<float> ray_x_;  // (u - cx) / fx per column
-  std::vector<float> ray_y_;  // (v - cy) / fy per row
+  std::vector<double> ray_x_;  // (u - cx) / fx per column
+  std::vector<double> ray_y_;  // (v - cy) / fy per row
 };
 
 // --- wire format -------------------------------------------------------------------------------

@@ -20,7 +20,9 @@ struct TrackerParams {
   double beta = 0.05;       // σ_i = β·|μ_i| (5.1)
   double tau = 1e-6;        // winning vote / number of votes below this resets lifetimes (5.2)
   double min_lifetime = 3;  // L: consistent when the mean particle lifetime is > L (5.2)
-  bool new_id_below_tau = true;  // a vote that weak is no evidence: new ID too (ours; scene cuts)
+  // Winning vote / number of votes below which the segment gets a new ID, as with no vote (ours:
+  // a scene cut must not inherit IDs through votes of ~1e-30; the thesis only resets lifetimes).
+  double new_id_below = 0.0;
   std::uint32_t seed = 1;        // particle placement RNG seed (runs are reproducible)
   // Features that take part in the score (SPEC §5 default: invariant shape, colour, centroid).
   bool use_length = true;

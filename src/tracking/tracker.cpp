@@ -9,7 +9,7 @@ namespace segcat {
 namespace json_detail {
 // The macro defines inline functions; the exported ones below forward to them.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrackerParams, cell_size, history, alpha, beta, tau,
-                                                min_lifetime, new_id_below_tau, seed, use_length,
+                                                min_lifetime, new_id_below, seed, use_length,
                                                 use_width, use_area, use_flatness, use_elongation,
                                                 use_color, use_centroid, use_normal, floor_length,
                                                 floor_width, floor_area, floor_flatness,
@@ -222,9 +222,8 @@ void ParticleTracker::track(const Segmentation& segmentation,
   out.segments.resize(segments);
   for (const std::int32_t s32 : by_size_) {
     const auto s = static_cast<std::size_t>(s32);
-    const bool weak = normalised_vote_[s] >= 0 && normalised_vote_[s] < params_.tau;
     std::int64_t id = best_id_[s];
-    if (weak && params_.new_id_below_tau) id = 0;
+    if (normalised_vote_[s] >= 0 && normalised_vote_[s] < params_.new_id_below) id = 0;
     if (id != 0) {
       for (std::uint64_t h = hashId(id) >> 32;; ++h) {
         std::int64_t& slot = taken_[h & mask];

@@ -1,0 +1,385 @@
+// `segcat eval consistency` (thesis Table 6.1) and `segcat eval tracking` (Table 6.2 and the
+// pose-warped track ID survival of SPEC §8), registered under the `eval` parent command.
+#include "commands.hpp"
+#include "progress.hpp"
+#include "segcat/config.hpp"
+#include "segcat/io.hpp"
+#include "segcat/output.hpp"
+#include "segcat/pipeline.hpp"
+#include "segcat/tracking_eval.hpp"
+
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <sstream>
+
+namespace segcat::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct EvalOptions {
+  std::string input;
+  SourceOptions source;
+  std::string gt_pattern;  // printf pattern (frame index) of ground-truth instance PNGs
+  std::vector<int> offsets;
+  int starts = 25;
+  int warmup = 10;
+  int min_pixels = 1;
+  double min_object_iou = 0.5;
+  bool all_segments = false;  // Table 6.1 against every segment of j, not only consistent ones
+  double long_m = 0.3;
+  int min_part_pixels = 500;
+};
+
+// The ground-truth instance image of frame `index`, or an empty Mat without a pattern.
+cv::Mat groundTruth(const EvalOptions& o, int index) {
+  if (o.gt_pattern.empty()) return {};
+  std::vector<char> name(o.gt_pattern.size() + 32);
+  std::snprintf(name.data(), name.size(), o.gt_pattern.c_str(), index);
+  fs::path path(name.data());
+  if (path.is_relative()) {
+    const fs::path base =
+        fs::is_directory(o.input) ? fs::path(o.input) : fs::path(o.input).parent_path();
+    path = base / path;
+  }
+  return readLabelImage(path);
+}
+
+struct Mean {
+  double sum = 0;
+  std::int64_t n = 0;
+  void add(double v) {
+    sum += v;
+    ++n;
+  }
+  nlohmann::json json() const {
+    return n ? nlohmann::json(std::round(sum / n * 1e4) / 1e4) : nlohmann::json(nullptr);
+  }
+};
+
+std::string cell(const Mean& m) {
+  if (m.n == 0) return "   -  ";
+  std::ostringstream s;
+  s << std::fixed << std::setprecision(3) << m.sum / m.n;
+  return s.str();
+}
+
+void runConsistency(const EvalOptions& o, const GlobalOptions& global) {
+  const Config config = loadConfig(global.config_file);
+  auto source = openSource(o.input, o.source);
+  Pipeline pipeline(config);
+  int max_offset = 0;
+  for (int k : o.offsets) max_offset = std::max(max_offset, k);
+  // Start frames: evenly over the frames that have the largest offset still inside the sequence
+  // (if the length is known), after a warm-up that lets the tracker declare consistency.
+  const std::optional<std::size_t> size = source->size();
+  std::vector<int> starts;
+  if (size) {
+    const int n = static_cast<int>(*size);
+    int warm = std::min(o.warmup, std::max(n - 2, 0));
+    int last = n - 1 - max_offset;
+    if (last < warm) last = n - 2;  // short sequence: the offsets that fit
+    for (int s = 0; s < o.starts && last >= warm; ++s) {
+      const int i = o.starts == 1 ? warm : warm + (last - warm) * s / std::max(o.starts - 1, 1);
+      if (starts.empty() || starts.back() != i) starts.push_back(i);
+    }
+  } else {
+    for (int s = 0; s < o.starts; ++s) starts.push_back(o.warmup + s * std::max(max_offset, 1));
+  }
+  struct Start {
+    int frame;
+    cv::Mat labels;
+    std::vector<int> object_labels;  // our segment standing for each GT object
+  };
+  std::deque<Start> kept;
+  std::map<int, Mean> all, objects;
+  Mean object_iou;
+  ProgressBar bar("eval consistency", size, global.quiet);
+  RgbdFrame frame;
+  int index = 0;
+  std::size_t next_start = 0;
+  while (source->next(frame)) {
+    const PipelineResult& r = pipeline.process(frame);
+    std::vector<bool> consistent(r.tracked.segments.size());
+    for (std::size_t s = 0; s < consistent.size(); ++s) {
+      consistent[s] = o.all_segments || r.tracked.segments[s].consistent;
+    }
+    for (const Start& st : kept) {
+      const int k = index - st.frame;
+      if (std::find(o.offsets.begin(), o.offsets.end(), k) == o.offsets.end()) continue;
+      for (double j : segmentJaccard(st.labels, r.segmentation.labels, consistent, o.min_pixels)) {
+        all[k].add(j);
+      }
+      for (int label : st.object_labels) {
+        if (label > 0)
+          objects[k].add(segmentJaccardOf(label, st.labels, r.segmentation.labels, consistent));
+      }
+    }
+    while (!kept.empty() && index - kept.front().frame >= max_offset) kept.pop_front();
+    if (next_start < starts.size() && starts[next_start] == index) {
+      Start st{index, r.segmentation.labels.clone(), {}};
+      const cv::Mat gt = groundTruth(o, frame.index);
+      if (!gt.empty()) {
+        const ObjectSegments picks = objectSegments(r.segmentation.labels, gt, o.min_object_iou);
+        st.object_labels = picks.best_label;
+        for (std::size_t k = 0; k < picks.best_label.size(); ++k) {
+          if (picks.best_label[k] > 0) object_iou.add(picks.iou[k]);
+        }
+      }
+      kept.push_back(std::move(st));
+      ++next_start;
+    }
+    ++index;
+    bar.tick();
+  }
+  bar.finish();
+  if (index == 0) throw Error(o.input, "no frames");
+  nlohmann::json report = {{"input", source->name()},
+                           {"frames", index},
+                           {"starts", starts.size()},
+                           {"against", o.all_segments ? "all segments" : "consistent segments"}};
+  for (int k : o.offsets) {
+    report["all_segments"]["+" + std::to_string(k)] = all[k].json();
+    report["segments_compared"]["+" + std::to_string(k)] = all[k].n;
+    if (!o.gt_pattern.empty()) {
+      report["objects"]["+" + std::to_string(k)] = objects[k].json();
+      report["objects_compared"]["+" + std::to_string(k)] = objects[k].n;
+    }
+  }
+  if (!o.gt_pattern.empty()) report["object_pick_iou"] = object_iou.json();
+  if (global.json) {
+    std::cout << report.dump(2) << '\n';
+    return;
+  }
+  std::cout << "Table 6.1 (Jaccard of segments, frame i vs i+k) on " << source->name() << ": "
+            << index << " frames, " << starts.size() << " start frames, against "
+            << report["against"].get<std::string>() << "\n  k     all segments (n)";
+  if (!o.gt_pattern.empty()) std::cout << "   objects (n)";
+  std::cout << '\n';
+  for (int k : o.offsets) {
+    std::cout << "  +" << std::left << std::setw(4) << k << "  " << cell(all[k]) << " (" << all[k].n
+              << ")";
+    if (!o.gt_pattern.empty())
+      std::cout << "   " << cell(objects[k]) << " (" << objects[k].n << ")";
+    std::cout << '\n';
+  }
+}
+
+void runTracking(const EvalOptions& o, const GlobalOptions& global) {
+  const Config config = loadConfig(global.config_file);
+  auto source = openSource(o.input, o.source);
+  Pipeline pipeline(config);
+  FeatureExtractor gt_features(config.features);
+  int max_offset = 0;
+  for (int k : o.offsets) max_offset = std::max(max_offset, k);
+  std::deque<TrackedView> views;     // the last max_offset frames
+  std::map<int, WarpSurvival> warp;  // summed per offset
+  // Per ground-truth part: last dominant ID, changes, frames seen, longest extent.
+  struct Part {
+    std::int64_t last_id = 0;
+    int changes = 0, frames = 0;
+    float length = 0;
+  };
+  std::map<int, Part> parts;
+  ProgressBar bar("eval tracking", source->size(), global.quiet);
+  RgbdFrame frame;
+  int index = 0, posed = 0;
+  double first_time = 0, last_time = 0;
+  std::vector<SegmentFeatureVector> part_sfvs;
+  while (source->next(frame)) {
+    const PipelineResult& r = pipeline.process(frame);
+    if (index == 0) first_time = frame.timestamp;
+    last_time = frame.timestamp;
+    TrackedView view;
+    view.labels = r.segmentation.labels.clone();
+    view.depth = frame.depth.clone();
+    view.intrinsics = frame.intrinsics;
+    for (std::size_t s = 0; s < r.tracked.segments.size(); ++s) {
+      view.ids.push_back(r.tracked.segments[s].id);
+      view.consistent.push_back(r.tracked.segments[s].consistent);
+      view.length.push_back(r.sfvs[s].length);
+    }
+    if (frame.world_from_camera) {
+      ++posed;
+      view.world_from_camera = *frame.world_from_camera;
+      for (int k : o.offsets) {
+        if (static_cast<int>(views.size()) < k) continue;
+        const TrackedView& from = views[views.size() - static_cast<std::size_t>(k)];
+        if (from.depth.empty()) continue;  // that frame had no pose
+        const WarpSurvival w = warpSurvival(from, view, o.long_m);
+        WarpSurvival& sum = warp[k];
+        sum.compared += w.compared;
+        sum.same += w.same;
+        sum.compared_consistent += w.compared_consistent;
+        sum.same_consistent += w.same_consistent;
+        sum.compared_long += w.compared_long;
+        sum.same_long += w.same_long;
+        sum.segments += w.segments;
+        sum.changed += w.changed;
+        sum.segments_long += w.segments_long;
+        sum.changed_long += w.changed_long;
+      }
+    } else {
+      view.depth = cv::Mat();  // cannot be warped
+    }
+    views.push_back(std::move(view));
+    if (static_cast<int>(views.size()) > max_offset) views.pop_front();
+
+    const cv::Mat gt = groundTruth(o, frame.index);
+    if (!gt.empty()) {
+      // The dominant track ID of every visible part; its extent from the GT mask's own SFV.
+      Segmentation gt_seg;
+      gt.convertTo(gt_seg.labels, CV_32S);
+      double hi = 0;
+      cv::minMaxLoc(gt_seg.labels, nullptr, &hi);
+      gt_seg.segments.assign(static_cast<std::size_t>(hi), SegmentInfo{});
+      std::vector<std::map<std::int64_t, int>> votes(static_cast<std::size_t>(hi) + 1);
+      for (int y = 0; y < gt.rows; ++y) {
+        const int* g = gt_seg.labels.ptr<int>(y);
+        const int* l = r.segmentation.labels.ptr<int>(y);
+        for (int x = 0; x < gt.cols; ++x) {
+          if (g[x] <= 0) continue;
+          ++gt_seg.segments[static_cast<std::size_t>(g[x]) - 1].pixels;
+          if (l[x] > 0) ++votes[static_cast<std::size_t>(g[x])][r.tracked.segments[l[x] - 1].id];
+        }
+      }
+      gt_features.extract(frame, gt_seg, part_sfvs);
+      for (int k = 1; k <= static_cast<int>(hi); ++k) {
+        if (gt_seg.segments[static_cast<std::size_t>(k) - 1].pixels < o.min_part_pixels) continue;
+        std::int64_t best_id = 0;
+        int best = 0;
+        for (const auto& [id, n] : votes[static_cast<std::size_t>(k)]) {
+          if (n > best) {
+            best = n;
+            best_id = id;
+          }
+        }
+        if (best_id == 0) continue;
+        Part& p = parts[k];
+        if (p.last_id != 0 && p.last_id != best_id) ++p.changes;
+        p.last_id = best_id;
+        ++p.frames;
+        p.length = std::max(p.length, part_sfvs[static_cast<std::size_t>(k) - 1].length);
+      }
+    }
+    ++index;
+    bar.tick();
+  }
+  bar.finish();
+  if (index == 0) throw Error(o.input, "no frames");
+  const double seconds = last_time - first_time;
+  nlohmann::json report = {{"input", source->name()},
+                           {"frames", index},
+                           {"frames_with_pose", posed},
+                           {"seconds", seconds}};
+  for (int k : o.offsets) {
+    if (!warp.count(k)) continue;
+    const WarpSurvival& w = warp[k];
+    const std::string key = "+" + std::to_string(k);
+    report["warp"][key] = {
+        {"pixels_compared", w.compared},
+        {"id_unchanged_share", w.share()},
+        {"id_unchanged_share_consistent", w.shareConsistent()},
+        {"id_unchanged_share_longer_than_0.3m", w.shareLong()},
+        {"segment_id_change_rate", w.segments ? static_cast<double>(w.changed) / w.segments : 0.0},
+        {"segment_id_change_rate_longer_than_0.3m",
+         w.segments_long ? static_cast<double>(w.changed_long) / w.segments_long : 0.0}};
+    if (k == 1 && seconds > 0) {
+      // Expected ID changes of one segment over the whole sequence, as Table 6.2 counts them.
+      report["warp"][key]["changes_per_segment_over_sequence"] =
+          w.segments ? static_cast<double>(w.changed) / w.segments * (index - 1) : 0.0;
+      report["warp"][key]["changes_per_segment_over_sequence_longer_than_0.3m"] =
+          w.segments_long ? static_cast<double>(w.changed_long) / w.segments_long * (index - 1)
+                          : 0.0;
+    }
+  }
+  if (!parts.empty()) {
+    Mean all, longer;
+    for (const auto& [k, p] : parts) {
+      all.add(p.changes);
+      if (p.length > o.long_m) longer.add(p.changes);
+    }
+    report["parts"] = {{"count", all.n},
+                       {"changes_per_part", all.json()},
+                       {"count_longer_than_0.3m", longer.n},
+                       {"changes_per_part_longer_than_0.3m", longer.json()}};
+  }
+  if (global.json) {
+    std::cout << report.dump(2) << '\n';
+    return;
+  }
+  std::cout << "Tracking on " << source->name() << ": " << index << " frames (" << posed
+            << " with pose), " << std::fixed << std::setprecision(1) << seconds << " s\n";
+  const nlohmann::json warps = report.value("warp", nlohmann::json::object());
+  for (const auto& [key, w] : warps.items()) {
+    std::cout << std::setprecision(3) << "  warp t -> t" << key << ": ID unchanged on "
+              << w["id_unchanged_share"].get<double>() << " of pixels (consistent segments "
+              << w["id_unchanged_share_consistent"].get<double>() << ", longer than 0.3 m "
+              << w["id_unchanged_share_longer_than_0.3m"].get<double>()
+              << "); segments changing ID " << w["segment_id_change_rate"].get<double>() << '\n';
+  }
+  if (report.contains("parts")) {
+    std::cout << "  Table 6.2: " << report["parts"]["changes_per_part"] << " ID changes per part ("
+              << report["parts"]["count"] << " parts), "
+              << report["parts"]["changes_per_part_longer_than_0.3m"]
+              << " for parts longer than 0.3 m (" << report["parts"]["count_longer_than_0.3m"]
+              << ")\n";
+  }
+}
+
+void addCommonOptions(CLI::App& cmd, EvalOptions& o, GlobalOptions& global) {
+  cmd.add_option("INPUT", o.input, "recording (any reader format)")->required();
+  cmd.add_option("--gt-pattern", o.gt_pattern,
+                 "printf pattern of 16-bit ground-truth instance PNGs by frame index, relative "
+                 "to INPUT (e.g. 'gt/instances/%06d.png')");
+  cmd.add_option("--config", global.config_file, "load parameters from this JSON file");
+  cmd.add_flag("--quiet", global.quiet, "no progress bar");
+  cmd.add_flag("--json", global.json, "print the report as JSON");
+  addSourceOptions(cmd, o.source);
+}
+
+}  // namespace
+
+void addEvalTrackingCommands(CLI::App& app, GlobalOptions& global) {
+  CLI::App* eval = nullptr;
+  try {
+    eval = app.get_subcommand("eval");
+  } catch (const CLI::OptionNotFound&) {
+    eval = app.add_subcommand("eval", "measure segcat against ground truth or itself (SPEC §8)");
+    eval->require_subcommand(1);
+  }
+  auto c = std::make_shared<EvalOptions>();
+  c->offsets = {1, 5, 15, 30, 90};
+  auto* consistency = eval->add_subcommand(
+      "consistency",
+      "thesis Table 6.1: Jaccard of segments between frame i and i+k (static scenes)");
+  addCommonOptions(*consistency, *c, global);
+  consistency->add_option("--offsets", c->offsets, "frame offsets k")->delimiter(',');
+  consistency->add_option("--starts", c->starts, "number of start frames i")
+      ->check(CLI::PositiveNumber);
+  consistency->add_option("--warmup", c->warmup, "first start frame (the tracker warms up)");
+  consistency->add_option("--min-pixels", c->min_pixels, "smallest segment of frame i compared");
+  consistency->add_option("--min-object-iou", c->min_object_iou,
+                          "a segment stands for a GT object when their IoU is at least this");
+  consistency->add_flag("--all-segments", c->all_segments,
+                        "compare with every segment of frame j, not only consistent ones");
+  consistency->callback([c, &global] { runConsistency(*c, global); });
+
+  auto t = std::make_shared<EvalOptions>();
+  t->offsets = {1, 5};
+  auto* tracking = eval->add_subcommand(
+      "tracking",
+      "thesis Table 6.2: track ID changes per GT part, and ID survival under pose warping");
+  addCommonOptions(*tracking, *t, global);
+  tracking->add_option("--offsets", t->offsets, "warp frame t into t+k")->delimiter(',');
+  tracking->add_option("--min-part-pixels", t->min_part_pixels,
+                       "a GT part counts in a frame when it has this many pixels");
+  tracking->callback([t, &global] { runTracking(*t, global); });
+}
+
+}  // namespace segcat::cli

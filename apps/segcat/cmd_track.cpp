@@ -1,0 +1,120 @@
+// `segcat track INPUT -o OUT`: segmentation, SFVs and particle tracking on a stream, written as the
+// SPEC §7 output folder (labels/, overlay/, frames.jsonl with id/consistent/sfv, summary.json).
+#include "commands.hpp"
+#include "progress.hpp"
+#include "segcat/config.hpp"
+#include "segcat/features.hpp"
+#include "segcat/io.hpp"
+#include "segcat/output.hpp"
+#include "segcat/pipeline.hpp"
+
+#include <fstream>
+#include <memory>
+#include <set>
+
+namespace segcat::cli {
+namespace {
+
+struct TrackOptions {
+  std::string input;
+  std::string output;
+  bool overwrite = false;
+  bool no_overlay = false;
+  std::string sfv_stream;  // optional: SFVs in the framed 47-byte stream format
+  SourceOptions source;
+};
+
+nlohmann::json timingJson(const PipelineTiming& t) {
+  return {{"segment", t.segment}, {"features", t.features}, {"track", t.track}, {"total", t.total}};
+}
+
+void runTrack(const TrackOptions& o, const GlobalOptions& global) {
+  const Config config = loadConfig(global.config_file);
+  auto source = openSource(o.input, o.source);
+  OutputFolder folder(o.output, o.overwrite);
+  std::ofstream sfv_out;
+  if (!o.sfv_stream.empty()) {
+    sfv_out.open(o.sfv_stream, std::ios::binary | std::ios::trunc);
+    if (!sfv_out) throw Error(o.sfv_stream, "cannot write the SFV stream");
+  }
+  Pipeline pipeline(config);
+  ProgressBar bar("track", source->size(), global.quiet);
+  StageTimes times;
+  RgbdFrame frame;
+  cv::Mat overlay;
+  int frames = 0;
+  std::size_t segments = 0, consistent = 0, consistent_pixels = 0, pixels = 0;
+  std::set<std::int64_t> ids;
+  while (source->next(frame)) {
+    const PipelineResult& r = pipeline.process(frame);
+    folder.writeLabels(frames, r.segmentation.labels);
+    if (!o.no_overlay) {
+      drawTrackOverlay(frame.color, r, overlay);
+      folder.writeOverlay(frames, overlay);
+    }
+    if (sfv_out.is_open()) {
+      writeSfvFrame(sfv_out, static_cast<std::uint32_t>(frames), frame.timestamp, r.sfvs);
+    }
+    const nlohmann::json timing = timingJson(r.timing_ms);
+    folder.appendFrame({{"frame", frames},
+                        {"name", frame.name},
+                        {"timestamp", frame.timestamp},
+                        {"segments", segmentsToJson(r)},
+                        {"detections", nlohmann::json::array()},
+                        {"timing_ms", timing}});
+    times.add(timing);
+    for (std::size_t s = 0; s < r.tracked.segments.size(); ++s) {
+      const int n = r.segmentation.segments[s].pixels;
+      ids.insert(r.tracked.segments[s].id);
+      ++segments;
+      pixels += static_cast<std::size_t>(n);
+      if (r.tracked.segments[s].consistent) {
+        ++consistent;
+        consistent_pixels += static_cast<std::size_t>(n);
+      }
+    }
+    ++frames;
+    bar.tick();
+  }
+  bar.finish();
+  if (frames == 0) throw Error(o.input, "no frames to track");
+  if (sfv_out.is_open()) {
+    sfv_out.close();
+    if (!sfv_out) throw Error(o.sfv_stream, "write failed");
+  }
+  nlohmann::json summary = {
+      {"command", "track"},
+      {"input", source->name()},
+      {"format", source->format()},
+      {"frames", frames},
+      {"timing_ms", times.summary()},
+      {"segments_per_frame", static_cast<double>(segments) / frames},
+      {"track_ids", ids.size()},
+      {"consistent_segment_share", segments ? static_cast<double>(consistent) / segments : 0.0},
+      {"consistent_pixel_share", pixels ? static_cast<double>(consistent_pixels) / pixels : 0.0},
+      {"detections", nlohmann::json::object()},
+      {"config", configToJson(config)}};
+  folder.writeSummary(summary);
+  folder.commit();
+}
+
+}  // namespace
+
+void addTrackCommand(CLI::App& app, GlobalOptions& global) {
+  auto* cmd = app.add_subcommand(
+      "track", "segment a stream and track its segments: stable IDs and consistency (SPEC §7)");
+  auto o = std::make_shared<TrackOptions>();
+  cmd->add_option("INPUT", o->input, "recording: TUM/7-Scenes folder, PCD, pattern, openni2://")
+      ->required();
+  cmd->add_option("-o,--output", o->output, "output folder")->required();
+  cmd->add_flag("--overwrite", o->overwrite, "replace an existing output folder");
+  cmd->add_flag("--no-overlay", o->no_overlay, "do not write overlay/ images");
+  cmd->add_option("--sfv-stream", o->sfv_stream,
+                  "also write every frame's SFVs to this file (framed 47-byte records)");
+  cmd->add_option("--config", global.config_file, "load parameters from this JSON file");
+  cmd->add_flag("--quiet", global.quiet, "no progress bar");
+  addSourceOptions(*cmd, o->source);
+  cmd->callback([o, &global] { runTrack(*o, global); });
+}
+
+}  // namespace segcat::cli

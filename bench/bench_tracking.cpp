@@ -1,0 +1,169 @@
+// Speed of the feature extractor and the particle tracker on real 640x480 frames (7-Scenes
+// redkitchen, segmented by our Segmenter beforehand), one core. Targets (issue 5): features ≤ 1 ms,
+// tracking ≤ 1.5 ms per frame (median). Also counts heap allocations per frame in steady state.
+#include "segcat/features.hpp"
+#include "segcat/io.hpp"
+#include "segcat/segmentation.hpp"
+#include "segcat/tracking.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <time.h>
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <new>
+#include <vector>
+
+// Heap allocations of this program, to check "no allocation per frame in steady state". GCC
+// mistakes the replaced operator new/delete pair below for a mismatch.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+namespace {
+std::atomic<std::int64_t> g_allocations{0};
+}
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+
+namespace {
+
+struct Frames {
+  std::vector<segcat::RgbdFrame> frames;
+  std::vector<segcat::Segmentation> segmentations;
+  std::vector<std::vector<segcat::SegmentFeatureVector>> sfvs;
+  std::string error;
+};
+
+std::filesystem::path dataDir() {
+  if (const char* env = std::getenv("SEGCAT_SHARED_DATA"); env != nullptr && *env != '\0')
+    return env;
+  return std::filesystem::path(SEGCAT_SOURCE_DIR) / ".." / "shared" / "data";
+}
+
+// 60 consecutive real frames, segmented once (not timed here).
+const Frames& realFrames() {
+  static const Frames frames = [] {
+    Frames f;
+    const auto dir = dataDir() / "7scenes-redkitchen-tsdf";
+    if (!std::filesystem::exists(dir)) {
+      f.error = "shared data absent: " + dir.string();
+      return f;
+    }
+    segcat::SourceOptions options;
+    options.count = 60;
+    auto source = segcat::openSource(dir.string(), options);
+    segcat::Segmenter segmenter;
+    segcat::FeatureExtractor extractor;
+    segcat::RgbdFrame frame;
+    while (source->next(frame)) {
+      f.frames.push_back(frame);
+      f.frames.back().color = frame.color.clone();
+      f.frames.back().depth = frame.depth.clone();
+      f.segmentations.emplace_back();
+      segmenter.segment(f.frames.back(), f.segmentations.back());
+      f.segmentations.back().labels = f.segmentations.back().labels.clone();
+      f.sfvs.emplace_back();
+      extractor.extract(f.frames.back(), f.segmentations.back(), f.sfvs.back());
+    }
+    return f;
+  }();
+  return frames;
+}
+
+// CPU time of this thread, ms: on a shared machine wall time also counts other people's builds.
+double threadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+void BM_Features(benchmark::State& state) {
+  const Frames& f = realFrames();
+  if (!f.error.empty()) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  segcat::FeatureExtractor extractor;
+  std::vector<segcat::SegmentFeatureVector> out;
+  for (std::size_t i = 0; i < f.frames.size(); ++i)
+    extractor.extract(f.frames[i], f.segmentations[i], out);
+  std::vector<double> ms, cpu;
+  ms.reserve(1 << 16);
+  cpu.reserve(1 << 16);
+  std::size_t i = 0;
+  const std::int64_t allocations = g_allocations.load();
+  double segments = 0;
+  for (auto _ : state) {
+    const double cpu_start = threadCpuMs();
+    const auto start = std::chrono::steady_clock::now();
+    extractor.extract(f.frames[i], f.segmentations[i], out);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                     .count());
+    cpu.push_back(threadCpuMs() - cpu_start);
+    benchmark::DoNotOptimize(out.data());
+    segments += static_cast<double>(out.size());
+    i = (i + 1) % f.frames.size();
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["median_ms"] = median(ms);
+  state.counters["median_cpu_ms"] = median(cpu);
+  state.counters["allocs_per_frame"] = static_cast<double>(g_allocations.load() - allocations) / n;
+  state.counters["segments"] = segments / n;
+}
+
+void BM_Tracking(benchmark::State& state) {
+  const Frames& f = realFrames();
+  if (!f.error.empty()) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  segcat::ParticleTracker tracker;
+  segcat::TrackedFrame out;
+  // Warm up over the sequence (buffers reach their steady size), then time it again and again;
+  // the sequence is played forwards then backwards so that consecutive frames stay neighbours.
+  for (std::size_t i = 0; i < f.frames.size(); ++i)
+    tracker.track(f.segmentations[i], f.sfvs[i], out);
+  std::vector<double> ms, cpu;
+  ms.reserve(1 << 16);
+  cpu.reserve(1 << 16);
+  const std::int64_t allocations = g_allocations.load();
+  const std::size_t n = f.frames.size();
+  std::size_t step = 0;
+  for (auto _ : state) {
+    const std::size_t phase = step % (2 * n - 2);
+    const std::size_t i = phase < n ? n - 1 - phase : phase - (n - 1);
+    const double cpu_start = threadCpuMs();
+    const auto start = std::chrono::steady_clock::now();
+    tracker.track(f.segmentations[i], f.sfvs[i], out);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                     .count());
+    cpu.push_back(threadCpuMs() - cpu_start);
+    benchmark::DoNotOptimize(out.segments.data());
+    ++step;
+  }
+  state.counters["median_ms"] = median(ms);
+  state.counters["median_cpu_ms"] = median(cpu);
+  state.counters["allocs_per_frame"] = static_cast<double>(g_allocations.load() - allocations) /
+                                       static_cast<double>(state.iterations());
+}
+
+}  // namespace
+
+BENCHMARK(BM_Features)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Tracking)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK_MAIN();
