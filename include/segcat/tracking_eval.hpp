@@ -13,9 +13,11 @@
 namespace segcat {
 
 // Table 6.1 for one pair of frames: for every segment n of frame i (labels_i, CV_32S, 1..S_i) with
-// at least `min_pixels` pixels, the largest consistent segment m of frame j that intersects it
-// (consistent_j[m - 1]), and the Jaccard index |n ∩ m| / |n ∪ m| (0 when no consistent segment of j
-// touches n). Returns one value per segment considered, in label order.
+// at least `min_pixels` pixels, the consistent segment m of frame j (consistent_j[m - 1]) with the
+// largest intersection with n — our reading of the thesis's "largest consistent segment that
+// intersects" (the largest by size would pair every small segment with its big neighbour) — and the
+// Jaccard index |n ∩ m| / |n ∪ m| (0 when no consistent segment of j touches n). Returns one value
+// per segment considered, in label order.
 std::vector<double> segmentJaccard(const cv::Mat& labels_i, const cv::Mat& labels_j,
                                    const std::vector<bool>& consistent_j, int min_pixels = 1);
 

@@ -47,12 +47,16 @@ Contingency contingency(const cv::Mat& a, const cv::Mat& b) {
   return c;
 }
 
+// The consistent segment of frame j that overlaps segment n of frame i most (ties: the larger).
 double jaccardOfRow(const Contingency& c, int n, const std::vector<bool>& consistent_j) {
   int best = 0;
   for (int m = 1; m < c.cols; ++m) {
     if (c.at(n, m) == 0) continue;
     if (static_cast<std::size_t>(m - 1) >= consistent_j.size() || !consistent_j[m - 1]) continue;
-    if (best == 0 || c.size_b[m] > c.size_b[best]) best = m;
+    if (best == 0 || c.at(n, m) > c.at(n, best) ||
+        (c.at(n, m) == c.at(n, best) && c.size_b[m] > c.size_b[best])) {
+      best = m;
+    }
   }
   if (best == 0) return 0.0;
   const double inter = static_cast<double>(c.at(n, best));

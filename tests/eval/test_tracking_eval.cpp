@@ -20,13 +20,13 @@ TEST(SegmentJaccard, IdenticalConsistentSegmentsScoreOne) {
   EXPECT_DOUBLE_EQ(j[1], 1.0);
 }
 
-TEST(SegmentJaccard, TakesTheLargestConsistentIntersectingSegment) {
+TEST(SegmentJaccard, TakesTheConsistentSegmentOverlappingMost) {
   const cv::Mat a = halves(50);
   const cv::Mat b = halves(60);  // segment 1 grew to 60 columns
   auto j = segmentJaccard(a, b, {true, true});
   EXPECT_DOUBLE_EQ(j[0], 50.0 / 60.0);
-  // Segment 2 of a (columns 50..99) meets b's 1 (60 cols, larger) and b's 2 (40 cols).
-  EXPECT_DOUBLE_EQ(j[1], 10.0 / 100.0);
+  // Segment 2 of a (columns 50..99) meets b's 1 in 10 columns and b's 2 in 40: b's 2 it is.
+  EXPECT_DOUBLE_EQ(j[1], 40.0 / 50.0);
   j = segmentJaccard(a, b, {false, true});  // b's 1 not consistent: b's 2 is the one
   EXPECT_DOUBLE_EQ(j[0], 0.0);
   EXPECT_DOUBLE_EQ(j[1], 40.0 / 50.0);
