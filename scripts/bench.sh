@@ -7,3 +7,4 @@ for b in "$build"/bench/bench_*; do
   echo "== $(basename "$b")"
   "$b" --benchmark_counters_tabular=true
 done
+bash "$(dirname "$0")/eval_tracking.sh" "$build"
