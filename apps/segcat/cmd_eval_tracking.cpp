@@ -345,14 +345,8 @@ void addCommonOptions(CLI::App& cmd, EvalOptions& o, GlobalOptions& global) {
 
 }  // namespace
 
-void addEvalTrackingCommands(CLI::App& app, GlobalOptions& global) {
-  CLI::App* eval = nullptr;
-  try {
-    eval = app.get_subcommand("eval");
-  } catch (const CLI::OptionNotFound&) {
-    eval = app.add_subcommand("eval", "measure segcat against ground truth or itself (SPEC §8)");
-    eval->require_subcommand(1);
-  }
+void addEvalTrackingCommands(CLI::App& eval_command, GlobalOptions& global) {
+  CLI::App* eval = &eval_command;
   auto c = std::make_shared<EvalOptions>();
   c->offsets = {1, 5, 15, 30, 90};
   auto* consistency = eval->add_subcommand(

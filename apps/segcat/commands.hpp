@@ -21,8 +21,11 @@ void addSourceOptions(CLI::App& cmd, SourceOptions& options);
 
 void addConfigCommand(CLI::App& app, GlobalOptions& global);
 void addInfoCommand(CLI::App& app, GlobalOptions& global);
+void addSynthCommand(CLI::App& app, GlobalOptions& global);
+void addEvalCommand(CLI::App& app, GlobalOptions& global);
+// `eval` subcommands, added by addEvalCommand.
+void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global);
 void addTrackCommand(CLI::App& app, GlobalOptions& global);
-// Adds `consistency` and `tracking` under `eval` (creating `eval` when no one has yet).
-void addEvalTrackingCommands(CLI::App& app, GlobalOptions& global);
+void addEvalTrackingCommands(CLI::App& eval, GlobalOptions& global);  // consistency, tracking
 
 }  // namespace segcat::cli

@@ -4,6 +4,7 @@
 
 #include "segcat/features.hpp"
 #include "segcat/segmentation.hpp"
+#include "segcat/synth.hpp"
 #include "segcat/tracking.hpp"
 
 #include <nlohmann/json.hpp>
@@ -15,6 +16,7 @@ namespace segcat {
 // One member per stage's Params struct (each with documented in-class defaults in its own header).
 struct Config {
   SegmenterParams segmenter;
+  synth::SynthParams synth;  // `segcat synth`: camera, sensor model, paths (docs/synth.md)
   FeatureParams features;
   TrackerParams tracker;
 };

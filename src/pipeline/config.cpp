@@ -46,6 +46,7 @@ nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   j["segmenter"] = config.segmenter;
   j["features"] = config.features;
   j["tracker"] = config.tracker;
+  j["synth"] = config.synth;
   return j;
 }
 
@@ -59,6 +60,7 @@ Config configFromJson(const nlohmann::json& json, const std::string& source) {
     read("segmenter", config.segmenter);
     read("features", config.features);
     read("tracker", config.tracker);
+    read("synth", config.synth);
   } catch (const nlohmann::json::exception& e) {
     throw Error(source, e.what());
   }
