@@ -26,6 +26,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG QUIET)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
 if(SEGCAT_WITH_PCL)
   # PCL through pkg-config (target PkgConfig::PCL): Debian's PCLConfig.cmake pulls in VTK, whose

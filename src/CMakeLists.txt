@@ -13,7 +13,7 @@ endif()
 segcat_module(segmentation segcat_core)
 # No errno from sqrt and no FP-trap semantics: lets the per-pixel kernels vectorise (same results).
 target_compile_options(segcat_segmentation PRIVATE -fno-math-errno -fno-trapping-math)
-segcat_module(features segcat_segmentation)
+segcat_module(features segcat_segmentation ZLIB::ZLIB)
 segcat_module(tracking segcat_features)
 segcat_module(objects segcat_tracking)
 segcat_module(synth segcat_io)

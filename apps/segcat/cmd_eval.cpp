@@ -7,6 +7,7 @@ void addEvalCommand(CLI::App& app, GlobalOptions& global) {
   auto* eval = app.add_subcommand("eval", "measure quality on labelled data (SPEC §8)");
   eval->require_subcommand(1);
   addEvalSegmentationCommand(*eval, global);
+  addEvalTrackingCommands(*eval, global);
 }
 
 }  // namespace segcat::cli

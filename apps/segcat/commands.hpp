@@ -25,5 +25,7 @@ void addSynthCommand(CLI::App& app, GlobalOptions& global);
 void addEvalCommand(CLI::App& app, GlobalOptions& global);
 // `eval` subcommands, added by addEvalCommand.
 void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global);
+void addTrackCommand(CLI::App& app, GlobalOptions& global);
+void addEvalTrackingCommands(CLI::App& eval, GlobalOptions& global);  // consistency, tracking
 
 }  // namespace segcat::cli

@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   segcat::cli::addInfoCommand(app, global);
   segcat::cli::addSynthCommand(app, global);
   segcat::cli::addEvalCommand(app, global);
+  segcat::cli::addTrackCommand(app, global);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -2,8 +2,10 @@
 // loads it.
 #pragma once
 
+#include "segcat/features.hpp"
 #include "segcat/segmentation.hpp"
 #include "segcat/synth.hpp"
+#include "segcat/tracking.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -15,6 +17,8 @@ namespace segcat {
 struct Config {
   SegmenterParams segmenter;
   synth::SynthParams synth;  // `segcat synth`: camera, sensor model, paths (docs/synth.md)
+  FeatureParams features;
+  TrackerParams tracker;
 };
 
 // All parameters with their current values, grouped by stage.

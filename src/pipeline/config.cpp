@@ -67,6 +67,8 @@ void readSection(const nlohmann::json& json, const char* key, Params& params) {
 nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   nlohmann::json j = nlohmann::json::object();
   j["segmenter"] = config.segmenter;
+  j["features"] = config.features;
+  j["tracker"] = config.tracker;
   j["synth"] = config.synth;
   shortenFloats(j);
   return j;
@@ -80,6 +82,8 @@ Config configFromJson(const nlohmann::json& json, const std::string& source) {
       readSection(json, key, params);
     };
     read("segmenter", config.segmenter);
+    read("features", config.features);
+    read("tracker", config.tracker);
     read("synth", config.synth);
   } catch (const nlohmann::json::exception& e) {
     throw Error(source, e.what());
