@@ -20,5 +20,6 @@ struct GlobalOptions {
 void addSourceOptions(CLI::App& cmd, SourceOptions& options);
 
 void addConfigCommand(CLI::App& app, GlobalOptions& global);
+void addTemplatesCommand(CLI::App& app, GlobalOptions& global);
 
 }  // namespace segcat::cli

@@ -9,6 +9,7 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "segcat 0.1.0");
   segcat::cli::GlobalOptions global;
   segcat::cli::addConfigCommand(app, global);
+  segcat::cli::addTemplatesCommand(app, global);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

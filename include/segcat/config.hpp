@@ -2,6 +2,8 @@
 // loads it.
 #pragma once
 
+#include "segcat/objects.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <string>
@@ -9,7 +11,9 @@
 namespace segcat {
 
 // One member per stage's Params struct (each with documented in-class defaults in its own header).
-struct Config {};
+struct Config {
+  MatcherParams matcher;  // objects.hpp: Algorithm 2 thresholds and σ floors
+};
 
 // All parameters with their current values, grouped by stage.
 nlohmann::json configToJson(const Config& config);

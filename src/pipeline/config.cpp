@@ -43,6 +43,7 @@ void readSection(const nlohmann::json& json, const char* key, Params& params) {
 // beside it, written with NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT).
 nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   nlohmann::json j = nlohmann::json::object();
+  j["matcher"] = config.matcher;
   return j;
 }
 
@@ -53,6 +54,7 @@ Config configFromJson(const nlohmann::json& json, const std::string& source) {
     [[maybe_unused]] auto read = [&json](const char* key, auto& params) {
       readSection(json, key, params);
     };
+    read("matcher", config.matcher);
   } catch (const nlohmann::json::exception& e) {
     throw Error(source, e.what());
   }

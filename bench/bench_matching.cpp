@@ -1,0 +1,160 @@
+// Matcher (Algorithm 2) speed with 5 categories against frames of 50–150 SFVs (thesis 7.1: a
+// frame is ~50 SFVs; cluttered VGA frames give up to ~150). Also counts heap allocations per
+// frame in steady state (must be 0).
+#include "segcat/objects.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
+#include <new>
+#include <random>
+
+namespace {
+std::atomic<long> g_allocations{0};
+}  // namespace
+
+// Replacing global new/delete to count allocations; malloc/free pair correctly here.
+#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
+void* operator new(std::size_t n) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept {
+  std::free(p);
+}
+void operator delete(void* p, std::size_t) noexcept {
+  std::free(p);
+}
+
+namespace {
+
+using segcat::SegmentFeatureVector;
+
+SegmentFeatureVector part(float length, float width, std::uint8_t hue, std::uint8_t sat,
+                          std::uint8_t val, Eigen::Vector3f normal, Eigen::Vector3f centroid) {
+  SegmentFeatureVector s;
+  s.length = length;
+  s.width = width;
+  s.area = length * width;
+  s.flatness = 0.002f;
+  s.elongation = width / length;
+  s.hue = hue;
+  s.sat = sat;
+  s.val = val;
+  s.normal = normal.normalized();
+  s.centroid = centroid;
+  return s;
+}
+
+segcat::ObjectTemplate learned(std::vector<SegmentFeatureVector> parts, std::mt19937& rng) {
+  segcat::ObjectTemplate t(static_cast<int>(parts.size()));
+  std::normal_distribution<float> noise(0.0f, 0.01f);
+  for (int k = 0; k < 30; ++k) {
+    std::vector<SegmentFeatureVector> sample = parts;
+    for (auto& s : sample) {
+      s.length += noise(rng);
+      s.width += noise(rng);
+      s.centroid += Eigen::Vector3f(noise(rng), noise(rng), noise(rng));
+    }
+    t.addSample(sample);
+  }
+  return t;
+}
+
+// 5 categories, 9 templates, 17 STs: door, file cabinet (2), chair (4), refrigerator, paper.
+segcat::TemplateStore fiveCategories() {
+  std::mt19937 rng(1);
+  const Eigen::Vector3f f{0, 0, -1}, up{0, -1, 0};
+  segcat::TemplateStore store;
+  store.category("door").templates.push_back(
+      learned({part(2.0f, 0.9f, 20, 90, 150, f, {0, 0, 3})}, rng));
+  auto& cabinet = store.category("file_cabinet");
+  cabinet.templates.push_back(learned({part(0.45f, 0.28f, 150, 20, 140, f, {0, 0, 2}),
+                                       part(0.45f, 0.28f, 150, 20, 140, f, {0, 0.3f, 2}),
+                                       part(0.45f, 0.28f, 150, 20, 140, f, {0, 0.6f, 2})},
+                                      rng));
+  cabinet.templates.push_back(learned({part(0.80f, 0.30f, 150, 20, 140, f, {0, 0, 2}),
+                                       part(0.80f, 0.30f, 150, 20, 140, f, {0, 0.32f, 2})},
+                                      rng));
+  auto& chair = store.category("chair");
+  for (int k = 0; k < 4; ++k) {
+    const float s = 0.40f + 0.03f * k;
+    chair.templates.push_back(learned({part(s, s, 170, 120, 60, up, {0, 0.3f, 2}),
+                                       part(s + 0.1f, s, 170, 120, 60, f, {0, 0, 2.2f})},
+                                      rng));
+  }
+  store.category("refrigerator")
+      .templates.push_back(learned({part(1.1f, 0.7f, 30, 10, 220, f, {0, -0.3f, 2.5f}),
+                                    part(0.6f, 0.7f, 30, 10, 220, f, {0, 0.6f, 2.5f})},
+                                   rng));
+  store.category("paper").templates.push_back(
+      learned({part(0.28f, 0.216f, 40, 10, 235, f, {0, 0, 1.5f})}, rng));
+  return store;
+}
+
+// A cluttered frame: random segments (log-uniform sizes 3 cm – 3 m, any colour and normal)
+// plus one door, one chair and one sheet of paper.
+std::vector<segcat::MatchCandidate> frame(int count, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  std::vector<segcat::MatchCandidate> out;
+  const Eigen::Vector3f f{0, 0, -1}, up{0, -1, 0};
+  auto add = [&](const SegmentFeatureVector& s) {
+    segcat::MatchCandidate c;
+    c.label = static_cast<int>(out.size()) + 1;
+    c.sfv = s;
+    c.pixels = 200 + static_cast<int>(u(rng) * 5000);
+    c.consistent = u(rng) < 0.8f;
+    c.touches_border = u(rng) < 0.15f;
+    out.push_back(c);
+  };
+  add(part(2.01f, 0.9f, 20, 90, 150, f, {1, 0, 3.5f}));
+  add(part(0.43f, 0.43f, 170, 120, 60, up, {-1, 0.3f, 2.5f}));
+  add(part(0.53f, 0.43f, 170, 120, 60, f, {-1, 0, 2.7f}));
+  add(part(0.28f, 0.216f, 40, 10, 235, f, {0, 0, 1.5f}));
+  while (static_cast<int>(out.size()) < count) {
+    const float length = 0.03f * std::pow(100.0f, u(rng));
+    const float width = length * (0.1f + 0.9f * u(rng));
+    const Eigen::Vector3f normal(u(rng) - 0.5f, u(rng) - 0.5f, -u(rng));
+    add(part(length, width, static_cast<std::uint8_t>(u(rng) * 255),
+             static_cast<std::uint8_t>(u(rng) * 255), static_cast<std::uint8_t>(u(rng) * 255),
+             normal, {4 * u(rng) - 2, 3 * u(rng) - 1.5f, 0.5f + 4.5f * u(rng)}));
+  }
+  for (auto& c : out) c.consistent = c.consistent || c.label <= 4;
+  for (auto& c : out) c.touches_border = c.touches_border && c.label > 4;
+  return out;
+}
+
+void BM_Match5Categories(benchmark::State& state) {
+  segcat::Matcher matcher(fiveCategories());
+  std::vector<std::vector<segcat::MatchCandidate>> frames;
+  for (std::uint32_t k = 0; k < 16; ++k)
+    frames.push_back(frame(static_cast<int>(state.range(0)), k));
+  for (const auto& f : frames) matcher.match(f, std::nullopt);  // buffers reach their size
+  if (std::getenv("SEGCAT_BENCH_VERBOSE") != nullptr) {
+    for (const auto& d : matcher.match(frames[0], std::nullopt)) {
+      std::fprintf(stderr, "%s t%d labels %zu score %.3f\n", d.category.c_str(), d.template_index,
+                   d.labels.size(), d.score);
+    }
+  }
+  std::size_t i = 0, detections = 0;
+  const long allocations_before = g_allocations.load();
+  for (auto _ : state) {
+    const auto found = matcher.match(frames[i++ % frames.size()], std::nullopt);
+    detections += found.size();
+    benchmark::DoNotOptimize(found.data());
+  }
+  state.counters["allocs_per_frame"] =
+      benchmark::Counter(static_cast<double>(g_allocations.load() - allocations_before) /
+                         static_cast<double>(state.iterations()));
+  state.counters["detections_per_frame"] =
+      static_cast<double>(detections) / static_cast<double>(state.iterations());
+}
+BENCHMARK(BM_Match5Categories)->Arg(50)->Arg(100)->Arg(150)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+
+BENCHMARK_MAIN();

@@ -1,0 +1,339 @@
+// Objects (thesis 5.3–5.4, SPEC §6): segment and edge templates learned from video, object
+// templates grouped into categories, the template store on disk, and the Matcher (Algorithm 2).
+#pragma once
+
+#include "segcat/features.hpp"
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace segcat {
+
+// ---------------------------------------------------------------------------------------------
+// Statistics
+
+// Welford's numerically stable running mean and variance of one scalar. The spread is the
+// population standard deviation (the maximum-likelihood Gaussian fit of thesis 5.3.1), so a
+// template learned from one frame has std 0 and relies on the σ floors of TemplateParams.
+class RunningStats {
+ public:
+  void add(double x);
+  // Combines two accumulators exactly (Chan et al.'s parallel update): learning runs add up.
+  void merge(const RunningStats& other);
+  // The accumulator that `count` samples with this mean and population std would give.
+  static RunningStats fromSummary(std::int64_t count, double mean, double stddev);
+  std::int64_t count() const { return count_; }
+  double mean() const { return mean_; }
+  double variance() const { return count_ > 0 ? m2_ / static_cast<double>(count_) : 0.0; }
+  double stddev() const;
+
+ private:
+  std::int64_t count_ = 0;
+  double mean_ = 0.0;
+  double m2_ = 0.0;  // sum of squared deviations from the mean
+};
+
+// Circular statistics of the hue (0..256 ≙ 0..360°, wrapping): running mean of the unit vector
+// (cos h, sin h). mean() is its direction, stddev() the circular standard deviation
+// sqrt(-2 ln R) (R = length of the mean vector), both in hue units. For a small spread this
+// equals the linear population std, so hue floors compare with the other features'.
+class CircularStats {
+ public:
+  void add(double hue);
+  void merge(const CircularStats& other);
+  static CircularStats fromSummary(std::int64_t count, double mean, double stddev);
+  std::int64_t count() const { return count_; }
+  double mean() const;  // [0, 256)
+  double stddev() const;
+
+ private:
+  std::int64_t count_ = 0;
+  double mean_cos_ = 0.0;
+  double mean_sin_ = 0.0;
+};
+
+// Shortest distance between two hues on the 256-step circle, in [0, 128].
+double hueDistance(double a, double b);
+
+// ---------------------------------------------------------------------------------------------
+// Templates
+
+// The invariant SFV features a segment template describes, in this order everywhere.
+enum SegmentFeature : int {
+  kLength = 0,
+  kWidth,
+  kArea,
+  kFlatness,
+  kElongation,
+  kHue,
+  kSat,
+  kVal,
+  kSegmentFeatureCount
+};
+// Names used in the template store and reports ("length", ..., "val").
+const char* segmentFeatureName(int feature);
+// Feature `feature` of an SFV as a number (hue, sat, val in 0..255).
+double segmentFeature(const SegmentFeatureVector& sfv, int feature);
+
+// The two features of an edge between two segments of one frame.
+enum EdgeFeature : int { kDistance = 0, kNormalDot, kEdgeFeatureCount };
+const char* edgeFeatureName(int feature);  // "distance", "normal_dot"
+// |c_a − c_b| (m) and |n_a · n_b| of two SFVs of the same frame.
+std::array<double, kEdgeFeatureCount> edgeFeatures(const SegmentFeatureVector& a,
+                                                   const SegmentFeatureVector& b);
+
+// Mean and spread of one feature as stored in the template file.
+struct FeatureSummary {
+  double mean = 0.0;
+  double std = 0.0;
+};
+
+// Segment template (ST): mean and std of each invariant SFV feature (thesis 5.3).
+class SegmentTemplate {
+ public:
+  void add(const SegmentFeatureVector& sfv);
+  void merge(const SegmentTemplate& other);
+  static SegmentTemplate fromSummary(std::int64_t samples,
+                                     const std::array<FeatureSummary, kSegmentFeatureCount>& f);
+  std::int64_t samples() const { return hue_.count(); }
+  double mean(int feature) const;
+  double stddev(int feature) const;
+
+ private:
+  std::array<RunningStats, kSegmentFeatureCount> linear_;  // every feature but kHue
+  CircularStats hue_;
+};
+
+// Edge template (ET) between two STs: centroid distance and |n_a·n_b| (thesis 5.3).
+class EdgeTemplate {
+ public:
+  void add(const SegmentFeatureVector& a, const SegmentFeatureVector& b);
+  void merge(const EdgeTemplate& other);
+  static EdgeTemplate fromSummary(std::int64_t samples,
+                                  const std::array<FeatureSummary, kEdgeFeatureCount>& f);
+  std::int64_t samples() const { return stats_[0].count(); }
+  double mean(int feature) const { return stats_[feature].mean(); }
+  double stddev(int feature) const { return stats_[feature].stddev(); }
+
+ private:
+  std::array<RunningStats, kEdgeFeatureCount> stats_;
+};
+
+// One learned object: N STs and the N(N−1)/2 ETs between every pair (thesis 5.3.1).
+class ObjectTemplate {
+ public:
+  ObjectTemplate() = default;
+  explicit ObjectTemplate(int segment_count);
+  // One frame's observation: sfvs[i] is the segment selected for ST i (all of the same frame).
+  void addSample(std::span<const SegmentFeatureVector> sfvs);
+  // Adds the samples of another template with the same ST order (e.g. another learning run).
+  void merge(const ObjectTemplate& other);
+  int segmentCount() const { return static_cast<int>(segments.size()); }
+  std::int64_t samples() const { return segments.empty() ? 0 : segments.front().samples(); }
+  // Index into `edges` of the ET between STs a and b (a != b, either order).
+  static int edgeIndex(int a, int b, int segment_count);
+  const EdgeTemplate& edge(int a, int b) const { return edges[edgeIndex(a, b, segmentCount())]; }
+
+  std::vector<SegmentTemplate> segments;
+  std::vector<EdgeTemplate> edges;  // (0,1), (0,2), ..., (0,N−1), (1,2), ...
+  std::string source;               // free text: where it was learned (input, frames)
+};
+
+// A category ("door", "chair", ...) with one or more templates (e.g. four different chairs).
+struct Category {
+  std::string name;
+  std::vector<ObjectTemplate> templates;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Template store (SPEC §6): {"format":"segcat-templates","version":1,"categories":[...]}
+
+struct TemplateStore {
+  std::vector<Category> categories;
+
+  const Category* find(std::string_view name) const;
+  Category* find(std::string_view name);
+  // The category called `name`, appended (empty) when the store does not have it yet.
+  Category& category(const std::string& name);
+  // Removes a category; false when there is none of that name.
+  bool removeCategory(std::string_view name);
+  std::size_t templateCount() const;
+};
+
+nlohmann::json templateStoreToJson(const TemplateStore& store);
+// Validates everything (format, version, shapes, finite numbers, std ≥ 0); a problem is an Error
+// naming `source` and where in the file it is.
+TemplateStore templateStoreFromJson(const nlohmann::json& json, const std::string& source);
+// Reads a store; a missing, unreadable, broken, wrong-format or unknown-version file is an Error
+// naming the file and the reason.
+TemplateStore loadTemplateStore(const std::string& path);
+// As loadTemplateStore, but a file that does not exist yet gives an empty store (learning into a
+// new store); any other problem is still an Error, so a broken store is never overwritten.
+TemplateStore loadTemplateStoreOrEmpty(const std::string& path);
+// Writes the store atomically: a temporary file in the same folder, fsync, rename over `path`,
+// fsync of the folder. On any failure the old file is untouched and an Error names the reason.
+void saveTemplateStore(const TemplateStore& store, const std::string& path);
+
+// ---------------------------------------------------------------------------------------------
+// Matching (thesis 5.4, Algorithm 2)
+
+// Floors of the σ used when comparing against a template. A template learned from a few
+// near-identical frames (std ≈ 0) would otherwise match nothing but itself; the floors say how
+// far a category's members may differ from the one example seen. Effective σ of a feature:
+// max(sigma_scale · learned std, absolute floor, relative floor · |mean|).
+struct TemplateParams {
+  double sigma_scale = 1.0;    // × learned std (1 = the thesis's Gaussian as fitted)
+  double length_floor = 0.04;  // m, absolute σ floor of length (our choice, ~depth noise ×2)
+  double width_floor = 0.04;   // m, of width
+  double area_floor = 0.02;    // m², of area
+  double size_relative_floor = 0.10;      // × |mean|, relative σ floor of length, width and area
+  double flatness_floor = 0.01;           // of flatness (λ3/Σλ; planar segments ~0.001)
+  double elongation_floor = 0.06;         // of elongation (λ2/λ1, 0..1)
+  double hue_floor = 10.0;                // hue units (256 = 360°), ≈ 14°
+  double sat_floor = 16.0;                // of saturation, 0..255
+  double val_floor = 20.0;                // of value (brightness), 0..255: lighting changes
+  double distance_floor = 0.04;           // m, of an edge's centroid distance
+  double distance_relative_floor = 0.10;  // × mean centroid distance
+  double normal_dot_floor = 0.08;         // of an edge's |n_a·n_b| (0..1)
+  bool use_hue = true;  // hue takes part in SegmentMatch (false for grey categories)
+  bool use_sat = true;  // saturation takes part
+  bool use_val = true;  // value takes part
+};
+void to_json(nlohmann::json& j, const TemplateParams& p);
+void from_json(const nlohmann::json& j, TemplateParams& p);
+
+struct MatcherParams {
+  double segment_match_threshold = 0.25;  // SegmentMatch score must exceed this (thesis 5.4.1)
+  double edge_match_threshold = 0.75;     // EdgeMatch score must exceed this (thesis 5.4.2)
+  TemplateParams sigma;                   // σ floors and scale
+};
+void to_json(nlohmann::json& j, const MatcherParams& p);
+void from_json(const nlohmann::json& j, MatcherParams& p);
+
+// SegmentMatch of thesis eq. 5.2: ∏_i (1 − A_i) over the used features, 1 − A_i =
+// erfc(δ_i / (σ_i √2)), δ_i = |μ_i − κ_i| (circular for hue), σ_i the effective σ.
+double segmentMatchScore(const SegmentTemplate& st, const SegmentFeatureVector& sfv,
+                         const TemplateParams& params);
+// EdgeMatch: the same product over the two edge features of SFVs a, b against the ET.
+double edgeMatchScore(const EdgeTemplate& et, const SegmentFeatureVector& a,
+                      const SegmentFeatureVector& b, const TemplateParams& params);
+
+// What the matcher needs to know about one segment of the current frame.
+struct MatchCandidate {
+  int label = 0;                // segment label in the frame's label image
+  SegmentFeatureVector sfv;     // its features
+  int pixels = 0;               // pixel count (weights the detection centroid)
+  bool consistent = false;      // the tracker declared it consistent (thesis 5.2)
+  bool touches_border = false;  // a pixel lies on the image border
+  int track_id = -1;            // tracking ID, -1 when unknown
+};
+
+// One detected object instance.
+struct Detection {
+  std::string category;
+  int category_index = 0;   // index in the store's categories
+  int template_index = 0;   // index of the matching template within the category
+  int instance = 0;         // 1..D, unique within the frame: the value in the objects/ mask
+  std::vector<int> labels;  // segment labels, ascending
+  double score = 0.0;       // mean segment score × mean matching-edge score (1 edge-free), 0..1
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  // camera frame, m: pixel-weighted
+  std::optional<Eigen::Vector3d> world;                // world frame, m, when the pose is known
+};
+
+// Algorithm 2 of the thesis against every template of a store, for one frame at a time.
+//
+// Per template: each ST's candidate set holds the consistent, border-free segments whose
+// SegmentMatch exceeds 0.25. For every pair of distinct STs (a, b) and every pair of distinct
+// segments s ∈ set_a, t ∈ set_b, the edge (s, t) is compared against ET(a, b); a match (> 0.75)
+// links s and t. Linked segments form connected components = instances. The thesis's counter
+// (matching edges, each unordered segment pair counted once) is evaluated per instance: an
+// instance is found when it has ≥ |O| − 1 matching edges. With one instance in view this is the
+// thesis's rule; with several, a global counter would let a lone edge pass on another
+// instance's edges. A one-ST template: every candidate segment is an instance.
+//
+// Conflicts: every segment belongs to at most one detection. Detections are accepted greedily
+// by descending score (ties: category, template, smallest label), and one sharing a segment with
+// an accepted detection is dropped — so a segment claimed by two categories goes to the
+// higher-scoring one, deterministically. Instances are numbered 1..D in acceptance order.
+//
+// All working memory is held by the Matcher and reused: no allocation per frame once the
+// buffers have grown to the frame's size.
+class Matcher {
+ public:
+  explicit Matcher(const TemplateStore& store, MatcherParams params = {});
+  // Detections of this frame, valid until the next call.
+  std::span<const Detection> match(std::span<const MatchCandidate> segments,
+                                   const std::optional<Eigen::Isometry3d>& world_from_camera);
+  const std::vector<std::string>& categoryNames() const { return category_names_; }
+  const MatcherParams& params() const { return params_; }
+
+ private:
+  struct CompiledSegment {  // one ST with effective σ
+    std::array<float, kSegmentFeatureCount> mean{};
+    std::array<float, kSegmentFeatureCount> inv_sigma_sqrt2{};  // 1 / (σ √2), 0 = unused
+    std::array<float, kSegmentFeatureCount> max_delta{};        // δ beyond which 1−A ≤ τ
+  };
+  struct CompiledEdge {
+    std::array<float, kEdgeFeatureCount> mean{};
+    std::array<float, kEdgeFeatureCount> inv_sigma_sqrt2{};
+    std::array<float, kEdgeFeatureCount> max_delta{};
+  };
+  struct CompiledTemplate {
+    int category = 0;
+    int template_index = 0;
+    int first_segment = 0;  // into segments_
+    int segment_count = 0;
+    int first_edge = 0;  // into edges_
+  };
+  struct Hit {    // a candidate segment in an ST's set
+    int segment;  // index into the frame's candidates
+    float score;
+  };
+  struct Link {  // a matching edge between two candidates
+    int a, b;
+    float score;
+  };
+  struct Found {  // a found instance before conflict resolution
+    int compiled_template;
+    int first_member;  // into members_
+    int member_count;
+    double score;
+    int min_label;
+  };
+
+  float scoreSegment(const CompiledSegment& st, const SegmentFeatureVector& sfv) const;
+  float scoreEdge(const CompiledEdge& et, const SegmentFeatureVector& a,
+                  const SegmentFeatureVector& b) const;
+  void matchTemplate(int t, std::span<const MatchCandidate> segments);
+  int findRoot(int i);
+
+  MatcherParams params_;
+  std::vector<std::string> category_names_;
+  std::vector<CompiledSegment> segments_;
+  std::vector<CompiledEdge> edges_;
+  std::vector<CompiledTemplate> templates_;
+
+  // Per-frame working memory, reused.
+  std::vector<int> eligible_;           // indices of consistent, border-free candidates
+  std::vector<std::vector<Hit>> sets_;  // candidate set per ST of the current template
+  std::vector<float> best_score_;       // per candidate: best ST score in this template
+  std::vector<int> parent_;             // union-find over candidates
+  std::vector<Link> links_;
+  std::vector<int> component_edges_;  // per root: matching edges
+  std::vector<double> component_edge_score_;
+  std::vector<int> members_;
+  std::vector<Found> found_;
+  std::vector<int> order_;
+  std::vector<int> claimed_;  // per candidate: claimed by an accepted detection
+  std::vector<Detection> detections_;
+};
+
+}  // namespace segcat

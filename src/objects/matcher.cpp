@@ -1,0 +1,393 @@
+// Algorithm 2 of the thesis (5.4): SegmentMatch, EdgeMatch, instances, conflicts.
+#include "segcat/core.hpp"
+#include "segcat/objects.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace segcat {
+
+// The macro defines inline functions, which would not be emitted for other translation units:
+// define them in a nested namespace and forward the header's declarations to them.
+namespace json_detail {
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TemplateParams, sigma_scale, length_floor,
+                                                width_floor, area_floor, size_relative_floor,
+                                                flatness_floor, elongation_floor, hue_floor,
+                                                sat_floor, val_floor, distance_floor,
+                                                distance_relative_floor, normal_dot_floor, use_hue,
+                                                use_sat, use_val)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(MatcherParams, segment_match_threshold,
+                                                edge_match_threshold, sigma)
+}  // namespace json_detail
+
+void to_json(nlohmann::json& j, const TemplateParams& p) {
+  json_detail::to_json(j, p);
+}
+void from_json(const nlohmann::json& j, TemplateParams& p) {
+  json_detail::from_json(j, p);
+}
+void to_json(nlohmann::json& j, const MatcherParams& p) {
+  json_detail::to_json(j, p);
+}
+void from_json(const nlohmann::json& j, MatcherParams& p) {
+  json_detail::from_json(j, p);
+}
+
+namespace {
+
+constexpr double kSqrt2 = 1.4142135623730951;
+
+// Effective σ of ST feature f (see TemplateParams); 0 when the feature does not take part.
+double segmentSigma(const SegmentTemplate& st, int f, const TemplateParams& p) {
+  const double learned = p.sigma_scale * st.stddev(f);
+  const double mean = std::abs(st.mean(f));
+  switch (f) {
+    case kLength:
+      return std::max({learned, p.length_floor, p.size_relative_floor * mean});
+    case kWidth:
+      return std::max({learned, p.width_floor, p.size_relative_floor * mean});
+    case kArea:
+      return std::max({learned, p.area_floor, p.size_relative_floor * mean});
+    case kFlatness:
+      return std::max(learned, p.flatness_floor);
+    case kElongation:
+      return std::max(learned, p.elongation_floor);
+    case kHue:
+      return p.use_hue ? std::max(learned, p.hue_floor) : 0.0;
+    case kSat:
+      return p.use_sat ? std::max(learned, p.sat_floor) : 0.0;
+    case kVal:
+      return p.use_val ? std::max(learned, p.val_floor) : 0.0;
+    default:
+      return 0.0;
+  }
+}
+
+double edgeSigma(const EdgeTemplate& et, int f, const TemplateParams& p) {
+  const double learned = p.sigma_scale * et.stddev(f);
+  if (f == kDistance) {
+    return std::max({learned, p.distance_floor, p.distance_relative_floor * et.mean(f)});
+  }
+  return std::max(learned, p.normal_dot_floor);
+}
+
+double featureDelta(int f, double mean, double value) {
+  return f == kHue ? hueDistance(mean, value) : std::abs(mean - value);
+}
+
+// x with erfc(x) = y for y in (0, 1], by bisection (erfc is decreasing; only at construction).
+double erfcInverse(double y) {
+  if (y >= 1.0) return 0.0;
+  if (y <= 0.0) return std::numeric_limits<double>::infinity();
+  double lo = 0.0, hi = 30.0;
+  for (int i = 0; i < 200; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    (std::erfc(mid) > y ? lo : hi) = mid;
+  }
+  return 0.5 * (lo + hi);
+}
+
+}  // namespace
+
+double segmentMatchScore(const SegmentTemplate& st, const SegmentFeatureVector& sfv,
+                         const TemplateParams& params) {
+  double score = 1.0;
+  for (int f = 0; f < kSegmentFeatureCount; ++f) {
+    const double sigma = segmentSigma(st, f, params);
+    if (sigma <= 0.0) continue;
+    const double delta = featureDelta(f, st.mean(f), segmentFeature(sfv, f));
+    score *= std::erfc(delta / (sigma * kSqrt2));
+  }
+  return score;
+}
+
+double edgeMatchScore(const EdgeTemplate& et, const SegmentFeatureVector& a,
+                      const SegmentFeatureVector& b, const TemplateParams& params) {
+  const auto e = edgeFeatures(a, b);
+  double score = 1.0;
+  for (int f = 0; f < kEdgeFeatureCount; ++f) {
+    const double sigma = edgeSigma(et, f, params);
+    score *= std::erfc(std::abs(et.mean(f) - e[f]) / (sigma * kSqrt2));
+  }
+  return score;
+}
+
+Matcher::Matcher(const TemplateStore& store, MatcherParams params) : params_(params) {
+  const double seg_cut = erfcInverse(params_.segment_match_threshold);
+  const double edge_cut = erfcInverse(params_.edge_match_threshold);
+  const auto infinity = std::numeric_limits<float>::infinity();
+  int max_segments = 0;
+  for (std::size_t c = 0; c < store.categories.size(); ++c) {
+    const Category& category = store.categories[c];
+    category_names_.push_back(category.name);
+    for (std::size_t k = 0; k < category.templates.size(); ++k) {
+      const ObjectTemplate& t = category.templates[k];
+      CompiledTemplate ct;
+      ct.category = static_cast<int>(c);
+      ct.template_index = static_cast<int>(k);
+      ct.first_segment = static_cast<int>(segments_.size());
+      ct.segment_count = t.segmentCount();
+      ct.first_edge = static_cast<int>(edges_.size());
+      for (const SegmentTemplate& st : t.segments) {
+        CompiledSegment cs;
+        for (int f = 0; f < kSegmentFeatureCount; ++f) {
+          const double sigma = segmentSigma(st, f, params_.sigma);
+          cs.mean[f] = static_cast<float>(st.mean(f));
+          cs.inv_sigma_sqrt2[f] = sigma > 0 ? static_cast<float>(1.0 / (sigma * kSqrt2)) : 0.0f;
+          cs.max_delta[f] = sigma > 0 ? static_cast<float>(seg_cut * sigma * kSqrt2) : infinity;
+        }
+        segments_.push_back(cs);
+      }
+      for (const EdgeTemplate& et : t.edges) {
+        CompiledEdge ce;
+        for (int f = 0; f < kEdgeFeatureCount; ++f) {
+          const double sigma = edgeSigma(et, f, params_.sigma);
+          ce.mean[f] = static_cast<float>(et.mean(f));
+          ce.inv_sigma_sqrt2[f] = static_cast<float>(1.0 / (sigma * kSqrt2));
+          ce.max_delta[f] = static_cast<float>(edge_cut * sigma * kSqrt2);
+        }
+        edges_.push_back(ce);
+      }
+      templates_.push_back(ct);
+      max_segments = std::max(max_segments, ct.segment_count);
+    }
+  }
+  sets_.resize(static_cast<std::size_t>(max_segments));
+}
+
+float Matcher::scoreSegment(const CompiledSegment& st, const SegmentFeatureVector& sfv) const {
+  const float threshold = static_cast<float>(params_.segment_match_threshold);
+  const float values[kSegmentFeatureCount] = {sfv.length,
+                                              sfv.width,
+                                              sfv.area,
+                                              sfv.flatness,
+                                              sfv.elongation,
+                                              static_cast<float>(sfv.hue),
+                                              static_cast<float>(sfv.sat),
+                                              static_cast<float>(sfv.val)};
+  float score = 1.0f;
+  for (int f = 0; f < kSegmentFeatureCount; ++f) {
+    if (st.inv_sigma_sqrt2[f] == 0.0f) continue;
+    float delta = std::abs(st.mean[f] - values[f]);
+    if (f == kHue && delta > 128.0f) delta = 256.0f - delta;
+    // Each factor is ≤ 1, so one factor at or below the threshold decides (no erfc needed).
+    if (delta >= st.max_delta[f]) return 0.0f;
+    score *= std::erfc(delta * st.inv_sigma_sqrt2[f]);
+    if (score <= threshold) return 0.0f;
+  }
+  return score;
+}
+
+float Matcher::scoreEdge(const CompiledEdge& et, const SegmentFeatureVector& a,
+                         const SegmentFeatureVector& b) const {
+  const float values[kEdgeFeatureCount] = {(a.centroid - b.centroid).norm(),
+                                           std::abs(a.normal.dot(b.normal))};
+  float score = 1.0f;
+  for (int f = 0; f < kEdgeFeatureCount; ++f) {
+    const float delta = std::abs(et.mean[f] - values[f]);
+    if (delta >= et.max_delta[f]) return 0.0f;
+    score *= std::erfc(delta * et.inv_sigma_sqrt2[f]);
+  }
+  return score;
+}
+
+int Matcher::findRoot(int i) {
+  while (parent_[i] != i) {
+    parent_[i] = parent_[parent_[i]];  // path halving
+    i = parent_[i];
+  }
+  return i;
+}
+
+void Matcher::matchTemplate(int t, std::span<const MatchCandidate> segments) {
+  const CompiledTemplate& ct = templates_[t];
+  const int n = ct.segment_count;
+  const float seg_threshold = static_cast<float>(params_.segment_match_threshold);
+  const float edge_threshold = static_cast<float>(params_.edge_match_threshold);
+
+  // Candidate sets: one per ST (a segment may be in several).
+  for (int k = 0; k < n; ++k) sets_[k].clear();
+  for (int i : eligible_) {
+    best_score_[i] = 0.0f;
+    for (int k = 0; k < n; ++k) {
+      const float s = scoreSegment(segments_[ct.first_segment + k], segments[i].sfv);
+      if (s > seg_threshold) {
+        sets_[k].push_back({i, s});
+        best_score_[i] = std::max(best_score_[i], s);
+      }
+    }
+  }
+
+  if (n == 1) {  // no edges: counter 0 ≥ |O| − 1 = 0, every matching segment is an instance
+    for (const Hit& h : sets_[0]) {
+      found_.push_back(
+          {t, static_cast<int>(members_.size()), 1, h.score, segments[h.segment].label});
+      members_.push_back(h.segment);
+    }
+    return;
+  }
+
+  // Edges between candidates of different STs, compared against the ET of that ST pair.
+  links_.clear();
+  for (int a = 0; a < n; ++a) {
+    if (sets_[a].empty()) continue;
+    for (int b = a + 1; b < n; ++b) {
+      const CompiledEdge& et = edges_[ct.first_edge + ObjectTemplate::edgeIndex(a, b, n)];
+      for (const Hit& s : sets_[a]) {
+        for (const Hit& u : sets_[b]) {
+          if (s.segment == u.segment) continue;
+          const float e = scoreEdge(et, segments[s.segment].sfv, segments[u.segment].sfv);
+          if (e > edge_threshold) {
+            links_.push_back({std::min(s.segment, u.segment), std::max(s.segment, u.segment), e});
+          }
+        }
+      }
+    }
+  }
+  if (links_.empty()) return;
+
+  // One matching edge per unordered segment pair (the best of its ST pairs).
+  std::sort(links_.begin(), links_.end(), [](const Link& x, const Link& y) {
+    return x.a != y.a ? x.a < y.a : x.b != y.b ? x.b < y.b : x.score > y.score;
+  });
+  links_.erase(std::unique(links_.begin(), links_.end(),
+                           [](const Link& x, const Link& y) { return x.a == y.a && x.b == y.b; }),
+               links_.end());
+
+  for (const Link& l : links_) {
+    parent_[l.a] = l.a;
+    parent_[l.b] = l.b;
+  }
+  for (const Link& l : links_) {
+    const int ra = findRoot(l.a), rb = findRoot(l.b);
+    if (ra != rb) parent_[std::max(ra, rb)] = std::min(ra, rb);
+  }
+  for (const Link& l : links_) {
+    const int r = findRoot(l.a);
+    component_edges_[r] = 0;
+    component_edge_score_[r] = 0.0;
+  }
+  for (const Link& l : links_) {
+    const int r = findRoot(l.a);
+    ++component_edges_[r];
+    component_edge_score_[r] += l.score;
+  }
+
+  // Members of each component, grouped by root.
+  const std::size_t first = members_.size();
+  for (const Link& l : links_) {
+    members_.push_back(l.a);
+    members_.push_back(l.b);
+  }
+  auto begin = members_.begin() + static_cast<std::ptrdiff_t>(first);
+  std::sort(begin, members_.end(), [this](int x, int y) {
+    const int rx = findRoot(x), ry = findRoot(y);
+    return rx != ry ? rx < ry : x < y;
+  });
+  members_.erase(std::unique(begin, members_.end()), members_.end());
+
+  // Keep the found instances' members in place, drop the others.
+  std::size_t read = first, write = first;
+  while (read < members_.size()) {
+    const int root = findRoot(members_[read]);
+    std::size_t end = read;
+    while (end < members_.size() && findRoot(members_[end]) == root) ++end;
+    if (component_edges_[root] >= n - 1) {
+      double seg_sum = 0.0;
+      int min_label = std::numeric_limits<int>::max();
+      for (std::size_t m = read; m < end; ++m) {
+        seg_sum += best_score_[members_[m]];
+        min_label = std::min(min_label, segments[members_[m]].label);
+      }
+      const double count = static_cast<double>(end - read);
+      const double score =
+          (seg_sum / count) * (component_edge_score_[root] / component_edges_[root]);
+      found_.push_back(
+          {t, static_cast<int>(write), static_cast<int>(end - read), score, min_label});
+      for (std::size_t m = read; m < end; ++m) members_[write++] = members_[m];
+    }
+    read = end;
+  }
+  members_.resize(write);
+}
+
+std::span<const Detection> Matcher::match(
+    std::span<const MatchCandidate> segments,
+    const std::optional<Eigen::Isometry3d>& world_from_camera) {
+  const std::size_t count = segments.size();
+  if (best_score_.size() < count) {
+    best_score_.resize(count);
+    parent_.resize(count);
+    component_edges_.resize(count);
+    component_edge_score_.resize(count);
+    claimed_.resize(count);
+  }
+  eligible_.clear();
+  for (std::size_t i = 0; i < count; ++i) {
+    if (segments[i].consistent && !segments[i].touches_border)
+      eligible_.push_back(static_cast<int>(i));
+  }
+  found_.clear();
+  members_.clear();
+  if (!eligible_.empty()) {
+    for (int t = 0; t < static_cast<int>(templates_.size()); ++t) matchTemplate(t, segments);
+  }
+
+  // Conflicts: greedy by descending score; ties broken by category, template, smallest label.
+  order_.resize(found_.size());
+  for (std::size_t i = 0; i < found_.size(); ++i) order_[i] = static_cast<int>(i);
+  std::sort(order_.begin(), order_.end(), [this](int x, int y) {
+    const Found& a = found_[x];
+    const Found& b = found_[y];
+    const CompiledTemplate& ta = templates_[a.compiled_template];
+    const CompiledTemplate& tb = templates_[b.compiled_template];
+    if (a.score != b.score) return a.score > b.score;
+    if (ta.category != tb.category) return ta.category < tb.category;
+    if (ta.template_index != tb.template_index) return ta.template_index < tb.template_index;
+    return a.min_label < b.min_label;
+  });
+  for (int i : eligible_) claimed_[i] = 0;
+
+  std::size_t produced = 0;
+  for (int index : order_) {
+    const Found& f = found_[index];
+    bool free = true;
+    for (int m = 0; m < f.member_count && free; ++m)
+      free = claimed_[members_[f.first_member + m]] == 0;
+    if (!free) continue;
+    if (produced == detections_.size()) detections_.emplace_back();
+    Detection& d = detections_[produced++];
+    const CompiledTemplate& ct = templates_[f.compiled_template];
+    d.category = category_names_[ct.category];
+    d.category_index = ct.category;
+    d.template_index = ct.template_index;
+    d.instance = static_cast<int>(produced);
+    d.score = f.score;
+    d.labels.clear();
+    Eigen::Vector3d weighted = Eigen::Vector3d::Zero();
+    Eigen::Vector3d plain = Eigen::Vector3d::Zero();
+    double pixels = 0.0;
+    for (int m = 0; m < f.member_count; ++m) {
+      const int i = members_[f.first_member + m];
+      claimed_[i] = 1;
+      const MatchCandidate& s = segments[i];
+      d.labels.push_back(s.label);
+      const Eigen::Vector3d c = s.sfv.centroid.cast<double>();
+      weighted += static_cast<double>(s.pixels) * c;
+      plain += c;
+      pixels += s.pixels;
+    }
+    std::sort(d.labels.begin(), d.labels.end());
+    d.centroid = pixels > 0 ? Eigen::Vector3d(weighted / pixels)
+                            : Eigen::Vector3d(plain / static_cast<double>(f.member_count));
+    if (world_from_camera) {
+      d.world = *world_from_camera * d.centroid;
+    } else {
+      d.world.reset();
+    }
+  }
+  return {detections_.data(), produced};
+}
+
+}  // namespace segcat

@@ -1,0 +1,265 @@
+#include "segcat/objects.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace segcat {
+namespace {
+
+SegmentFeatureVector makeSfv(float length, float width, std::uint8_t hue, Eigen::Vector3f normal,
+                             Eigen::Vector3f centroid) {
+  SegmentFeatureVector s;
+  s.length = length;
+  s.width = width;
+  s.area = length * width;
+  s.flatness = 0.001f;
+  s.elongation = width / length;
+  s.hue = hue;
+  s.sat = 80;
+  s.val = 160;
+  s.normal = normal.normalized();
+  s.centroid = centroid;
+  return s;
+}
+
+MatchCandidate candidate(int label, const SegmentFeatureVector& s, int pixels = 1000) {
+  MatchCandidate c;
+  c.label = label;
+  c.sfv = s;
+  c.pixels = pixels;
+  c.consistent = true;
+  c.touches_border = false;
+  c.track_id = label;
+  return c;
+}
+
+// A template learned from one frame of `parts` (all features at the samples' values).
+ObjectTemplate learnFrom(const std::vector<SegmentFeatureVector>& parts) {
+  ObjectTemplate t(static_cast<int>(parts.size()));
+  t.addSample(parts);
+  t.addSample(parts);
+  return t;
+}
+
+const Eigen::Vector3f kFacing{0, 0, -1};
+const Eigen::Vector3f kUp{0, -1, 0};
+
+SegmentFeatureVector paper(Eigen::Vector3f at) {
+  return makeSfv(0.28f, 0.216f, 40, kFacing, at);
+}
+SegmentFeatureVector seat(Eigen::Vector3f at) {
+  return makeSfv(0.45f, 0.42f, 170, kUp, at);
+}
+SegmentFeatureVector back(Eigen::Vector3f at) {
+  return makeSfv(0.50f, 0.40f, 170, kFacing, at);
+}
+SegmentFeatureVector door(Eigen::Vector3f at) {
+  return makeSfv(2.0f, 0.9f, 20, kFacing, at);
+}
+
+TemplateStore paperAndChair() {
+  TemplateStore store;
+  store.category("paper").templates.push_back(learnFrom({paper({0, 0, 1.5f})}));
+  store.category("chair").templates.push_back(
+      learnFrom({seat({0, 0.3f, 2.0f}), back({0, 0.0f, 2.2f})}));  // distance ≈ 0.36 m
+  return store;
+}
+
+TEST(SegmentMatchScore, IsTheProductOfErfcTerms) {
+  ObjectTemplate t = learnFrom({paper({0, 0, 1})});
+  TemplateParams p;
+  SegmentFeatureVector s = paper({0, 0, 1});
+  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], s, p), 1.0);
+  // Length off by exactly one effective σ (floor: max(0.04, 0.1·0.28) = 0.04 m).
+  s.length += 0.04f;
+  const double expected = std::erfc(1.0 / std::sqrt(2.0));
+  EXPECT_NEAR(segmentMatchScore(t.segments[0], s, p), expected, 1e-5);
+  // Hue is circular: 40 → 40 − 256.
+  SegmentFeatureVector wrapped = paper({0, 0, 1});
+  ObjectTemplate red = learnFrom({makeSfv(0.28f, 0.216f, 2, kFacing, {0, 0, 1})});
+  wrapped.hue = 252;  // 6 steps away across 0
+  EXPECT_NEAR(segmentMatchScore(red.segments[0], wrapped, p),
+              std::erfc(6.0 / (p.hue_floor * std::sqrt(2.0))), 1e-5);
+  p.use_hue = false;
+  EXPECT_NEAR(segmentMatchScore(red.segments[0], wrapped, p), 1.0, 1e-12);
+}
+
+TEST(Matcher, SingleSegmentObject) {
+  Matcher matcher(paperAndChair());
+  const std::vector<MatchCandidate> frame = {
+      candidate(1, door({1, 0, 4})), candidate(2, paper({0.2f, 0.1f, 1.2f})),
+      candidate(3, makeSfv(0.1f, 0.05f, 100, kFacing, {0, 0, 1}))};
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].category, "paper");
+  EXPECT_EQ(found[0].category_index, 0);
+  EXPECT_EQ(found[0].template_index, 0);
+  EXPECT_EQ(found[0].instance, 1);
+  EXPECT_EQ(found[0].labels, std::vector<int>{2});
+  EXPECT_NEAR(found[0].score, 1.0, 1e-6);
+  EXPECT_NEAR(found[0].centroid.x(), 0.2, 1e-6);
+  EXPECT_FALSE(found[0].world.has_value());
+}
+
+TEST(Matcher, BorderAndInconsistentSegmentsAreNotCandidates) {
+  Matcher matcher(paperAndChair());
+  std::vector<MatchCandidate> frame = {candidate(4, paper({0, 0, 1.2f}))};
+  frame[0].touches_border = true;
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
+  frame[0].touches_border = false;
+  frame[0].consistent = false;
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
+  frame[0].consistent = true;
+  EXPECT_EQ(matcher.match(frame, std::nullopt).size(), 1u);
+}
+
+TEST(Matcher, TwoSegmentObjectNeedsItsMatchingEdge) {
+  Matcher matcher(paperAndChair());
+  // Chair A: seat and back at the learned distance. Chair B's parts are 1.5 m apart.
+  const std::vector<MatchCandidate> frame = {
+      candidate(10, seat({-1, 0.3f, 2.5f})), candidate(11, back({-1, 0.0f, 2.7f})),
+      candidate(20, seat({1.0f, 0.3f, 2.5f})), candidate(21, back({1.0f, 0.0f, 4.0f}))};
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].category, "chair");
+  EXPECT_EQ(found[0].labels, (std::vector<int>{10, 11}));
+  // The parts alone are no chair: one segment of a two-segment object has no edge.
+  const std::vector<MatchCandidate> only_seat = {candidate(10, seat({-1, 0.3f, 2.5f}))};
+  EXPECT_TRUE(matcher.match(only_seat, std::nullopt).empty());
+  // A wrong normal (seat turned to face the camera) breaks the edge as well.
+  const std::vector<MatchCandidate> turned = {
+      candidate(10, makeSfv(0.45f, 0.42f, 170, kFacing, {-1, 0.3f, 2.5f})),
+      candidate(11, back({-1, 0.0f, 2.7f}))};
+  EXPECT_TRUE(matcher.match(turned, std::nullopt).empty());
+}
+
+// A cabinet of three different drawers stacked 0.3 m apart: edges (0,1), (1,2) of 0.3 m, (0,2) 0.6.
+TemplateStore cabinetStore() {
+  TemplateStore store;
+  store.category("file_cabinet")
+      .templates.push_back(learnFrom({makeSfv(0.40f, 0.25f, 90, kFacing, {0, 0.0f, 2}),
+                                      makeSfv(0.60f, 0.25f, 90, kFacing, {0, 0.3f, 2}),
+                                      makeSfv(0.90f, 0.25f, 90, kFacing, {0, 0.6f, 2})}));
+  return store;
+}
+
+TEST(Matcher, ThreeSegmentObjectIsFoundWithTwoOfThreeEdges) {
+  Matcher matcher(cabinetStore());
+  // Drawer 2 moved sideways: 0.3 m from drawer 1 (matches), 0.42 m from drawer 0 (does not).
+  const std::vector<MatchCandidate> frame = {
+      candidate(1, makeSfv(0.40f, 0.25f, 90, kFacing, {0, 0.0f, 2})),
+      candidate(2, makeSfv(0.60f, 0.25f, 90, kFacing, {0, 0.3f, 2})),
+      candidate(3, makeSfv(0.90f, 0.25f, 90, kFacing, {0.3f, 0.3f, 2}))};
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].labels, (std::vector<int>{1, 2, 3}));
+  EXPECT_EQ(found[0].category, "file_cabinet");
+}
+
+TEST(Matcher, ThreeSegmentObjectWithOneEdgeIsNotFound) {
+  Matcher matcher(cabinetStore());
+  // Only (0,1) matches: counter 1 < |O| − 1 = 2.
+  const std::vector<MatchCandidate> frame = {
+      candidate(1, makeSfv(0.40f, 0.25f, 90, kFacing, {0, 0.0f, 2})),
+      candidate(2, makeSfv(0.60f, 0.25f, 90, kFacing, {0, 0.3f, 2})),
+      candidate(3, makeSfv(0.90f, 0.25f, 90, kFacing, {1.5f, 0.3f, 2}))};
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
+  // Two drawers alone are not enough either.
+  const std::vector<MatchCandidate> two(frame.begin(), frame.begin() + 2);
+  EXPECT_TRUE(matcher.match(two, std::nullopt).empty());
+}
+
+TEST(Matcher, TwoInstancesGiveTwoDetections) {
+  Matcher matcher(paperAndChair());
+  const std::vector<MatchCandidate> frame = {
+      candidate(1, seat({-1, 0.3f, 2.5f})),   candidate(2, back({-1, 0.0f, 2.7f})),
+      candidate(3, seat({1.2f, 0.3f, 2.5f})), candidate(4, back({1.2f, 0.0f, 2.7f})),
+      candidate(5, paper({0, -0.5f, 3.0f})),  candidate(6, paper({0.5f, -0.5f, 3.0f}))};
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 4u);
+  std::vector<std::vector<int>> chairs, papers;
+  for (const Detection& d : found) (d.category == "chair" ? chairs : papers).push_back(d.labels);
+  EXPECT_EQ(chairs, (std::vector<std::vector<int>>{{1, 2}, {3, 4}}));
+  ASSERT_EQ(papers.size(), 2u);
+  for (std::size_t i = 0; i < found.size(); ++i)
+    EXPECT_EQ(found[i].instance, static_cast<int>(i) + 1);
+}
+
+TEST(Matcher, CentroidIsPixelWeightedAndWorldUsesThePose) {
+  Matcher matcher(paperAndChair());
+  const std::vector<MatchCandidate> frame = {candidate(1, seat({0, 0.3f, 2.0f}), 3000),
+                                             candidate(2, back({0, 0.0f, 2.2f}), 1000)};
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.translation() = Eigen::Vector3d(10, 20, 30);
+  const auto found = matcher.match(frame, pose);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_NEAR(found[0].centroid.y(), 0.225, 1e-6);
+  EXPECT_NEAR(found[0].centroid.z(), 2.05, 1e-6);
+  ASSERT_TRUE(found[0].world.has_value());
+  EXPECT_NEAR(found[0].world->x(), 10.0, 1e-6);
+  EXPECT_NEAR(found[0].world->y(), 20.225, 1e-6);
+  EXPECT_NEAR(found[0].world->z(), 32.05, 1e-6);
+}
+
+TEST(Matcher, ASegmentClaimedByTwoCategoriesGoesToTheHigherScore) {
+  TemplateStore store;
+  // "poster" is a slightly larger sheet: the observed sheet matches both, paper better.
+  store.category("poster").templates.push_back(
+      learnFrom({makeSfv(0.30f, 0.23f, 40, kFacing, {0, 0, 1})}));
+  store.category("paper").templates.push_back(learnFrom({paper({0, 0, 1})}));
+  Matcher matcher(store);
+  const std::vector<MatchCandidate> frame = {candidate(7, paper({0, 0, 1.4f}))};
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].category, "paper");
+  EXPECT_EQ(found[0].category_index, 1);
+  // The poster-sized sheet goes to poster.
+  const std::vector<MatchCandidate> big = {
+      candidate(7, makeSfv(0.30f, 0.23f, 40, kFacing, {0, 0, 1}))};
+  const auto found_big = matcher.match(big, std::nullopt);
+  ASSERT_EQ(found_big.size(), 1u);
+  EXPECT_EQ(found_big[0].category, "poster");
+}
+
+TEST(Matcher, ThresholdsComeFromTheParams) {
+  MatcherParams strict;
+  strict.segment_match_threshold = 0.9;
+  Matcher matcher(paperAndChair(), strict);
+  SegmentFeatureVector s = paper({0, 0, 1});
+  s.length += 0.02f;  // half a σ: erfc(0.5/√2) ≈ 0.617 < 0.9
+  const std::vector<MatchCandidate> frame = {candidate(1, s)};
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
+  Matcher lenient(paperAndChair());
+  EXPECT_EQ(lenient.match(frame, std::nullopt).size(), 1u);
+}
+
+TEST(Matcher, ResultsDoNotDependOnPreviousFrames) {
+  Matcher matcher(paperAndChair());
+  const std::vector<MatchCandidate> big = {
+      candidate(1, seat({-1, 0.3f, 2.5f})), candidate(2, back({-1, 0.0f, 2.7f})),
+      candidate(3, paper({0, -0.5f, 3.0f})), candidate(4, paper({0.5f, -0.5f, 3.0f}))};
+  const std::vector<MatchCandidate> small = {candidate(9, paper({0, 0, 2}))};
+  ASSERT_EQ(matcher.match(big, std::nullopt).size(), 3u);
+  const auto found = matcher.match(small, std::nullopt);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].labels, std::vector<int>{9});
+  EXPECT_EQ(matcher.match(big, std::nullopt).size(), 3u);
+  EXPECT_TRUE(matcher.match({}, std::nullopt).empty());
+}
+
+TEST(MatcherParams, JsonRoundTrip) {
+  MatcherParams p;
+  p.edge_match_threshold = 0.6;
+  p.sigma.hue_floor = 3.0;
+  p.sigma.use_val = false;
+  const nlohmann::json j = p;
+  const MatcherParams q = j.get<MatcherParams>();
+  EXPECT_DOUBLE_EQ(q.edge_match_threshold, 0.6);
+  EXPECT_DOUBLE_EQ(q.sigma.hue_floor, 3.0);
+  EXPECT_FALSE(q.sigma.use_val);
+  EXPECT_DOUBLE_EQ(q.segment_match_threshold, 0.25);
+}
+
+}  // namespace
+}  // namespace segcat

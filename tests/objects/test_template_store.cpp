@@ -1,0 +1,288 @@
+#include "segcat/core.hpp"
+#include "segcat/objects.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
+#include <fstream>
+#include <sstream>
+
+namespace segcat {
+namespace {
+
+std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void spit(const std::filesystem::path& p, const std::string& text) {
+  std::ofstream out(p, std::ios::binary);
+  out << text;
+}
+
+SegmentFeatureVector panel(float length, float width, float z) {
+  SegmentFeatureVector s;
+  s.length = length;
+  s.width = width;
+  s.area = length * width;
+  s.flatness = 0.001f;
+  s.elongation = width / length;
+  s.hue = 20;
+  s.sat = 60;
+  s.val = 180;
+  s.normal = {0, 0, -1};
+  s.centroid = {0.1f, 0.2f, z};
+  return s;
+}
+
+TemplateStore sampleStore() {
+  TemplateStore store;
+  ObjectTemplate door(1);
+  for (float d : {0.0f, 0.02f, 0.05f}) {
+    const SegmentFeatureVector s[] = {panel(2.0f + d, 0.9f, 3.0f)};
+    door.addSample(s);
+  }
+  door.source = "corridor frames 10-12";
+  store.category("door").templates.push_back(door);
+  ObjectTemplate cabinet(3);
+  for (float d : {0.0f, 0.01f}) {
+    SegmentFeatureVector a = panel(0.5f, 0.3f, 2.0f), b = panel(0.5f + d, 0.3f, 2.0f),
+                         c = panel(0.5f, 0.3f + d, 2.0f);
+    b.centroid.y() += 0.32f;
+    c.centroid.y() += 0.64f + d;
+    const SegmentFeatureVector s[] = {a, b, c};
+    cabinet.addSample(s);
+  }
+  store.category("file_cabinet").templates.push_back(cabinet);
+  store.category("file_cabinet").templates.push_back(door);
+  return store;
+}
+
+void expectSameStore(const TemplateStore& a, const TemplateStore& b) {
+  ASSERT_EQ(a.categories.size(), b.categories.size());
+  for (std::size_t c = 0; c < a.categories.size(); ++c) {
+    EXPECT_EQ(a.categories[c].name, b.categories[c].name);
+    ASSERT_EQ(a.categories[c].templates.size(), b.categories[c].templates.size());
+    for (std::size_t t = 0; t < a.categories[c].templates.size(); ++t) {
+      const ObjectTemplate& x = a.categories[c].templates[t];
+      const ObjectTemplate& y = b.categories[c].templates[t];
+      EXPECT_EQ(x.source, y.source);
+      EXPECT_EQ(x.samples(), y.samples());
+      ASSERT_EQ(x.segmentCount(), y.segmentCount());
+      for (int s = 0; s < x.segmentCount(); ++s) {
+        for (int f = 0; f < kSegmentFeatureCount; ++f) {
+          EXPECT_NEAR(x.segments[s].mean(f), y.segments[s].mean(f), 1e-9) << segmentFeatureName(f);
+          EXPECT_NEAR(x.segments[s].stddev(f), y.segments[s].stddev(f), 1e-6)
+              << segmentFeatureName(f);
+        }
+      }
+      for (std::size_t e = 0; e < x.edges.size(); ++e) {
+        for (int f = 0; f < kEdgeFeatureCount; ++f) {
+          EXPECT_NEAR(x.edges[e].mean(f), y.edges[e].mean(f), 1e-9);
+          EXPECT_NEAR(x.edges[e].stddev(f), y.edges[e].stddev(f), 1e-9);
+        }
+      }
+    }
+  }
+}
+
+TEST(TemplateStore, RoundTripThroughAFile) {
+  test::TempDir dir;
+  const auto path = (dir / "templates.json").string();
+  const TemplateStore store = sampleStore();
+  saveTemplateStore(store, path);
+  const TemplateStore loaded = loadTemplateStore(path);
+  expectSameStore(store, loaded);
+  EXPECT_EQ(loaded.templateCount(), 3u);
+  // Human-readable, with the format header.
+  const std::string text = slurp(path);
+  EXPECT_NE(text.find("\"format\": \"segcat-templates\""), std::string::npos);
+  EXPECT_NE(text.find("\"version\": 1"), std::string::npos);
+  EXPECT_NE(text.find("\"length\""), std::string::npos);
+  EXPECT_NE(text.find('\n'), std::string::npos);
+  // No temporary file is left behind.
+  int files = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir.path())) ++files;
+  EXPECT_EQ(files, 1);
+}
+
+TEST(TemplateStore, AddToAnExistingStoreAndRemove) {
+  test::TempDir dir;
+  const auto path = (dir / "t.json").string();
+  saveTemplateStore(sampleStore(), path);
+  TemplateStore store = loadTemplateStoreOrEmpty(path);
+  ObjectTemplate paper(1);
+  const SegmentFeatureVector s[] = {panel(0.28f, 0.21f, 1.0f)};
+  paper.addSample(s);
+  store.category("paper").templates.push_back(paper);
+  store.category("door").templates.push_back(paper);
+  saveTemplateStore(store, path);
+  TemplateStore again = loadTemplateStore(path);
+  ASSERT_EQ(again.categories.size(), 3u);
+  EXPECT_EQ(again.find("door")->templates.size(), 2u);
+  EXPECT_EQ(again.find("paper")->templates.size(), 1u);
+  EXPECT_TRUE(again.removeCategory("door"));
+  EXPECT_FALSE(again.removeCategory("door"));
+  EXPECT_EQ(again.find("door"), nullptr);
+  EXPECT_EQ(again.categories.size(), 2u);
+}
+
+TEST(TemplateStore, MissingFile) {
+  test::TempDir dir;
+  const auto path = (dir / "none.json").string();
+  try {
+    loadTemplateStore(path);
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.file(), path);
+    EXPECT_NE(e.reason().find("no such template store"), std::string::npos);
+  }
+  EXPECT_TRUE(loadTemplateStoreOrEmpty(path).categories.empty());
+}
+
+struct BadFile {
+  const char* text;
+  const char* reason;  // part of the error's reason
+};
+
+class BrokenStore : public ::testing::TestWithParam<BadFile> {};
+
+TEST_P(BrokenStore, IsAnErrorAndTheFileIsUntouched) {
+  test::TempDir dir;
+  const auto path = dir / "t.json";
+  spit(path, GetParam().text);
+  const std::string before = slurp(path);
+  try {
+    loadTemplateStore(path.string());
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.file(), path.string());
+    EXPECT_NE(e.reason().find(GetParam().reason), std::string::npos) << e.reason();
+  }
+  // loadTemplateStoreOrEmpty (what `learn` uses) must not treat it as empty either.
+  EXPECT_THROW(loadTemplateStoreOrEmpty(path.string()), Error);
+  EXPECT_EQ(slurp(path), before);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Cases, BrokenStore,
+    ::testing::Values(
+        BadFile{"{\"format\": \"segcat-templates\", \"version\": 1, \"categ", "not valid JSON"},
+        BadFile{"", "not valid JSON"}, BadFile{"[1,2]", "not a template store"},
+        BadFile{"{\"format\": \"other\", \"version\": 1, \"categories\": []}",
+                "not a template store"},
+        BadFile{"{\"format\": \"segcat-templates\", \"version\": 2, \"categories\": []}",
+                "version 2 is not supported"},
+        BadFile{"{\"format\": \"segcat-templates\", \"categories\": []}", "version"},
+        BadFile{"{\"format\": \"segcat-templates\", \"version\": 1}", "missing \"categories\""},
+        BadFile{"{\"format\":\"segcat-templates\",\"version\":1,\"categories\":[{\"name\":\"a\","
+                "\"templates\":[{\"samples\":1,\"segments\":[],\"edges\":[]}]}]}",
+                "at least one segment"},
+        BadFile{"{\"format\":\"segcat-templates\",\"version\":1,\"categories\":[{\"name\":\"a\","
+                "\"templates\":[{\"samples\":1,\"segments\":[{\"length\":{\"mean\":1,\"std\":0}}],"
+                "\"edges\":[]}]}]}",
+                "categories[0].templates[0].segments[0]: missing \"width\""},
+        BadFile{"{\"format\":\"segcat-templates\",\"version\":1,\"categories\":[{\"name\":\"a\","
+                "\"templates\":[]},{\"name\":\"a\",\"templates\":[]}]}",
+                "appears twice"}));
+
+TEST(TemplateStore, NegativeStdAndEdgeCountAreRejected) {
+  nlohmann::json j = templateStoreToJson(sampleStore());
+  nlohmann::json bad = j;
+  bad["categories"][0]["templates"][0]["segments"][0]["area"]["std"] = -1.0;
+  EXPECT_THROW(templateStoreFromJson(bad, "x.json"), Error);
+  bad = j;
+  bad["categories"][1]["templates"][0]["edges"].erase(0);
+  try {
+    templateStoreFromJson(bad, "x.json");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(e.reason().find("needs 3 edges"), std::string::npos) << e.reason();
+  }
+  bad = j;
+  bad["categories"][1]["templates"][0]["edges"][1]["b"] = 1;  // duplicate of (0,1)
+  EXPECT_THROW(templateStoreFromJson(bad, "x.json"), Error);
+  EXPECT_NO_THROW(templateStoreFromJson(j, "x.json"));
+}
+
+// Runs `body` in a child process (as user nobody when we are root, so that folder permissions
+// apply) and returns its exit code.
+template <class Body>
+int inChild(bool drop_root, Body body) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    if (drop_root && geteuid() == 0) {
+      if (setgid(65534) != 0 || setuid(65534) != 0) _exit(90);
+    }
+    _exit(body());
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 100 + WTERMSIG(status);
+}
+
+TEST(TemplateStore, UnwritableFolderIsAnErrorAndTheOldFileStays) {
+  test::TempDir dir;
+  const auto folder = dir / "ro";
+  std::filesystem::create_directory(folder);
+  const auto path = folder / "t.json";
+  saveTemplateStore(sampleStore(), path.string());
+  const std::string before = slurp(path);
+  chmod(dir.path().c_str(), 0755);
+  chmod(folder.c_str(), 0555);
+  const int code = inChild(true, [&] {
+    try {
+      TemplateStore bigger = sampleStore();
+      bigger.category("paper");
+      saveTemplateStore(bigger, path.string());
+      return 1;  // should have failed
+    } catch (const Error& e) {
+      return e.file() == path.string() &&
+                     e.reason().find("cannot create a temporary file") != std::string::npos
+                 ? 0
+                 : 2;
+    }
+  });
+  chmod(folder.c_str(), 0755);
+  EXPECT_EQ(code, 0);
+  EXPECT_EQ(slurp(path), before);
+}
+
+TEST(TemplateStore, FailedWriteLeavesTheOldFileAndNoTemporary) {
+  test::TempDir dir;
+  const auto path = dir / "t.json";
+  saveTemplateStore(sampleStore(), path.string());
+  const std::string before = slurp(path);
+  // A file-size limit makes write() fail half-way, like a full disk.
+  const int code = inChild(false, [&] {
+    std::signal(SIGXFSZ, SIG_IGN);
+    rlimit limit{64, 64};
+    setrlimit(RLIMIT_FSIZE, &limit);
+    try {
+      saveTemplateStore(sampleStore(), path.string());
+      return 1;
+    } catch (const Error& e) {
+      return e.reason().find("cannot write") != std::string::npos ? 0 : 2;
+    }
+  });
+  EXPECT_EQ(code, 0);
+  EXPECT_EQ(slurp(path), before);
+  int files = 0;
+  for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir.path())) ++files;
+  EXPECT_EQ(files, 1);
+}
+
+TEST(TemplateStore, SavingOntoAFolderIsAnError) {
+  test::TempDir dir;
+  EXPECT_THROW(saveTemplateStore(sampleStore(), dir.path().string()), Error);
+}
+
+}  // namespace
+}  // namespace segcat
