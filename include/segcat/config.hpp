@@ -13,6 +13,7 @@ namespace segcat {
 // One member per stage's Params struct (each with documented in-class defaults in its own header).
 struct Config {
   MatcherParams matcher;  // objects.hpp: Algorithm 2 thresholds and σ floors
+  LearnerParams learner;  // objects.hpp: supervised learning from video
 };
 
 // All parameters with their current values, grouped by stage.

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "segcat/features.hpp"
+#include "segcat/segmentation.hpp"
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
@@ -334,6 +335,85 @@ class Matcher {
   std::vector<int> order_;
   std::vector<int> claimed_;  // per candidate: claimed by an accepted detection
   std::vector<Detection> detections_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Learning (thesis 5.3.1): follow selected segments through a video and gather their statistics.
+
+// Selecting the segments of one object in one frame (0-based pixels). Each throws Error naming
+// `source` when the selection is impossible (pixel or box outside the image, pixel without
+// depth, mask of another size, nothing selected). Labels come back ascending and unique.
+std::vector<int> selectAtPoints(const Segmentation& seg, std::span<const cv::Point> points,
+                                const std::string& source);
+// Segments with more than `min_fraction` of their pixels inside the box / the mask's non-zero
+// pixels.
+std::vector<int> selectInBox(const Segmentation& seg, const cv::Rect& box, double min_fraction,
+                             const std::string& source);
+std::vector<int> selectInMask(const Segmentation& seg, const cv::Mat& mask, double min_fraction,
+                              const std::string& source);
+
+struct LearnerParams {
+  double select_min_fraction = 0.5;     // box/mask selection: share of a segment's pixels inside
+  int max_warmup_frames = 30;           // frames after the selection within which a first sample
+                                        // must be taken (the tracker needs L = 3+ frames to
+                                        // declare segments consistent, thesis 5.2)
+  bool reassociate = true;              // re-find a selected segment whose track ID was lost
+                                        // (sparse keyframes, large motion) by SFV similarity and
+                                        // centroid motion instead of stopping (our addition)
+  double reassociate_min_score = 0.05;  // SegmentMatch × EdgeMatch of the re-found segment against
+                                        // the statistics so far (σ floors: MatcherParams)
+  double reassociate_max_motion = 0.5;  // m: centroid displacement allowed between two frames
+                                        // (after pose compensation when both frames have poses)
+  int max_samples = 0;                  // stop after this many samples; 0 = no limit
+};
+void to_json(nlohmann::json& j, const LearnerParams& p);
+void from_json(const nlohmann::json& j, LearnerParams& p);
+
+// Follows the segments selected in one frame by their track IDs and adds a sample to an
+// ObjectTemplate (ST i = selected segment i) in every frame where all of them are consistent and
+// none touches the border. Learning stops when a selected segment is lost: its track ID is gone
+// from the frame and (with `reassociate`) no segment of the frame is similar enough to it, and
+// close enough to where it was, to be the same surface under a new ID.
+class TemplateLearner {
+ public:
+  enum class Status { kWarmingUp, kSampling, kStopped };
+  // `frame` is the selection frame (processed like any other: it gives a sample when the
+  // selected segments are already consistent); `labels` the selected segment labels in it.
+  TemplateLearner(std::span<const MatchCandidate> frame, std::span<const int> labels,
+                  const std::optional<Eigen::Isometry3d>& world_from_camera,
+                  LearnerParams params = {}, TemplateParams sigma = {});
+  // The next frame of the sequence; returns the status after it.
+  Status addFrame(std::span<const MatchCandidate> frame,
+                  const std::optional<Eigen::Isometry3d>& world_from_camera);
+  Status status() const { return status_; }
+  const std::string& stopReason() const { return stop_reason_; }
+  std::int64_t samples() const { return template_.samples(); }
+  const ObjectTemplate& objectTemplate() const { return template_; }
+  // Labels of the selected segments in the last frame (0 where not found), for display.
+  const std::vector<int>& currentLabels() const { return current_labels_; }
+  const std::vector<int>& trackIds() const { return track_ids_; }
+  int reassociations() const { return reassociations_; }
+
+ private:
+  void process(std::span<const MatchCandidate> frame,
+               const std::optional<Eigen::Isometry3d>& world_from_camera);
+  int reassociate(int selected, std::span<const MatchCandidate> frame,
+                  const std::optional<Eigen::Isometry3d>& world_from_camera,
+                  const std::vector<int>& found) const;
+  void stop(std::string reason);
+
+  LearnerParams params_;
+  TemplateParams sigma_;
+  ObjectTemplate template_;
+  std::vector<int> track_ids_;
+  std::vector<int> current_labels_;
+  std::vector<SegmentFeatureVector> last_sfv_;  // last observation of each selected segment
+  std::vector<SegmentFeatureVector> sample_;
+  std::optional<Eigen::Isometry3d> last_pose_;
+  Status status_ = Status::kWarmingUp;
+  std::string stop_reason_;
+  int frames_ = 0;
+  int reassociations_ = 0;
 };
 
 }  // namespace segcat

@@ -44,6 +44,7 @@ void readSection(const nlohmann::json& json, const char* key, Params& params) {
 nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   nlohmann::json j = nlohmann::json::object();
   j["matcher"] = config.matcher;
+  j["learner"] = config.learner;
   return j;
 }
 
@@ -55,6 +56,7 @@ Config configFromJson(const nlohmann::json& json, const std::string& source) {
       readSection(json, key, params);
     };
     read("matcher", config.matcher);
+    read("learner", config.learner);
   } catch (const nlohmann::json::exception& e) {
     throw Error(source, e.what());
   }

@@ -1,0 +1,190 @@
+#include "segcat/core.hpp"
+#include "segcat/objects.hpp"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+namespace segcat {
+namespace {
+
+SegmentFeatureVector panel(float length, float width, Eigen::Vector3f centroid) {
+  SegmentFeatureVector s;
+  s.length = length;
+  s.width = width;
+  s.area = length * width;
+  s.flatness = 0.001f;
+  s.elongation = width / length;
+  s.hue = 30;
+  s.sat = 50;
+  s.val = 200;
+  s.normal = {0, 0, -1};
+  s.centroid = centroid;
+  return s;
+}
+
+MatchCandidate seg(int label, int track, const SegmentFeatureVector& s, bool consistent = true,
+                   bool border = false) {
+  MatchCandidate c;
+  c.label = label;
+  c.track_id = track;
+  c.sfv = s;
+  c.pixels = 500;
+  c.consistent = consistent;
+  c.touches_border = border;
+  return c;
+}
+
+// A two-drawer cabinet (tracks 7 and 8) and a distractor (track 9), at depth z, drawer length l.
+std::vector<MatchCandidate> cabinetFrame(float z, float l, bool consistent, bool border = false,
+                                         int track_a = 7, int track_b = 8) {
+  return {seg(1, track_a, panel(l, 0.3f, {0, 0, z}), consistent, border),
+          seg(2, track_b, panel(l, 0.3f, {0, 0.32f, z}), consistent),
+          seg(3, 9, panel(1.5f, 1.0f, {1, 0, z + 1}), true)};
+}
+
+TEST(TemplateLearner, WarmsUpThenSamplesUntilASegmentIsLost) {
+  const int selected[] = {1, 2};
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, false), selected, std::nullopt);
+  EXPECT_EQ(learner.status(), TemplateLearner::Status::kWarmingUp);
+  EXPECT_EQ(learner.trackIds(), (std::vector<int>{7, 8}));
+  learner.addFrame(cabinetFrame(2.0f, 0.5f, false), std::nullopt);
+  EXPECT_EQ(learner.samples(), 0);
+  learner.addFrame(cabinetFrame(2.0f, 0.50f, true), std::nullopt);
+  learner.addFrame(cabinetFrame(2.1f, 0.52f, true), std::nullopt);
+  // A frame where drawer 0 touches the border gives no sample but does not stop learning.
+  learner.addFrame(cabinetFrame(2.1f, 0.52f, true, true), std::nullopt);
+  EXPECT_EQ(learner.status(), TemplateLearner::Status::kSampling);
+  learner.addFrame(cabinetFrame(2.2f, 0.54f, true), std::nullopt);
+  EXPECT_EQ(learner.samples(), 3);
+  EXPECT_EQ(learner.currentLabels(), (std::vector<int>{1, 2}));
+  // Drawer 1 is gone (its track ID vanished, nothing similar nearby): learning stops.
+  std::vector<MatchCandidate> lost = cabinetFrame(2.2f, 0.54f, true);
+  lost.erase(lost.begin() + 1);
+  EXPECT_EQ(learner.addFrame(lost, std::nullopt), TemplateLearner::Status::kStopped);
+  EXPECT_NE(learner.stopReason().find("track ID 8"), std::string::npos) << learner.stopReason();
+  learner.addFrame(cabinetFrame(2.2f, 0.54f, true), std::nullopt);
+  EXPECT_EQ(learner.samples(), 3);
+  const ObjectTemplate& t = learner.objectTemplate();
+  ASSERT_EQ(t.segmentCount(), 2);
+  EXPECT_NEAR(t.segments[0].mean(kLength), 0.52, 1e-6);
+  EXPECT_NEAR(t.segments[0].stddev(kLength), std::sqrt(0.0008 / 3.0), 1e-6);
+  EXPECT_NEAR(t.edge(0, 1).mean(kDistance), 0.32, 1e-6);
+  EXPECT_NEAR(t.edge(0, 1).mean(kNormalDot), 1.0, 1e-6);
+}
+
+TEST(TemplateLearner, ANewTrackIdOfTheSameSurfaceIsFollowed) {
+  const int selected[] = {1, 2};
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt);
+  EXPECT_EQ(learner.samples(), 1);
+  // Sparse keyframe: the tracker re-labelled drawer 0 (track 7 → 40), which moved 0.2 m.
+  learner.addFrame(cabinetFrame(2.2f, 0.5f, true, false, 40, 8), std::nullopt);
+  EXPECT_EQ(learner.status(), TemplateLearner::Status::kSampling);
+  EXPECT_EQ(learner.samples(), 2);
+  EXPECT_EQ(learner.reassociations(), 1);
+  EXPECT_EQ(learner.trackIds(), (std::vector<int>{40, 8}));
+
+  LearnerParams strict;
+  strict.reassociate = false;
+  TemplateLearner plain(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, strict);
+  EXPECT_EQ(plain.addFrame(cabinetFrame(2.2f, 0.5f, true, false, 40, 8), std::nullopt),
+            TemplateLearner::Status::kStopped);
+}
+
+TEST(TemplateLearner, ReassociationNeedsSimilarShapeAndPlausibleMotion) {
+  const int selected[] = {1, 2};
+  // The re-labelled segment is twice as long: not the same drawer.
+  TemplateLearner a(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt);
+  std::vector<MatchCandidate> frame = cabinetFrame(2.0f, 0.5f, true, false, 40, 8);
+  frame[0].sfv = panel(1.0f, 0.3f, {0, 0, 2.0f});
+  EXPECT_EQ(a.addFrame(frame, std::nullopt), TemplateLearner::Status::kStopped);
+  // Same shape but 2 m away, without poses: too far.
+  TemplateLearner b(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt);
+  frame = cabinetFrame(2.0f, 0.5f, true, false, 40, 8);
+  frame[0].sfv.centroid = {2, 0, 2};
+  EXPECT_EQ(b.addFrame(frame, std::nullopt), TemplateLearner::Status::kStopped);
+  // With poses the camera motion is compensated: the camera moved 2 m left, the drawer appears
+  // 2 m to the right in the camera frame; the distance to drawer 1 must still match the edge.
+  Eigen::Isometry3d start = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d moved = Eigen::Isometry3d::Identity();
+  moved.translation() = Eigen::Vector3d(-2, 0, 0);
+  TemplateLearner c(cabinetFrame(2.0f, 0.5f, true), selected, start);
+  frame = cabinetFrame(2.0f, 0.5f, true, false, 40, 81);
+  for (auto& s : frame) s.sfv.centroid.x() += 2.0f;
+  EXPECT_EQ(c.addFrame(frame, moved), TemplateLearner::Status::kSampling);
+  EXPECT_EQ(c.reassociations(), 2);
+}
+
+TEST(TemplateLearner, StopsWhenTheSelectionNeverBecomesConsistent) {
+  const int selected[] = {1};
+  LearnerParams p;
+  p.max_warmup_frames = 3;
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, false), selected, std::nullopt, p);
+  for (int i = 0; i < 2; ++i) learner.addFrame(cabinetFrame(2.0f, 0.5f, false), std::nullopt);
+  EXPECT_EQ(learner.status(), TemplateLearner::Status::kWarmingUp);
+  learner.addFrame(cabinetFrame(2.0f, 0.5f, false), std::nullopt);
+  EXPECT_EQ(learner.status(), TemplateLearner::Status::kStopped);
+  EXPECT_NE(learner.stopReason().find("within 3 frames"), std::string::npos);
+}
+
+TEST(TemplateLearner, MaxSamplesAndBadSelections) {
+  const int selected[] = {3};
+  LearnerParams p;
+  p.max_samples = 2;
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, p);
+  learner.addFrame(cabinetFrame(2.0f, 0.5f, true), std::nullopt);
+  EXPECT_EQ(learner.status(), TemplateLearner::Status::kStopped);
+  EXPECT_EQ(learner.samples(), 2);
+  const int missing[] = {5};
+  EXPECT_THROW(TemplateLearner(cabinetFrame(2, 0.5f, true), missing, std::nullopt), Error);
+  EXPECT_THROW(TemplateLearner(cabinetFrame(2, 0.5f, true), std::span<const int>{}, std::nullopt),
+               Error);
+  std::vector<MatchCandidate> untracked = cabinetFrame(2, 0.5f, true);
+  untracked[2].track_id = -1;
+  EXPECT_THROW(TemplateLearner(untracked, selected, std::nullopt), Error);
+}
+
+// A 6x4 frame: label 1 the left half, 2 the right half (one pixel without depth).
+Segmentation smallSegmentation() {
+  Segmentation s;
+  s.labels = cv::Mat(4, 6, CV_32S, cv::Scalar(1));
+  s.labels(cv::Rect(3, 0, 3, 4)).setTo(2);
+  s.labels.at<int>(0, 5) = 0;
+  s.segments = {SegmentInfo{12, cv::Rect(0, 0, 3, 4), true},
+                SegmentInfo{11, cv::Rect(3, 0, 3, 4), true}};
+  return s;
+}
+
+TEST(Selection, PointsBoxesAndMasks) {
+  const Segmentation s = smallSegmentation();
+  const cv::Point both[] = {{4, 3}, {0, 0}, {1, 1}};
+  EXPECT_EQ(selectAtPoints(s, both, "f"), (std::vector<int>{1, 2}));
+  const cv::Point no_depth[] = {{5, 0}};
+  try {
+    selectAtPoints(s, no_depth, "frame 3");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.file(), "frame 3");
+    EXPECT_NE(e.reason().find("(5, 0) has no depth"), std::string::npos);
+  }
+  const cv::Point outside[] = {{6, 0}};
+  EXPECT_THROW(selectAtPoints(s, outside, "f"), Error);
+
+  EXPECT_EQ(selectInBox(s, cv::Rect(0, 0, 3, 4), 0.5, "f"), std::vector<int>{1});
+  EXPECT_EQ(selectInBox(s, cv::Rect(2, 0, 4, 4), 0.5, "f"), std::vector<int>{2});
+  EXPECT_EQ(selectInBox(s, cv::Rect(-5, -5, 50, 50), 0.5, "f"), (std::vector<int>{1, 2}));
+  EXPECT_THROW(selectInBox(s, cv::Rect(10, 10, 3, 3), 0.5, "f"), Error);  // outside
+  EXPECT_THROW(selectInBox(s, cv::Rect(0, 0, 1, 1), 0.5, "f"), Error);    // nothing mostly in
+  EXPECT_THROW(selectInBox(s, cv::Rect(0, 0, 0, 3), 0.5, "f"), Error);    // empty
+
+  cv::Mat mask = cv::Mat::zeros(4, 6, CV_8U);
+  mask(cv::Rect(3, 0, 3, 4)).setTo(255);
+  EXPECT_EQ(selectInMask(s, mask, 0.5, "m.png"), std::vector<int>{2});
+  cv::Mat color;
+  cv::cvtColor(mask, color, cv::COLOR_GRAY2BGR);
+  EXPECT_EQ(selectInMask(s, color, 0.5, "m.png"), std::vector<int>{2});
+  EXPECT_THROW(selectInMask(s, cv::Mat::zeros(5, 6, CV_8U), 0.5, "m.png"), Error);
+  EXPECT_THROW(selectInMask(s, cv::Mat::zeros(4, 6, CV_8U), 0.5, "m.png"), Error);
+}
+
+}  // namespace
+}  // namespace segcat
