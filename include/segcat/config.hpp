@@ -2,6 +2,7 @@
 // loads it.
 #pragma once
 
+#include "segcat/segmentation.hpp"
 #include "segcat/objects.hpp"
 
 #include <nlohmann/json.hpp>
@@ -12,6 +13,7 @@ namespace segcat {
 
 // One member per stage's Params struct (each with documented in-class defaults in its own header).
 struct Config {
+  SegmenterParams segmenter;
   MatcherParams matcher;  // objects.hpp: Algorithm 2 thresholds and σ floors
   LearnerParams learner;  // objects.hpp: supervised learning from video
 };
