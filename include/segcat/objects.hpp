@@ -273,6 +273,10 @@ class Matcher {
   // Detections of this frame, valid until the next call.
   std::span<const Detection> match(std::span<const MatchCandidate> segments,
                                    const std::optional<Eigen::Isometry3d>& world_from_camera);
+  // The objects/ mask of the last matched frame (SPEC §7): CV_16U, 0 background, else the
+  // instance number of the detection whose segments cover the pixel. `labels` is that frame's
+  // label image; `mask` is reallocated only when the size changes.
+  void drawObjectMask(const cv::Mat& labels, cv::Mat& mask);
   const std::vector<std::string>& categoryNames() const { return category_names_; }
   const MatcherParams& params() const { return params_; }
 
@@ -335,6 +339,8 @@ class Matcher {
   std::vector<int> order_;
   std::vector<int> claimed_;  // per candidate: claimed by an accepted detection
   std::vector<Detection> detections_;
+  std::size_t detection_count_ = 0;
+  std::vector<std::uint16_t> instance_of_label_;
 };
 
 // ---------------------------------------------------------------------------------------------
@@ -391,7 +397,7 @@ class TemplateLearner {
   const ObjectTemplate& objectTemplate() const { return template_; }
   // Labels of the selected segments in the last frame (0 where not found), for display.
   const std::vector<int>& currentLabels() const { return current_labels_; }
-  const std::vector<int>& trackIds() const { return track_ids_; }
+  const std::vector<std::int64_t>& trackIds() const { return track_ids_; }
   int reassociations() const { return reassociations_; }
 
  private:
@@ -405,7 +411,7 @@ class TemplateLearner {
   LearnerParams params_;
   TemplateParams sigma_;
   ObjectTemplate template_;
-  std::vector<int> track_ids_;
+  std::vector<std::int64_t> track_ids_;
   std::vector<int> current_labels_;
   std::vector<SegmentFeatureVector> last_sfv_;  // last observation of each selected segment
   std::vector<SegmentFeatureVector> sample_;

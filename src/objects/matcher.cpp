@@ -387,7 +387,32 @@ std::span<const Detection> Matcher::match(
       d.world.reset();
     }
   }
+  detection_count_ = produced;
   return {detections_.data(), produced};
+}
+
+void Matcher::drawObjectMask(const cv::Mat& labels, cv::Mat& mask) {
+  mask.create(labels.size(), CV_16U);
+  mask.setTo(0);
+  if (detection_count_ == 0) return;
+  int max_label = 0;
+  for (std::size_t i = 0; i < detection_count_; ++i) {
+    for (int l : detections_[i].labels) max_label = std::max(max_label, l);
+  }
+  instance_of_label_.assign(static_cast<std::size_t>(max_label) + 1, 0);
+  for (std::size_t i = 0; i < detection_count_; ++i) {
+    for (int l : detections_[i].labels) {
+      if (l > 0) instance_of_label_[l] = static_cast<std::uint16_t>(detections_[i].instance);
+    }
+  }
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* in = labels.ptr<int>(y);
+    std::uint16_t* out = mask.ptr<std::uint16_t>(y);
+    for (int x = 0; x < labels.cols; ++x) {
+      const int l = in[x];
+      if (l > 0 && l <= max_label) out[x] = instance_of_label_[l];
+    }
+  }
 }
 
 }  // namespace segcat

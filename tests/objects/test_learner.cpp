@@ -46,7 +46,7 @@ TEST(TemplateLearner, WarmsUpThenSamplesUntilASegmentIsLost) {
   const int selected[] = {1, 2};
   TemplateLearner learner(cabinetFrame(2.0f, 0.5f, false), selected, std::nullopt);
   EXPECT_EQ(learner.status(), TemplateLearner::Status::kWarmingUp);
-  EXPECT_EQ(learner.trackIds(), (std::vector<int>{7, 8}));
+  EXPECT_EQ(learner.trackIds(), (std::vector<std::int64_t>{7, 8}));
   learner.addFrame(cabinetFrame(2.0f, 0.5f, false), std::nullopt);
   EXPECT_EQ(learner.samples(), 0);
   learner.addFrame(cabinetFrame(2.0f, 0.50f, true), std::nullopt);
@@ -81,7 +81,7 @@ TEST(TemplateLearner, ANewTrackIdOfTheSameSurfaceIsFollowed) {
   EXPECT_EQ(learner.status(), TemplateLearner::Status::kSampling);
   EXPECT_EQ(learner.samples(), 2);
   EXPECT_EQ(learner.reassociations(), 1);
-  EXPECT_EQ(learner.trackIds(), (std::vector<int>{40, 8}));
+  EXPECT_EQ(learner.trackIds(), (std::vector<std::int64_t>{40, 8}));
 
   LearnerParams strict;
   strict.reassociate = false;

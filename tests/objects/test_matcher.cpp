@@ -263,3 +263,36 @@ TEST(MatcherParams, JsonRoundTrip) {
 
 }  // namespace
 }  // namespace segcat
+
+namespace segcat {
+namespace {
+
+TEST(Matcher, ObjectMaskHoldsInstanceNumbers) {
+  Matcher matcher(paperAndChair());
+  const std::vector<MatchCandidate> frame = {
+      candidate(1, seat({-1, 0.3f, 2.5f})), candidate(2, back({-1, 0.0f, 2.7f})),
+      candidate(3, door({1, 0, 4})), candidate(4, paper({0, -0.5f, 3.0f}))};
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 2u);
+  cv::Mat labels(2, 4, CV_32S);
+  for (int x = 0; x < 4; ++x) {
+    labels.at<int>(0, x) = x + 1;
+    labels.at<int>(1, x) = x == 0 ? 0 : 7;  // 0: no depth, 7: a label the matcher never saw
+  }
+  cv::Mat mask;
+  matcher.drawObjectMask(labels, mask);
+  ASSERT_EQ(mask.type(), CV_16U);
+  const int chair = found[0].category == "chair" ? found[0].instance : found[1].instance;
+  const int sheet = found[0].category == "paper" ? found[0].instance : found[1].instance;
+  EXPECT_EQ(mask.at<std::uint16_t>(0, 0), chair);
+  EXPECT_EQ(mask.at<std::uint16_t>(0, 1), chair);
+  EXPECT_EQ(mask.at<std::uint16_t>(0, 2), 0);
+  EXPECT_EQ(mask.at<std::uint16_t>(0, 3), sheet);
+  for (int x = 0; x < 4; ++x) EXPECT_EQ(mask.at<std::uint16_t>(1, x), 0);
+  matcher.match({}, std::nullopt);
+  matcher.drawObjectMask(labels, mask);
+  EXPECT_EQ(cv::countNonZero(mask), 0);
+}
+
+}  // namespace
+}  // namespace segcat
