@@ -21,6 +21,10 @@ void addSourceOptions(CLI::App& cmd, SourceOptions& options);
 
 void addConfigCommand(CLI::App& app, GlobalOptions& global);
 void addInfoCommand(CLI::App& app, GlobalOptions& global);
+void addSynthCommand(CLI::App& app, GlobalOptions& global);
+void addEvalCommand(CLI::App& app, GlobalOptions& global);
+// `eval` subcommands, added by addEvalCommand.
+void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global);
 void addTemplatesCommand(CLI::App& app, GlobalOptions& global);
 
 }  // namespace segcat::cli

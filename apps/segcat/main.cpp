@@ -10,6 +10,8 @@ int main(int argc, char** argv) {
   segcat::cli::GlobalOptions global;
   segcat::cli::addConfigCommand(app, global);
   segcat::cli::addInfoCommand(app, global);
+  segcat::cli::addSynthCommand(app, global);
+  segcat::cli::addEvalCommand(app, global);
   segcat::cli::addTemplatesCommand(app, global);
   try {
     app.parse(argc, argv);

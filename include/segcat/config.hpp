@@ -3,6 +3,7 @@
 #pragma once
 
 #include "segcat/segmentation.hpp"
+#include "segcat/synth.hpp"
 #include "segcat/objects.hpp"
 
 #include <nlohmann/json.hpp>
@@ -14,6 +15,7 @@ namespace segcat {
 // One member per stage's Params struct (each with documented in-class defaults in its own header).
 struct Config {
   SegmenterParams segmenter;
+  synth::SynthParams synth;  // `segcat synth`: camera, sensor model, paths (docs/synth.md)
   MatcherParams matcher;  // objects.hpp: Algorithm 2 thresholds and σ floors
   LearnerParams learner;  // objects.hpp: supervised learning from video
 };

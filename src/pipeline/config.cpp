@@ -44,6 +44,7 @@ void readSection(const nlohmann::json& json, const char* key, Params& params) {
 nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   nlohmann::json j = nlohmann::json::object();
   j["segmenter"] = config.segmenter;
+  j["synth"] = config.synth;
   j["matcher"] = config.matcher;
   j["learner"] = config.learner;
   return j;
@@ -57,6 +58,7 @@ Config configFromJson(const nlohmann::json& json, const std::string& source) {
       readSection(json, key, params);
     };
     read("segmenter", config.segmenter);
+    read("synth", config.synth);
     read("matcher", config.matcher);
     read("learner", config.learner);
   } catch (const nlohmann::json::exception& e) {
