@@ -27,5 +27,6 @@ void addEvalCommand(CLI::App& app, GlobalOptions& global);
 void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global);
 void addTrackCommand(CLI::App& app, GlobalOptions& global);
 void addEvalTrackingCommands(CLI::App& eval, GlobalOptions& global);  // consistency, tracking
+void addTemplatesCommand(CLI::App& app, GlobalOptions& global);
 
 }  // namespace segcat::cli

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   segcat::cli::addSynthCommand(app, global);
   segcat::cli::addEvalCommand(app, global);
   segcat::cli::addTrackCommand(app, global);
+  segcat::cli::addTemplatesCommand(app, global);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

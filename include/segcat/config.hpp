@@ -6,6 +6,7 @@
 #include "segcat/segmentation.hpp"
 #include "segcat/synth.hpp"
 #include "segcat/tracking.hpp"
+#include "segcat/objects.hpp"
 
 #include <nlohmann/json.hpp>
 
@@ -19,6 +20,8 @@ struct Config {
   synth::SynthParams synth;  // `segcat synth`: camera, sensor model, paths (docs/synth.md)
   FeatureParams features;
   TrackerParams tracker;
+  MatcherParams matcher;  // objects.hpp: Algorithm 2 thresholds and σ floors
+  LearnerParams learner;  // objects.hpp: supervised learning from video
 };
 
 // All parameters with their current values, grouped by stage.

@@ -71,6 +71,8 @@ nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   j["tracker"] = config.tracker;
   j["synth"] = config.synth;
   shortenFloats(j);
+  j["matcher"] = config.matcher;
+  j["learner"] = config.learner;
   return j;
 }
 
@@ -85,6 +87,8 @@ Config configFromJson(const nlohmann::json& json, const std::string& source) {
     read("features", config.features);
     read("tracker", config.tracker);
     read("synth", config.synth);
+    read("matcher", config.matcher);
+    read("learner", config.learner);
   } catch (const nlohmann::json::exception& e) {
     throw Error(source, e.what());
   }
