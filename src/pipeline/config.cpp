@@ -62,17 +62,17 @@ void readSection(const nlohmann::json& json, const char* key, Params& params) {
 
 }  // namespace
 
-// Each stage adds one line to each of the two functions below (its Params has to_json/from_json
-// beside it, written with NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT).
+// Each stage adds one line to each of the two functions below (its header declares to_json/from_json
+// for its Params; see docs/architecture.md).
 nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   nlohmann::json j = nlohmann::json::object();
   j["segmenter"] = config.segmenter;
   j["features"] = config.features;
   j["tracker"] = config.tracker;
   j["synth"] = config.synth;
-  shortenFloats(j);
   j["matcher"] = config.matcher;
   j["learner"] = config.learner;
+  shortenFloats(j);
   return j;
 }
 
