@@ -13,9 +13,9 @@ namespace segcat::cli {
 namespace {
 
 struct EvalSegmentationOptions {
-  std::string data;     // folder with learn/ and test/
-  bool tune = false;    // also grid-search our parameters on learn*
-  bool peers = true;    // run the peers
+  std::string data;   // folder with learn/ and test/
+  bool tune = false;  // also grid-search our parameters on learn*
+  bool peers = true;  // run the peers
 };
 
 nlohmann::json toJson(const eval::MethodQuality& q) {
@@ -56,8 +56,8 @@ void run(const EvalSegmentationOptions& options, const GlobalOptions& global) {
     if (!global.json) printRow(q);
     rows.push_back(std::move(q));
   };
-  add(eval::segmenterQuality(test, config.segmenter, "segcat (config: rule " +
-                                                         config.segmenter.rule + ")"));
+  add(eval::segmenterQuality(test, config.segmenter,
+                             "segcat (config: rule " + config.segmenter.rule + ")"));
   if (options.tune) {
     for (const std::string rule : {"thesis", "felzenszwalb"}) {
       const auto tuned = eval::tuneSegmenter(learn, rule, config.segmenter);
@@ -105,10 +105,12 @@ void run(const EvalSegmentationOptions& options, const GlobalOptions& global) {
 void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global) {
   auto options = std::make_shared<EvalSegmentationOptions>();
   const char* env = std::getenv("SEGCAT_SHARED_DATA");
-  options->data = (std::filesystem::path(env ? env : "../shared/data") / "pcl-mosd-labeled").string();
+  options->data =
+      (std::filesystem::path(env ? env : "../shared/data") / "pcl-mosd-labeled").string();
   auto* cmd = eval.add_subcommand(
       "segmentation", "mean best IoU per object on mOSD test*, ours vs OpenCV and PCL peers");
-  cmd->add_option("--data", options->data, "mOSD folder with learn/ and test/")->capture_default_str();
+  cmd->add_option("--data", options->data, "mOSD folder with learn/ and test/")
+      ->capture_default_str();
   cmd->add_flag("--tune", options->tune, "grid-search our T, k, A, rule on learn* as well");
   cmd->add_flag("!--no-peers", options->peers, "skip the OpenCV and PCL peers");
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file first");

@@ -23,5 +23,7 @@ void addConfigCommand(CLI::App& app, GlobalOptions& global);
 void addEvalCommand(CLI::App& app, GlobalOptions& global);
 // `eval` subcommands, added by addEvalCommand.
 void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global);
+void addInfoCommand(CLI::App& app, GlobalOptions& global);
+void addSegmentCommand(CLI::App& app, GlobalOptions& global);
 
 }  // namespace segcat::cli

@@ -74,7 +74,8 @@ class PclOrganizedSegmenter {
   PclOrganizedSegmenter& operator=(const PclOrganizedSegmenter&) = delete;
   // Labels (CV_32S, 1-based, 0 = no depth or below min_size). Throws Error when built without PCL.
   void segment(const RgbdFrame& frame, cv::Mat& labels);
-  // Wall time of the last call spent in building the cloud (and normals), and in PCL's segmentation.
+  // Wall time of the last call spent in building the cloud (and normals), and in PCL's
+  // segmentation.
   double lastPrepareMs() const { return prepare_ms_; }
   double lastSegmentMs() const { return segment_ms_; }
 
@@ -106,9 +107,9 @@ MethodQuality measureQuality(const std::vector<LabelledFrame>& frames, Fn fn);
 
 // A method to tune: a name, candidate parameter sets (as JSON) and how to label with one of them.
 struct TuningResult {
-  nlohmann::json best;       // the candidate with the highest mean best IoU (objects) on `frames`
-  double best_score = 0.0;   // that mean best IoU
-  int candidates = 0;        // how many were tried
+  nlohmann::json best;      // the candidate with the highest mean best IoU (objects) on `frames`
+  double best_score = 0.0;  // that mean best IoU
+  int candidates = 0;       // how many were tried
 };
 
 // Grid search of SegmenterParams on `frames` (objects' mean best IoU): both rules, T, k, A, and
@@ -135,9 +136,8 @@ segcat::eval::MethodQuality segcat::eval::measureQuality(const std::vector<Label
   for (const LabelledFrame& f : frames) {
     const auto start = std::chrono::steady_clock::now();
     fn(f.frame, labels);
-    ms.push_back(
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-            .count());
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                     .count());
     appendBestIou(labels, f.objects, 2, objects);
     appendBestIou(labels, f.objects, 1, with_table);
   }

@@ -35,10 +35,10 @@ struct SegmenterParams {
   float A = 0.06f;  // superpixel joining threshold (thesis 4.4), HSV-cone distance; tuned
   int D = 30;  // minimum segment size at 640×480, px; scales with the pixel count (thesis 4.4)
   float depth_threshold = 0.05f;  // contour filter: cut an edge when |Δz| > this, m (thesis 4.2)
-  bool depth_adaptive =
-      false;  // cut at max(depth_threshold, depth_noise_coeff·z²) instead (noise ~z²)
-  float depth_noise_coeff =
-      0.0125f;          // 1/m: adaptive threshold per z², 5 cm at 2 m (Kinect σ≈1.4e-3·z²)
+  bool depth_adaptive = false;    // cut at max(depth_threshold_min, depth_noise_coeff·z²) instead
+  float depth_noise_coeff = 0.0125f;  // 1/m: adaptive threshold per z² (5 cm at 2 m; noise ~z²)
+  float depth_threshold_min =
+      0.01f;            // m: floor of the adaptive threshold (Kinect steps ~3 mm at 1 m)
   int hsv_bins = 1024;  // quantisation bins of the distance range [0, 2] for the counting sort
   std::string rule =
       "thesis";  // "thesis" (join when w < T_a and w < T_b) or "felzenszwalb" (original)
@@ -74,6 +74,8 @@ class Segmenter {
   // Edge ids (2·pixel + {0 right, 1 down}) of the last frame: the uncut edges by weight, then the
   // depth-cut ones by weight; and the quantised weight of an edge id (for tests and tools).
   const std::vector<std::uint32_t>& sortedEdges() const { return sorted_; }
+  // CV_8U mask (255) of the pixels of the last frame on either side of a depth-cut edge.
+  void depthCutMask(cv::Mat& mask) const;
   std::size_t uncutEdgeCount() const { return uncut_count_; }
   int edgeBin(std::uint32_t edge) const;
 
@@ -100,22 +102,22 @@ class Segmenter {
     float threshold;
   };
 
-  std::vector<float> row_scratch_;  // per thread planar B, G, R of one row
-  std::vector<float> cone_x_, cone_y_, cone_v_;            // per pixel HSV-cone coordinates
+  std::vector<float> row_scratch_;               // per thread planar B, G, R of one row
+  std::vector<float> cone_x_, cone_y_, cone_v_;  // per pixel HSV-cone coordinates
   // Per pixel, the edge to x+1 and to y+1: its bin after the graph stage, then its sort key
   // (bin if uncut, bins + bin if cut by depth, kAbsent without depth or off the image).
   std::vector<std::uint16_t> weight_right_, weight_down_;
   static constexpr std::uint16_t kAbsent = 0xFFFF;
-  std::vector<std::uint8_t> valid_;                     // per pixel: has depth
-  std::vector<std::uint32_t> bin_start_;  // counting sort: first sorted index per key
-  std::vector<std::uint32_t> cursor_;     // counting sort scratch
-  std::vector<std::uint32_t> sorted_;     // uncut then cut edge ids, each part by weight
+  std::vector<std::uint8_t> valid_;             // per pixel: has depth
+  std::vector<std::uint32_t> bin_start_;        // counting sort: first sorted index per key
+  std::vector<std::uint32_t> cursor_;           // counting sort scratch
+  std::vector<std::uint32_t> sorted_;           // uncut then cut edge ids, each part by weight
   std::vector<std::uint32_t> candidates_;       // cleanup: edges touching a small segment
   std::vector<std::uint32_t> candidate_order_;  // cleanup: their order by weight
   std::size_t uncut_count_ = 0;
-  std::vector<Node> nodes_;               // union-find forest, one node per pixel
-  std::vector<int> label_of_root_;        // compact label per root pixel, 0 = not yet seen
-  std::vector<int> bounds_;               // per label x0, y0, x1, y1 while building the output
+  std::vector<Node> nodes_;         // union-find forest, one node per pixel
+  std::vector<int> label_of_root_;  // compact label per root pixel, 0 = not yet seen
+  std::vector<int> bounds_;         // per label x0, y0, x1, y1 while building the output
 };
 
 }  // namespace segcat

@@ -41,13 +41,14 @@ TuningResult tuneSegmenter(const std::vector<LabelledFrame>& frames, const std::
     for (float T : thesis ? thesis_T : std::vector<float>{base.T}) {
       for (float k : thesis ? thesis_k : original_k) {
         for (float A : joining_A) {
-          for (bool adaptive : {false, true}) {
+          for (float adaptive : {0.0f, 0.01f, 0.02f, 0.04f}) {  // 0 = fixed 5 cm threshold
             SegmenterParams p = base;
             p.rule = r;
             p.T = T;
             p.k = k;
             p.A = A;
-            p.depth_adaptive = adaptive;
+            p.depth_adaptive = adaptive > 0.0f;
+            if (adaptive > 0.0f) p.depth_noise_coeff = adaptive;
             const MethodQuality q = segmenterQuality(frames, p, "");
             consider(result, nlohmann::json(p), q.objects.mean_best_iou);
           }
@@ -67,8 +68,9 @@ TuningResult tuneOpencvGraph(const std::vector<LabelledFrame>& frames, bool with
       for (float k : {100.0f, 300.0f, 1000.0f, 3000.0f}) {
         for (int min_size : {50, 200, 1000}) {
           OpencvGraphParams p{sigma, k, min_size, depth_scale};
-          const MethodQuality q = measureQuality(
-              frames, [&p](const RgbdFrame& f, cv::Mat& labels) { opencvGraphSegment(f, p, labels); });
+          const MethodQuality q = measureQuality(frames, [&p](const RgbdFrame& f, cv::Mat& labels) {
+            opencvGraphSegment(f, p, labels);
+          });
           consider(result, nlohmann::json(p), q.objects.mean_best_iou);
         }
       }
@@ -109,7 +111,8 @@ TuningResult tunePclOrganized(const std::vector<LabelledFrame>& frames,
   for (const PclOrganizedParams& p : grid) {
     PclOrganizedSegmenter segmenter(p);
     const MethodQuality q = measureQuality(
-        frames, [&segmenter](const RgbdFrame& f, cv::Mat& labels) { segmenter.segment(f, labels); });
+        frames,
+        [&segmenter](const RgbdFrame& f, cv::Mat& labels) { segmenter.segment(f, labels); });
     consider(result, nlohmann::json(p), q.objects.mean_best_iou);
   }
   return result;
