@@ -13,9 +13,10 @@ namespace segcat::cli {
 namespace {
 
 struct EvalSegmentationOptions {
-  std::string data;   // folder with learn/ and test/
-  bool tune = false;  // also grid-search our parameters on learn*
-  bool peers = true;  // run the peers
+  std::string data;       // folder with learn/ and test/
+  bool tune = false;      // also grid-search our parameters on learn*
+  std::string tune_rule;  // "" tunes both rules
+  bool peers = true;      // run the peers
 };
 
 nlohmann::json toJson(const eval::MethodQuality& q) {
@@ -60,6 +61,7 @@ void run(const EvalSegmentationOptions& options, const GlobalOptions& global) {
                              "segcat (config: rule " + config.segmenter.rule + ")"));
   if (options.tune) {
     for (const std::string rule : {"thesis", "felzenszwalb"}) {
+      if (!options.tune_rule.empty() && options.tune_rule != rule) continue;
       const auto tuned = eval::tuneSegmenter(learn, rule, config.segmenter);
       add(eval::segmenterQuality(test, tuned.best.get<SegmenterParams>(),
                                  "segcat tuned on learn, rule " + rule + " (learn " +
@@ -112,6 +114,7 @@ void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global) {
   cmd->add_option("--data", options->data, "mOSD folder with learn/ and test/")
       ->capture_default_str();
   cmd->add_flag("--tune", options->tune, "grid-search our T, k, A, rule on learn* as well");
+  cmd->add_option("--tune-rule", options->tune_rule, "tune only this rule (thesis|felzenszwalb)");
   cmd->add_flag("!--no-peers", options->peers, "skip the OpenCV and PCL peers");
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file first");
   cmd->add_flag("--json", global.json, "print the results as JSON");

@@ -28,22 +28,24 @@ struct Segmentation {
 // Parameters of the segmenter. Colour distances are Euclidean distances in the HSV cone
 // (v·s·cos h, v·s·sin h, v) with s, v in [0, 1], so they lie in [0, 2].
 struct SegmenterParams {
-  float T =
-      0.03f;  // initial per-node threshold (thesis rule), HSV-cone distance; tuned on mOSD learn*
-  float k = 0.05f;  // threshold growth: thesis T_root += k/N_root, original T = w + k/N; tuned
-                    // (docs/segmentation.md)
-  float A = 0.06f;  // superpixel joining threshold (thesis 4.4), HSV-cone distance; tuned
-  int D = 30;  // minimum segment size at 640×480, px; scales with the pixel count (thesis 4.4)
+  // Defaults tuned on mOSD learn* (docs/segmentation.md); the original rule won there.
+  float T = 0.03f;  // thesis rule only: initial per-node threshold, HSV-cone distance (tuned 0.03)
+  // Growth: thesis T_root += k/N_root (tuned 0.01); original T = w + k/N (tuned 16, the default).
+  float k = 16.0f;
+  float A = 0.0f;  // superpixel joining threshold (thesis 4.4), HSV-cone distance (tuned: 0 = off)
+  int D = 30;      // minimum segment size at 640×480, px; scales with the pixel count (thesis 4.4)
   float depth_threshold = 0.05f;  // contour filter: cut an edge when |Δz| > this, m (thesis 4.2)
-  bool depth_adaptive = false;    // cut at max(depth_threshold_min, depth_noise_coeff·z²) instead
-  float depth_noise_coeff = 0.0125f;  // 1/m: adaptive threshold per z² (5 cm at 2 m; noise ~z²)
+  bool depth_adaptive = true;     // tuned: cut at max(depth_threshold_min, depth_noise_coeff·z²)
+  // 1/m: adaptive threshold per z̄² (tuned; 1 cm at 1 m, 4 cm at 2 m, 16 cm at 4 m; noise ~z²).
+  float depth_noise_coeff = 0.01f;
   float depth_threshold_min =
-      0.01f;            // m: floor of the adaptive threshold (Kinect steps ~3 mm at 1 m)
+      0.01f;            // m: floor of the adaptive threshold (Kinect step ~3 mm at 1 m)
   int hsv_bins = 1024;  // quantisation bins of the distance range [0, 2] for the counting sort
-  std::string rule =
-      "thesis";  // "thesis" (join when w < T_a and w < T_b) or "felzenszwalb" (original)
+  // "felzenszwalb" (original: join when w <= T_a, T_b; T = w + k/N) or "thesis" (Algorithm 1:
+  // join when w < T_a and w < T_b, T_root += k/N_root); chosen on mOSD learn*.
+  std::string rule = "felzenszwalb";
   int threads =
-      1;  // threads for the per-pixel stages (colour conversion, edge weights); same output
+      1;  // threads for the per-pixel stages (HSV cone, weights, contour filter); same output
 };
 void to_json(nlohmann::json& j, const SegmenterParams& p);
 void from_json(const nlohmann::json& j, SegmenterParams& p);

@@ -159,7 +159,12 @@ TEST(Segmenter, SmoothColourRampIsOneSegment) {
     const int g = std::min(t, 255);
     frame.color.col(x).setTo(cv::Scalar(30, g, r));
   }
-  Segmenter segmenter;
+  // Thesis rule (tuned T, k): one segment. The default original rule splits this 1.6-level/px
+  // ramp into 3 (its k/|C| term shrinks as segments grow; docs/segmentation.md).
+  SegmenterParams params;
+  params.rule = "thesis";
+  params.k = 0.01f;
+  Segmenter segmenter(params);
   Segmentation s;
   segmenter.segment(frame, s);
   expectConsistent(frame, s);
@@ -172,14 +177,17 @@ TEST(Segmenter, TwentyPixelIslandMergesIntoItsNeighbour) {
   frame.color(left).setTo(cv::Scalar(200, 40, 40));
   const cv::Rect island(100, 200, 5, 4);  // 20 px of a very different colour inside `left`
   frame.color(island).setTo(cv::Scalar(0, 255, 255));
-  SegmenterParams params;
+  SegmenterParams params;  // thesis rule with small k: the island is a superpixel of its own
+  params.rule = "thesis";
+  params.k = 0.01f;
   params.D = 0;
   Segmentation s;
   Segmenter(params).segment(frame, s);
   ASSERT_EQ(s.count(), 3);  // without cleanup the island is its own segment
   EXPECT_EQ(s.segments[s.labels.at<int>(201, 101) - 1].pixels, 20);
 
-  Segmenter segmenter;  // D = 30 at 640×480
+  params.D = 30;  // at 640×480
+  Segmenter segmenter(params);
   segmenter.segment(frame, s);
   expectConsistent(frame, s);
   ASSERT_EQ(s.count(), 2);
@@ -273,6 +281,8 @@ TEST(Segmenter, ThesisAndOriginalRuleDiffer) {
   SegmenterParams thesis, original;
   thesis.A = original.A = 0.0f;
   thesis.D = original.D = 0;
+  thesis.rule = "thesis";
+  thesis.k = 0.01f;
   original.rule = "felzenszwalb";
   Segmentation a, b;
   Segmenter(thesis).segment(frame, a);

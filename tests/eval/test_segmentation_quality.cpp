@@ -1,0 +1,64 @@
+// The best-IoU metric, the mOSD loader, and the segmentation quality regression on mOSD test*.
+#include "segcat/eval_segmentation.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <set>
+
+namespace segcat::eval {
+namespace {
+
+TEST(BestIou, ExactValuesOnHandMadeLabels) {
+  cv::Mat truth(4, 8, CV_32S, cv::Scalar(2));  // object 2 on the left half, table (1) right
+  truth.colRange(4, 8).setTo(1);
+  truth.at<int>(0, 0) = 0;  // no ground truth: ignored
+  cv::Mat predicted(4, 8, CV_32S, cv::Scalar(7));
+  predicted.colRange(2, 8).setTo(9);  // label 7 covers half of object 2 (cols 0-1)
+  std::vector<double> objects, with_table;
+  appendBestIou(predicted, truth, 2, objects);
+  appendBestIou(predicted, truth, 1, with_table);
+  ASSERT_EQ(objects.size(), 1u);
+  // Object 2: 15 px; label 7: 7 px inside it (8 minus the ignored one) -> IoU 7/15;
+  // label 9: 8 px of object 2 and 16 of the table -> 8 / (15 + 24 - 8).
+  EXPECT_DOUBLE_EQ(objects[0], 8.0 / 31.0 > 7.0 / 15.0 ? 8.0 / 31.0 : 7.0 / 15.0);
+  ASSERT_EQ(with_table.size(), 2u);
+  EXPECT_DOUBLE_EQ(with_table[0], 16.0 / 24.0);  // the table vs label 9
+  const QualityScore s = summarise({1.0, 0.6, 0.2, 0.85});
+  EXPECT_EQ(s.objects, 4);
+  EXPECT_DOUBLE_EQ(s.mean_best_iou, (1.0 + 0.6 + 0.2 + 0.85) / 4);
+  EXPECT_DOUBLE_EQ(s.share_50, 0.75);
+  EXPECT_DOUBLE_EQ(s.share_80, 0.5);
+}
+
+TEST(Mosd, LoaderMapsLabelsAndFitsIntrinsics) {
+  SEGCAT_SHARED_DATA(dir, "pcl-mosd-labeled/test");
+  const LabelledFrame f = loadMosdCloud((dir / "test0.pcd").string());
+  ASSERT_EQ(f.frame.color.size(), cv::Size(640, 480));
+  ASSERT_EQ(f.objects.type(), CV_32S);
+  std::set<int> ids;
+  for (auto it = f.objects.begin<int>(); it != f.objects.end<int>(); ++it) ids.insert(*it);
+  EXPECT_TRUE(ids.count(0));  // NaN points
+  EXPECT_TRUE(ids.count(1));  // the table
+  EXPECT_GE(ids.size(), 3u);  // at least one object
+  for (int id : ids) EXPECT_LT(id, 30);
+  // Depth 0 exactly where there is no ground truth (both come from the NaN points).
+  EXPECT_EQ(cv::countNonZero((f.frame.depth > 0) != (f.objects > 0)), 0);
+  EXPECT_NEAR(f.frame.intrinsics.fx, 525.0, 40.0);  // Kinect-class focal length
+  EXPECT_THROW(loadMosdCloud((dir / "missing.pcd").string()), Error);
+}
+
+// Mean best IoU (objects) of the default SegmenterParams on mOSD test*, measured 2026-12-13.
+constexpr double kMeasuredMeanBestIou = 0.634;
+
+TEST(Mosd, SegmenterQualityRegression) {
+  SEGCAT_SHARED_DATA(dir, "pcl-mosd-labeled/test");
+  const auto test = loadMosdFolder(dir.string(), "test");
+  const MethodQuality q = segmenterQuality(test, SegmenterParams{}, "segcat");
+  EXPECT_EQ(q.objects.objects, 66);
+  // Measured with the defaults on 2026-12-13 (docs/segmentation.md): minus a small margin.
+  EXPECT_GE(q.objects.mean_best_iou, kMeasuredMeanBestIou - 0.02);
+}
+
+}  // namespace
+}  // namespace segcat::eval
