@@ -25,12 +25,6 @@ if(eval_type STREQUAL "STATIC_LIBRARY")
   target_link_libraries(segcat_eval PRIVATE opencv_ximgproc)
   if(SEGCAT_WITH_PCL)
     target_compile_definitions(segcat_eval PRIVATE SEGCAT_WITH_PCL=1)
-    target_include_directories(segcat_eval SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
-    # pcl_io and pcl_features by file: their imported targets' link interface names VTK::mpi ->
-    # MPI::MPI_C, which Debian's VTK cannot resolve without MPI headers (generate step fails).
-    find_library(SEGCAT_PCL_IO_LIBRARY pcl_io REQUIRED)
-    find_library(SEGCAT_PCL_FEATURES_LIBRARY pcl_features REQUIRED)
-    target_link_libraries(segcat_eval PRIVATE pcl_common pcl_segmentation ${SEGCAT_PCL_IO_LIBRARY}
-                                              ${SEGCAT_PCL_FEATURES_LIBRARY})
+    target_link_libraries(segcat_eval PRIVATE PkgConfig::PCL)
   endif()
 endif()

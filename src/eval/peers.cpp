@@ -21,8 +21,8 @@
 namespace segcat::eval {
 
 void opencvGraphSegment(const RgbdFrame& frame, const OpencvGraphParams& params, cv::Mat& labels) {
-  auto segmenter = cv::ximgproc::segmentation::createGraphSegmentation(params.sigma, params.k,
-                                                                       params.min_size);
+  auto segmenter =
+      cv::ximgproc::segmentation::createGraphSegmentation(params.sigma, params.k, params.min_size);
   cv::Mat input = frame.color;
   if (params.depth_scale > 0) {
     cv::Mat channels[4];
@@ -154,11 +154,19 @@ namespace segcat::eval {
 namespace json_detail {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(OpencvGraphParams, sigma, k, min_size, depth_scale)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(PclOrganizedParams, comparator, distance_threshold,
-                                                depth_dependent, angular_threshold,
-                                                color_threshold, min_size)
+                                                depth_dependent, angular_threshold, color_threshold,
+                                                min_size)
 }  // namespace json_detail
-void to_json(nlohmann::json& j, const OpencvGraphParams& p) { json_detail::to_json(j, p); }
-void from_json(const nlohmann::json& j, OpencvGraphParams& p) { json_detail::from_json(j, p); }
-void to_json(nlohmann::json& j, const PclOrganizedParams& p) { json_detail::to_json(j, p); }
-void from_json(const nlohmann::json& j, PclOrganizedParams& p) { json_detail::from_json(j, p); }
+void to_json(nlohmann::json& j, const OpencvGraphParams& p) {
+  json_detail::to_json(j, p);
+}
+void from_json(const nlohmann::json& j, OpencvGraphParams& p) {
+  json_detail::from_json(j, p);
+}
+void to_json(nlohmann::json& j, const PclOrganizedParams& p) {
+  json_detail::to_json(j, p);
+}
+void from_json(const nlohmann::json& j, PclOrganizedParams& p) {
+  json_detail::from_json(j, p);
+}
 }  // namespace segcat::eval

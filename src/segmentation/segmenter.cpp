@@ -12,8 +12,8 @@ namespace segcat {
 namespace json_detail {
 // The macro defines inline functions; the exported ones below forward to them.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SegmenterParams, T, k, A, D, depth_threshold,
-                                                depth_adaptive, depth_noise_coeff, hsv_bins, rule,
-                                                threads)
+                                                depth_adaptive, depth_noise_coeff,
+                                                depth_threshold_min, hsv_bins, rule, threads)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const SegmenterParams& p) {
@@ -61,7 +61,9 @@ void parallelRows(int rows, int threads, Fn fn) {
 constexpr std::uint16_t kAbsentKey = 0xFFFF;  // == Segmenter::kAbsent
 
 // Depth 0, NaN and inf are no reading.
-inline bool validDepth(float z) { return z > 0.0f && z < 1e30f; }
+inline bool validDepth(float z) {
+  return z > 0.0f && z < 1e30f;
+}
 
 // The per-pixel kernels are branch-free so that they vectorise; target_clones adds an AVX2 version
 // picked at run time. No FMA is enabled, so both versions give bit-identical results.
@@ -153,6 +155,18 @@ int Segmenter::edgeBin(std::uint32_t edge) const {
   const std::size_t p = edge >> 1;
   const int key = (edge & 1u) ? weight_down_[p] : weight_right_[p];
   return key == kAbsent ? -1 : key % bins_;
+}
+
+void Segmenter::depthCutMask(cv::Mat& mask) const {
+  mask.create(height_, width_, CV_8U);
+  mask.setTo(0);
+  const std::size_t n = static_cast<std::size_t>(width_) * height_;
+  if (weight_right_.size() != n || n == 0) return;
+  std::uint8_t* m = mask.ptr<std::uint8_t>(0);
+  for (std::size_t p = 0; p < n; ++p) {
+    if (weight_right_[p] != kAbsent && weight_right_[p] >= bins_) m[p] = m[p + 1] = 255;
+    if (weight_down_[p] != kAbsent && weight_down_[p] >= bins_) m[p] = m[p + width_] = 255;
+  }
 }
 
 void Segmenter::segment(const RgbdFrame& frame, Segmentation& out) {
@@ -253,8 +267,9 @@ void Segmenter::buildGraph(const cv::Mat& color, const cv::Mat& /*depth*/) {
 // weight arrays become sort keys in place: bin (uncut), bins + bin (cut) or kAbsent.
 void Segmenter::contourFilter(const cv::Mat& depth) {
   const int w = width_;
-  const float fixed = params_.depth_threshold;
-  // Adaptive: max(fixed, c·z_mean²) = max(fixed, c/4·(z_a + z_b)²); coefficient 0 = fixed only.
+  // Adaptive: max(min, c·z_mean²) = max(min, c/4·(z_a + z_b)²); coefficient 0 = fixed only.
+  const float fixed =
+      params_.depth_adaptive ? params_.depth_threshold_min : params_.depth_threshold;
   const float coeff = params_.depth_adaptive ? params_.depth_noise_coeff * 0.25f : 0.0f;
   const int bins = bins_;
   parallelRows(height_, params_.threads, [&](int row_begin, int row_end) {
@@ -381,9 +396,9 @@ void Segmenter::joinSuperpixels() {
 }
 
 // Cleanup: segments below D pixels (scaled with the pixel count) join the neighbour across their
-// lowest-weight edge, cut or not: edges in (bin, uncut before cut, id) order, merging while one side
-// is small. Only edges touching a small segment can ever merge (segments only grow), so those are
-// collected by one raster scan and counting-sorted instead of visiting all edges. Then compact
+// lowest-weight edge, cut or not: edges in (bin, uncut before cut, id) order, merging while one
+// side is small. Only edges touching a small segment can ever merge (segments only grow), so those
+// are collected by one raster scan and counting-sorted instead of visiting all edges. Then compact
 // labels in raster order and the per-segment info.
 void Segmenter::cleanup(Segmentation& out) {
   const int n = static_cast<int>(nodes_.size());

@@ -1,0 +1,144 @@
+// Speed of the segmenter (SPEC §8/§9): per-stage median ms over 7-Scenes frames at 640×480 with 1
+// and 2 threads, and the same frames through the peers (OpenCV GraphSegmentation, PCL organized
+// connected components) in the same run, printed as ratios at the end.
+#include "segcat/eval_segmentation.hpp"
+#include "segcat/io.hpp"
+#include "segcat/segmentation.hpp"
+
+#include <benchmark/benchmark.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+std::filesystem::path dataDir() {
+  const char* env = std::getenv("SEGCAT_SHARED_DATA");
+  if (env) return env;
+  return std::filesystem::path(SEGCAT_SOURCE_DIR) / ".." / "shared" / "data";
+}
+
+// Median wall ms per method (filled by the benchmarks, read for the ratio table).
+using Medians = std::map<std::string, double>;
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  benchmark::Initialize(&argc, argv);
+  const auto path = dataDir() / "7scenes-redkitchen-tsdf";
+  if (!std::filesystem::exists(path)) {
+    std::fprintf(stderr, "bench_segmentation: %s absent, nothing to measure\n", path.c_str());
+    return 0;
+  }
+  segcat::SourceOptions options;
+  options.step = 30;  // 10 frames spread over the 300 (peers take ~0.1-1 s per frame)
+  auto source = segcat::openSource(path.string(), options);
+  std::vector<segcat::RgbdFrame> frames;
+  for (segcat::RgbdFrame f; source->next(f);) {
+    frames.push_back(f);
+    frames.back().color = f.color.clone();  // the reader reuses its buffers
+    frames.back().depth = f.depth.clone();
+  }
+  std::printf("7-Scenes redkitchen: %zu frames at %dx%d\n", frames.size(), frames[0].color.cols,
+              frames[0].color.rows);
+  Medians medians;
+
+  for (int threads : {1, 2}) {
+    const std::string name = "segcat/threads:" + std::to_string(threads);
+    benchmark::RegisterBenchmark(name.c_str(),
+                                 [&frames, &medians, threads, name](benchmark::State& state) {
+                                   segcat::SegmenterParams params;
+                                   params.threads = threads;
+                                   segcat::Segmenter segmenter(params);
+                                   segcat::Segmentation out;
+                                   std::map<std::string, std::vector<double>> stages;
+                                   std::size_t i = 0;
+                                   segmenter.segment(frames[0],
+                                                     out);  // first call sizes the buffers
+                                   for (auto _ : state) {
+                                     segmenter.segment(frames[i++ % frames.size()], out);
+                                     const auto& t = segmenter.lastTiming();
+                                     stages["graph"].push_back(t.graph);
+                                     stages["contour"].push_back(t.contour_filter);
+                                     stages["sort"].push_back(t.sort);
+                                     stages["union_find"].push_back(t.union_find);
+                                     stages["joining"].push_back(t.joining);
+                                     stages["cleanup"].push_back(t.cleanup);
+                                     stages["total"].push_back(t.total);
+                                     benchmark::DoNotOptimize(out.segments.data());
+                                   }
+                                   for (const auto& [stage, v] : stages)
+                                     state.counters[stage + "_ms"] = median(v);
+                                   medians[name] = median(stages["total"]);
+                                 })
+        ->Iterations(20 * static_cast<int>(frames.size()))
+        ->Unit(benchmark::kMillisecond);
+  }
+
+  benchmark::RegisterBenchmark(
+      "opencv_graph_segmentation/rgb_defaults",
+      [&](benchmark::State& state) {
+        std::vector<double> ms;
+        cv::Mat labels;
+        std::size_t i = 0;
+        for (auto _ : state) {
+          const auto start = std::chrono::steady_clock::now();
+          segcat::eval::opencvGraphSegment(frames[i++ % frames.size()], {}, labels);
+          ms.push_back(
+              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                  .count());
+        }
+        state.counters["total_ms"] = median(ms);
+        medians["opencv_graph_segmentation"] = median(ms);
+      })
+      ->Iterations(static_cast<int>(frames.size()))
+      ->Unit(benchmark::kMillisecond);
+
+  for (const std::string comparator : {"euclidean", "rgb-plane"}) {
+    const std::string name = "pcl_organized/" + comparator;
+    benchmark::RegisterBenchmark(name.c_str(),
+                                 [&, comparator, name](benchmark::State& state) {
+                                   segcat::eval::PclOrganizedParams params;
+                                   params.comparator = comparator;
+                                   segcat::eval::PclOrganizedSegmenter pcl(params);
+                                   std::vector<double> total, segment;
+                                   cv::Mat labels;
+                                   std::size_t i = 0;
+                                   for (auto _ : state) {
+                                     pcl.segment(frames[i++ % frames.size()], labels);
+                                     total.push_back(pcl.lastPrepareMs() + pcl.lastSegmentMs());
+                                     segment.push_back(pcl.lastSegmentMs());
+                                   }
+                                   state.counters["total_ms"] = median(total);
+                                   state.counters["segmentation_only_ms"] = median(segment);
+                                   medians[name] = median(total);
+                                   medians[name + " (PCL segment() only)"] = median(segment);
+                                 })
+        ->Iterations(static_cast<int>(frames.size()))
+        ->Unit(benchmark::kMillisecond);
+  }
+
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+
+  const double ours = medians["segcat/threads:1"];
+  std::printf(
+      "\nmedian ms per 640x480 frame, and how many times slower than segcat (1 thread, %.2f ms):\n",
+      ours);
+  for (const auto& [name, ms] : medians) {
+    std::printf("  %-48s %9.2f ms  %7.1fx\n", name.c_str(), ms, ours > 0 ? ms / ours : 0.0);
+  }
+  return 0;
+}
