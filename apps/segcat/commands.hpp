@@ -28,10 +28,7 @@ void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global);
 void addTrackCommand(CLI::App& app, GlobalOptions& global);
 void addEvalTrackingCommands(CLI::App& eval, GlobalOptions& global);  // consistency, tracking
 void addTemplatesCommand(CLI::App& app, GlobalOptions& global);
-void addEvalCommand(CLI::App& app, GlobalOptions& global);
 // `eval` subcommands, added by addEvalCommand.
-void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global);
-void addInfoCommand(CLI::App& app, GlobalOptions& global);
 void addSegmentCommand(CLI::App& app, GlobalOptions& global);
 
 }  // namespace segcat::cli

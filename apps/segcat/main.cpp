@@ -14,8 +14,6 @@ int main(int argc, char** argv) {
   segcat::cli::addEvalCommand(app, global);
   segcat::cli::addTrackCommand(app, global);
   segcat::cli::addTemplatesCommand(app, global);
-  segcat::cli::addEvalCommand(app, global);
-  segcat::cli::addInfoCommand(app, global);
   segcat::cli::addSegmentCommand(app, global);
   try {
     app.parse(argc, argv);
