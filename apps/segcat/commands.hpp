@@ -28,7 +28,6 @@ void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global);
 void addTrackCommand(CLI::App& app, GlobalOptions& global);
 void addEvalTrackingCommands(CLI::App& eval, GlobalOptions& global);  // consistency, tracking
 void addTemplatesCommand(CLI::App& app, GlobalOptions& global);
-// `eval` subcommands, added by addEvalCommand.
 void addSegmentCommand(CLI::App& app, GlobalOptions& global);
 
 }  // namespace segcat::cli
