@@ -360,6 +360,17 @@ Structure pickStructure(Rng& rng) {
           vary(rng, Rgb{236, 236, 232}, 0.02)};
 }
 
+// A square room centred on the origin: floor, ceiling and four walls, `half` m from the centre.
+void addSquareRoom(Scene& scene, double half, double height, const Structure& st, Texture floor) {
+  addSlab(scene, "floor", {-half, -half, -0.1}, {half, half, 0}, st.floor, floor);
+  addSlab(scene, "ceiling", {-half, -half, height}, {half, half, height + 0.1}, st.ceiling,
+          Texture::speckle);
+  addWallX(scene, "wall_south", -half, half, -half, -1, height, st.wall);
+  addWallX(scene, "wall_north", -half, half, half, +1, height, st.wall);
+  addWallY(scene, "wall_west", -half, half, -half, -1, height, st.wall);
+  addWallY(scene, "wall_east", -half, half, half, +1, height, st.wall);
+}
+
 // Places `o` with its front facing away from a wall. side: 0 = wall at y = face facing +y,
 // 1 = wall at y = face facing −y, 2 = wall at x = face facing +x, 3 = facing −x.
 void placeAtWall(Scene& scene, SceneObject o, int side, double face, double along, double z,
@@ -591,13 +602,7 @@ Scene tabletopStatic(std::uint32_t seed) {
   scene.ambient = rng.uniform(0.3, 0.4);
   const Structure st = pickStructure(rng);
   constexpr double kHalf = 2.5, kH = 2.6;
-  addSlab(scene, "floor", {-kHalf, -kHalf, -0.1}, {kHalf, kHalf, 0}, st.floor, Texture::carpet);
-  addSlab(scene, "ceiling", {-kHalf, -kHalf, kH}, {kHalf, kHalf, kH + 0.1}, st.ceiling,
-          Texture::speckle);
-  addWallX(scene, "wall_south", -kHalf, kHalf, -kHalf, -1, kH, st.wall);
-  addWallX(scene, "wall_north", -kHalf, kHalf, kHalf, +1, kH, st.wall);
-  addWallY(scene, "wall_west", -kHalf, kHalf, -kHalf, -1, kH, st.wall);
-  addWallY(scene, "wall_east", -kHalf, kHalf, kHalf, +1, kH, st.wall);
+  addSquareRoom(scene, kHalf, kH, st, Texture::carpet);
   SceneObject table = makeTable(rng, 1.2, 0.8);
   table.world_from_object = pose(0, 0, 0, 0);
   const SceneObject t = scene.add(std::move(table));
@@ -671,13 +676,7 @@ Scene cabinetOrbit(std::uint32_t seed) {
   scene.ambient = rng.uniform(0.3, 0.4);
   const Structure st = pickStructure(rng);
   constexpr double kHalf = 3.5, kH = 2.7;
-  addSlab(scene, "floor", {-kHalf, -kHalf, -0.1}, {kHalf, kHalf, 0}, st.floor, Texture::tiles);
-  addSlab(scene, "ceiling", {-kHalf, -kHalf, kH}, {kHalf, kHalf, kH + 0.1}, st.ceiling,
-          Texture::speckle);
-  addWallX(scene, "wall_south", -kHalf, kHalf, -kHalf, -1, kH, st.wall);
-  addWallX(scene, "wall_north", -kHalf, kHalf, kHalf, +1, kH, st.wall);
-  addWallY(scene, "wall_west", -kHalf, kHalf, -kHalf, -1, kH, st.wall);
-  addWallY(scene, "wall_east", -kHalf, kHalf, kHalf, +1, kH, st.wall);
+  addSquareRoom(scene, kHalf, kH, st, Texture::tiles);
   SceneObject cabinet = makeFileCabinet(rng);
   cabinet.world_from_object = pose(0, 0, 0, rng.uniform(0, 2 * kPi));
   const SceneObject c = scene.add(std::move(cabinet));
