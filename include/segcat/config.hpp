@@ -3,10 +3,10 @@
 #pragma once
 
 #include "segcat/features.hpp"
+#include "segcat/objects.hpp"
 #include "segcat/segmentation.hpp"
 #include "segcat/synth.hpp"
 #include "segcat/tracking.hpp"
-#include "segcat/objects.hpp"
 
 #include <nlohmann/json.hpp>
 

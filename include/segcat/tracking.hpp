@@ -23,7 +23,7 @@ struct TrackerParams {
   // Winning vote / number of votes below which the segment gets a new ID, as with no vote (ours:
   // a scene cut must not inherit IDs through votes of ~1e-30; the thesis only resets lifetimes).
   double new_id_below = 0.0;
-  std::uint32_t seed = 1;        // particle placement RNG seed (runs are reproducible)
+  std::uint32_t seed = 1;  // particle placement RNG seed (runs are reproducible)
   // Features that take part in the score (SPEC §5 default: invariant shape, colour, centroid).
   bool use_length = true;
   bool use_width = true;

@@ -18,7 +18,9 @@ extern "C" const char* __lsan_default_suppressions() {
   return "leak:libPSLink.so\nleak:libPS1080.so\nleak:libOniFile.so\nleak:libDummyDevice.so\n";
 }
 // ...without a statistics block on stderr (errors stay one line).
-extern "C" const char* __lsan_default_options() { return "print_suppressions=0"; }
+extern "C" const char* __lsan_default_options() {
+  return "print_suppressions=0";
+}
 #endif
 
 namespace segcat::io {
@@ -159,9 +161,9 @@ class OpenNI2Source final : public FrameSource {
       color_stream_.destroy();
     }
     if (device_.isValid()) device_.close();
-    // No OpenNI::shutdown(): it unloads the driver plugins, whose allocations then leak (LeakSanitizer
-    // reports them from unloaded modules). initialize() is idempotent, so the drivers simply stay
-    // loaded for the life of the process.
+    // No OpenNI::shutdown(): it unloads the driver plugins, whose allocations then leak
+    // (LeakSanitizer reports them from unloaded modules). initialize() is idempotent, so the
+    // drivers simply stay loaded for the life of the process.
   }
 
   std::string name_;

@@ -35,8 +35,8 @@ void checkKeys(const nlohmann::json& given, const nlohmann::json& defaults, cons
   }
 }
 
-// Parameters held as float print as 0.05 rather than 0.05000000074505806: each value that is exactly a
-// float becomes the shortest decimal that reads back as the same float.
+// Parameters held as float print as 0.05 rather than 0.05000000074505806: each value that is
+// exactly a float becomes the shortest decimal that reads back as the same float.
 void shortenFloats(nlohmann::json& j) {
   if (j.is_structured()) {
     for (auto& item : j) shortenFloats(item);
@@ -62,8 +62,8 @@ void readSection(const nlohmann::json& json, const char* key, Params& params) {
 
 }  // namespace
 
-// Each stage adds one line to each of the two functions below (its header declares to_json/from_json
-// for its Params; see docs/architecture.md).
+// Each stage adds one line to each of the two functions below (its header declares
+// to_json/from_json for its Params; see docs/architecture.md).
 nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   nlohmann::json j = nlohmann::json::object();
   j["segmenter"] = config.segmenter;
