@@ -4,22 +4,12 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include "sfv_fixtures.hpp"
 namespace segcat {
 namespace {
 
 SegmentFeatureVector panel(float length, float width, Eigen::Vector3f centroid) {
-  SegmentFeatureVector s;
-  s.length = length;
-  s.width = width;
-  s.area = length * width;
-  s.flatness = 0.001f;
-  s.elongation = width / length;
-  s.hue = 30;
-  s.sat = 50;
-  s.val = 200;
-  s.normal = {0, 0, -1};
-  s.centroid = centroid;
-  return s;
+  return test::panelSfv(length, width, centroid, 30, 50, 200);
 }
 
 MatchCandidate seg(int label, int track, const SegmentFeatureVector& s, bool consistent = true,

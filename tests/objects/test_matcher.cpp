@@ -1,6 +1,7 @@
 #include "segcat/objects.hpp"
 
 #include <gtest/gtest.h>
+#include "sfv_fixtures.hpp"
 
 #include <cmath>
 
@@ -9,18 +10,7 @@ namespace {
 
 SegmentFeatureVector makeSfv(float length, float width, std::uint8_t hue, Eigen::Vector3f normal,
                              Eigen::Vector3f centroid) {
-  SegmentFeatureVector s;
-  s.length = length;
-  s.width = width;
-  s.area = length * width;
-  s.flatness = 0.001f;
-  s.elongation = width / length;
-  s.hue = hue;
-  s.sat = 80;
-  s.val = 160;
-  s.normal = normal.normalized();
-  s.centroid = centroid;
-  return s;
+  return test::panelSfv(length, width, centroid, hue, 80, 160, normal);
 }
 
 MatchCandidate candidate(int label, const SegmentFeatureVector& s, int pixels = 1000) {

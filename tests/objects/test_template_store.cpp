@@ -12,6 +12,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "sfv_fixtures.hpp"
 namespace segcat {
 namespace {
 
@@ -28,18 +29,7 @@ void spit(const std::filesystem::path& p, const std::string& text) {
 }
 
 SegmentFeatureVector panel(float length, float width, float z) {
-  SegmentFeatureVector s;
-  s.length = length;
-  s.width = width;
-  s.area = length * width;
-  s.flatness = 0.001f;
-  s.elongation = width / length;
-  s.hue = 20;
-  s.sat = 60;
-  s.val = 180;
-  s.normal = {0, 0, -1};
-  s.centroid = {0.1f, 0.2f, z};
-  return s;
+  return test::panelSfv(length, width, {0.1f, 0.2f, z}, 20, 60, 180);
 }
 
 TemplateStore sampleStore() {
