@@ -16,6 +16,11 @@ option(SEGCAT_WITH_PCL "PCD input and the PCL benchmark peer" ON)
 option(SEGCAT_WITH_OPENNI2 "Live OpenNI2 cameras" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# Rebuilds of unchanged files (other worktrees, sanitizer build) come from the cache when it exists.
+find_program(SEGCAT_CCACHE ccache)
+if(SEGCAT_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${SEGCAT_CCACHE})
+endif()
 if(SEGCAT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)

@@ -234,7 +234,7 @@ struct MatchCandidate {
   int pixels = 0;               // pixel count (weights the detection centroid)
   bool consistent = false;      // the tracker declared it consistent (thesis 5.2)
   bool touches_border = false;  // a pixel lies on the image border
-  int track_id = -1;            // tracking ID, -1 when unknown
+  std::int64_t track_id = -1;   // tracking ID, -1 when unknown
 };
 
 // One detected object instance.

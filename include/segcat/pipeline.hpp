@@ -5,6 +5,7 @@
 #include "segcat/config.hpp"
 #include "segcat/core.hpp"
 #include "segcat/features.hpp"
+#include "segcat/objects.hpp"
 #include "segcat/segmentation.hpp"
 #include "segcat/tracking.hpp"
 
@@ -53,6 +54,10 @@ class Pipeline {
   ParticleTracker tracker_;
   PipelineResult result_;
 };
+
+// The matcher's and learner's view of the frame's segments: out[l - 1] describes label l (SFV,
+// pixels, border, track ID and consistency). `out` keeps its capacity between frames.
+void matchCandidates(const PipelineResult& result, std::vector<MatchCandidate>& out);
 
 // SPEC §7 JSON of one SFV: {"length", "width", "area", "flatness", "elongation", "hsv": [h, s, v],
 // "normal": [x, y, z], "centroid": [x, y, z]}.

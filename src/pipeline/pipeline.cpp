@@ -50,6 +50,22 @@ const PipelineResult& Pipeline::process(const RgbdFrame& frame) {
   return result_;
 }
 
+void matchCandidates(const PipelineResult& result, std::vector<MatchCandidate>& out) {
+  const auto& infos = result.segmentation.segments;
+  const auto& tracked = result.tracked.segments;
+  out.resize(infos.size());
+  for (std::size_t i = 0; i < infos.size(); ++i) {
+    MatchCandidate& c = out[i];
+    c.label = static_cast<int>(i) + 1;
+    c.sfv = result.sfvs[i];
+    c.pixels = infos[i].pixels;
+    c.touches_border = infos[i].touches_border;
+    const bool has_track = i < tracked.size();
+    c.consistent = has_track && tracked[i].consistent;
+    c.track_id = has_track ? tracked[i].id : -1;
+  }
+}
+
 nlohmann::json sfvToJson(const SegmentFeatureVector& f) {
   auto vec = [](const Eigen::Vector3f& v, int digits) {
     return nlohmann::json::array(
