@@ -23,9 +23,11 @@ test: build
 	ctest --test-dir $(BUILD) --output-on-failure -j $(JOBS)
 
 # Unit tests under AddressSanitizer + UndefinedBehaviorSanitizer (CI runs this too); the end-to-end
-# CLI tests (label cli) run in `make test` only.
+# CLI tests run in `make test` only, so the command line is not built here. -O1 with line tables and
+# assertions on: enough for readable reports, and the build stays short for CI.
 test-sanitize: deps
-	cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DSEGCAT_SANITIZE=ON -DSEGCAT_BUILD_BENCH=OFF
+	cmake -S . -B $(ASAN_BUILD) -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g1" \
+	  -DSEGCAT_SANITIZE=ON -DSEGCAT_BUILD_BENCH=OFF -DSEGCAT_BUILD_APPS=OFF
 	cmake --build $(ASAN_BUILD) -j $(JOBS)
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  ctest --test-dir $(ASAN_BUILD) --output-on-failure -j $(JOBS) -LE 'slow|cli'
