@@ -29,5 +29,7 @@ void addTrackCommand(CLI::App& app, GlobalOptions& global);
 void addEvalTrackingCommands(CLI::App& eval, GlobalOptions& global);  // consistency, tracking
 void addTemplatesCommand(CLI::App& app, GlobalOptions& global);
 void addSegmentCommand(CLI::App& app, GlobalOptions& global);
+void addDetectCommand(CLI::App& app, GlobalOptions& global);
+void addMapCommand(CLI::App& app, GlobalOptions& global);
 
 }  // namespace segcat::cli

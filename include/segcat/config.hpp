@@ -3,6 +3,7 @@
 #pragma once
 
 #include "segcat/features.hpp"
+#include "segcat/object_map.hpp"
 #include "segcat/objects.hpp"
 #include "segcat/segmentation.hpp"
 #include "segcat/synth.hpp"
@@ -20,8 +21,9 @@ struct Config {
   synth::SynthParams synth;  // `segcat synth`: camera, sensor model, paths (docs/synth.md)
   FeatureParams features;
   TrackerParams tracker;
-  MatcherParams matcher;  // objects.hpp: Algorithm 2 thresholds and σ floors
-  LearnerParams learner;  // objects.hpp: supervised learning from video
+  MatcherParams matcher;       // objects.hpp: Algorithm 2 thresholds and σ floors
+  LearnerParams learner;       // objects.hpp: supervised learning from video
+  ObjectMapParams object_map;  // object_map.hpp: fusing detections into a map (detect --map, map)
 };
 
 // All parameters with their current values, grouped by stage.

@@ -1,5 +1,5 @@
 // The Pipeline (SPEC §1): one instance of each stage, buffers reused between frames, per-stage wall
-// time. Segmenter → FeatureExtractor → ParticleTracker (the Matcher stage follows).
+// time. Segmenter → FeatureExtractor → ParticleTracker → Matcher (when templates are set).
 #pragma once
 
 #include "segcat/config.hpp"
@@ -12,6 +12,9 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include <optional>
+#include <span>
+#include <string>
 #include <vector>
 
 namespace segcat {
@@ -21,6 +24,7 @@ struct PipelineTiming {
   double segment = 0.0;
   double features = 0.0;
   double track = 0.0;
+  double match = 0.0;  // candidates, Algorithm 2 and the objects mask; 0 without templates
   double total = 0.0;
 };
 
@@ -29,6 +33,13 @@ struct PipelineResult {
   Segmentation segmentation;
   std::vector<SegmentFeatureVector> sfvs;  // sfvs[l - 1] describes label l
   TrackedFrame tracked;                    // tracked.segments[l - 1] describes label l
+  // Match stage (empty without templates): candidates[l - 1] describes label l; the detections
+  // (world position set when the frame has a pose) point into the Matcher's memory; objects is the
+  // CV_16U objects/ mask (0 background, else the detection's instance number; all 0 without
+  // templates), the size of the label image.
+  std::vector<MatchCandidate> candidates;
+  std::span<const Detection> detections;
+  cv::Mat objects;
   PipelineTiming timing_ms;
 };
 
@@ -36,7 +47,15 @@ class Pipeline {
  public:
   explicit Pipeline(const Config& config = {});
   Pipeline(const SegmenterParams& segmenter, const FeatureParams& features,
-           const TrackerParams& tracker);
+           const TrackerParams& tracker, const MatcherParams& matcher = {});
+
+  // Enables the match stage with these templates and the config's MatcherParams (replacing any
+  // earlier store). An empty store is allowed: it detects nothing.
+  void setTemplates(const TemplateStore& store);
+  // Disables the match stage.
+  void clearTemplates() { matcher_.reset(); }
+  // The match stage's Matcher, nullptr without templates.
+  const Matcher* matcher() const { return matcher_ ? &*matcher_ : nullptr; }
 
   // Runs every stage on `frame`. Throws Error on bad input (sizes, types).
   const PipelineResult& process(const RgbdFrame& frame);
@@ -52,6 +71,8 @@ class Pipeline {
   Segmenter segmenter_;
   FeatureExtractor features_;
   ParticleTracker tracker_;
+  MatcherParams matcher_params_;
+  std::optional<Matcher> matcher_;
   PipelineResult result_;
 };
 
@@ -65,6 +86,23 @@ nlohmann::json sfvToJson(const SegmentFeatureVector& sfv);
 
 // SPEC §7 "segments" array of frames.jsonl: label, id, consistent, pixels, touches_border, sfv.
 nlohmann::json segmentsToJson(const PipelineResult& result);
+
+// The per-stage wall times of a frame as frames.jsonl's "timing_ms" (match only when the pipeline
+// has templates).
+nlohmann::json timingToJson(const PipelineTiming& timing, bool with_match);
+
+// SPEC §7 "detections" array of frames.jsonl: category, template, instance, labels, score,
+// pixels, centroid (camera frame) and world (when the frame has a pose).
+nlohmann::json detectionsToJson(const PipelineResult& result);
+
+// The colour of a category in overlays and maps (BGR): the synthetic generator's colour for its
+// category names (synth::categoryColor: door green, file_cabinet blue, ...), else a stable colour
+// from the name.
+cv::Vec3b detectionColor(const std::string& category);
+
+// The detect overlay (SPEC §7): the colour image with each detection's pixels (result.objects)
+// blended in its category's colour, outlined, and the category name written at it.
+void drawDetectionOverlay(const cv::Mat& color, const PipelineResult& result, cv::Mat& out);
 
 // The picture for people (thesis Figure 5-2): segments blended in their track ID's colour with dark
 // boundaries; inconsistent segments are tinted red and hatched.

@@ -24,11 +24,13 @@ double round(double value, int digits) {
 }  // namespace
 
 Pipeline::Pipeline(const Config& config)
-    : Pipeline(config.segmenter, config.features, config.tracker) {}
+    : Pipeline(config.segmenter, config.features, config.tracker, config.matcher) {}
 
 Pipeline::Pipeline(const SegmenterParams& segmenter, const FeatureParams& features,
-                   const TrackerParams& tracker)
-    : segmenter_(segmenter), features_(features), tracker_(tracker) {}
+                   const TrackerParams& tracker, const MatcherParams& matcher)
+    : segmenter_(segmenter), features_(features), tracker_(tracker), matcher_params_(matcher) {}
+
+void Pipeline::setTemplates(const TemplateStore& store) { matcher_.emplace(store, matcher_params_); }
 
 const PipelineResult& Pipeline::process(const RgbdFrame& frame) {
   const auto start = Clock::now();
@@ -42,10 +44,22 @@ const PipelineResult& Pipeline::process(const RgbdFrame& frame) {
     tracker_.track(result_.segmentation, result_.sfvs, result_.tracked);
   }
   const auto tracked = Clock::now();
+  if (matcher_) {
+    matchCandidates(result_, result_.candidates);
+    result_.detections = matcher_->match(result_.candidates, frame.world_from_camera);
+    matcher_->drawObjectMask(result_.segmentation.labels, result_.objects);
+  } else {
+    result_.candidates.clear();
+    result_.detections = {};
+    result_.objects.create(result_.segmentation.labels.size(), CV_16U);
+    result_.objects.setTo(0);
+  }
+  const auto matched = Clock::now();
   using Ms = std::chrono::duration<double, std::milli>;
   result_.timing_ms.segment = Ms(segmented - start).count();
   result_.timing_ms.features = Ms(extracted - segmented).count();
   result_.timing_ms.track = Ms(tracked - extracted).count();
+  result_.timing_ms.match = matcher_ ? Ms(matched - tracked).count() : 0.0;
   result_.timing_ms.total = msSince(start);
   return result_;
 }

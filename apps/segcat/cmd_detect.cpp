@@ -1,0 +1,226 @@
+// `segcat detect INPUT -t STORE -o OUT`: the whole pipeline (segment, SFVs, track, match) on a
+// stream, written as the SPEC §7 output folder (labels/, objects/, overlay/, frames.jsonl,
+// summary.json); `--view` shows it live, `--map` adds the object map (map.json, map.png).
+#include "commands.hpp"
+#include "progress.hpp"
+#include "segcat/config.hpp"
+#include "segcat/io.hpp"
+#include "segcat/object_map.hpp"
+#include "segcat/output.hpp"
+#include "segcat/pipeline.hpp"
+
+#include <opencv2/highgui.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <chrono>
+#include <cstdlib>
+#include <map>
+#include <memory>
+#include <set>
+
+namespace segcat::cli {
+namespace {
+
+struct DetectOptions {
+  std::string input;
+  std::string store;
+  std::string output;
+  std::vector<std::string> categories;  // --category: only these (default: every category)
+  bool overwrite = false;
+  bool no_overlay = false;
+  bool view = false;
+  bool map = false;
+  SourceOptions source;
+};
+
+// The store's categories named by --category (all when none is named). Every failure names the
+// store: a store without templates, an unknown category, a chosen category without templates.
+TemplateStore chooseCategories(const TemplateStore& store, const std::string& path,
+                               const std::vector<std::string>& names) {
+  if (store.templateCount() == 0) {
+    throw Error(path, "the store has no templates (learn some with `segcat learn`)");
+  }
+  if (names.empty()) return store;
+  TemplateStore chosen;
+  for (const std::string& name : names) {
+    const Category* c = store.find(name);
+    if (c == nullptr) {
+      std::string have;
+      for (const auto& k : store.categories) have += (have.empty() ? "" : ", ") + k.name;
+      throw Error(path, "no category '" + name + "' (the store has: " + have + ")");
+    }
+    if (c->templates.empty()) throw Error(path, "category '" + name + "' has no templates");
+    if (chosen.find(name) == nullptr) chosen.categories.push_back(*c);
+  }
+  return chosen;
+}
+
+nlohmann::json poseJson(const Eigen::Isometry3d& pose) {
+  const Eigen::Vector3d t = pose.translation();
+  const Eigen::Quaterniond q(pose.rotation());
+  return {{"t", {t.x(), t.y(), t.z()}}, {"q", {q.x(), q.y(), q.z(), q.w()}}};
+}
+
+// The live window: image | segments / consistency | objects, with the frame rate.
+class LiveView {
+ public:
+  LiveView() {
+    const char* display = std::getenv("DISPLAY");
+    if (display == nullptr || *display == '\0') {
+      throw Error("--view", "no display (DISPLAY is not set); run without --view or under X");
+    }
+    cv::namedWindow(kWindow, cv::WINDOW_AUTOSIZE);
+  }
+  ~LiveView() { cv::destroyWindow(kWindow); }
+  LiveView(const LiveView&) = delete;
+  LiveView& operator=(const LiveView&) = delete;
+
+  // Shows one frame; false when the user asked to stop (q, Esc, or the window was closed).
+  bool show(const RgbdFrame& frame, const PipelineResult& r, const cv::Mat& objects_overlay) {
+    const auto now = std::chrono::steady_clock::now();
+    if (shown_ > 0) {
+      const double dt = std::chrono::duration<double>(now - last_).count();
+      fps_ = fps_ == 0.0 ? 1.0 / dt : 0.9 * fps_ + 0.1 / dt;  // smoothed over ~10 frames
+    }
+    last_ = now;
+    ++shown_;
+    drawLabelOverlay(frame.color, r.segmentation.labels, nullptr, 0.6, segments_);
+    drawTrackOverlay(frame.color, r, consistency_);
+    const int w = frame.color.cols, h = frame.color.rows;
+    canvas_.create(2 * h, 2 * w, CV_8UC3);
+    frame.color.copyTo(canvas_(cv::Rect(0, 0, w, h)));
+    segments_.copyTo(canvas_(cv::Rect(w, 0, w, h)));
+    consistency_.copyTo(canvas_(cv::Rect(0, h, w, h)));
+    objects_overlay.copyTo(canvas_(cv::Rect(w, h, w, h)));
+    const double scale = std::max(0.4, w / 900.0);
+    const char* titles[4] = {"image", "segments", "consistency", "objects"};
+    for (int i = 0; i < 4; ++i) {
+      caption(titles[i], cv::Point((i % 2) * w + 6, (i / 2) * h + 18), scale);
+    }
+    char text[96];
+    std::snprintf(text, sizeof text, "frame %d  %.1f fps  %zu detections", frame.index, fps_,
+                  r.detections.size());
+    caption(text, cv::Point(6, 2 * h - 8), scale);
+    cv::imshow(kWindow, canvas_);
+    const int key = cv::waitKey(1);
+    if (key == 'q' || key == 27) return false;
+    return cv::getWindowProperty(kWindow, cv::WND_PROP_VISIBLE) > 0;
+  }
+
+ private:
+  void caption(const std::string& text, cv::Point at, double scale) {
+    cv::putText(canvas_, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), 3,
+                cv::LINE_AA);
+    cv::putText(canvas_, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(255, 255, 255), 1,
+                cv::LINE_AA);
+  }
+  static constexpr const char* kWindow = "segcat detect";
+  cv::Mat segments_, consistency_, canvas_;
+  std::chrono::steady_clock::time_point last_;
+  double fps_ = 0.0;
+  int shown_ = 0;
+};
+
+void runDetect(const DetectOptions& o, const GlobalOptions& global) {
+  const Config config = loadConfig(global.config_file);
+  const TemplateStore store = chooseCategories(loadTemplateStore(o.store), o.store, o.categories);
+  auto source = openSource(o.input, o.source);
+  std::unique_ptr<LiveView> view;
+  if (o.view) view = std::make_unique<LiveView>();
+  OutputFolder folder(o.output, o.overwrite);
+  Pipeline pipeline(config);
+  pipeline.setTemplates(store);
+  ObjectMap map(config.object_map);
+  std::vector<MapSighting> sightings;
+
+  ProgressBar bar("detect", source->size(), global.quiet);
+  StageTimes times;
+  RgbdFrame frame;
+  cv::Mat overlay;
+  int frames = 0, frames_with_pose = 0;
+  std::map<std::string, int> detections, frames_with;
+  for (const Category& c : store.categories) detections[c.name] = frames_with[c.name] = 0;
+  while (source->next(frame)) {
+    const PipelineResult& r = pipeline.process(frame);
+    folder.writeLabels(frames, r.segmentation.labels);
+    folder.writeObjects(frames, r.objects);
+    if (!o.no_overlay || view) drawDetectionOverlay(frame.color, r, overlay);
+    if (!o.no_overlay) folder.writeOverlay(frames, overlay);
+    const nlohmann::json timing = timingToJson(r.timing_ms, true);
+    nlohmann::json record = {
+        {"frame", frames}, {"name", frame.name}, {"timestamp", frame.timestamp}};
+    if (frame.world_from_camera) {
+      record["pose"] = poseJson(*frame.world_from_camera);
+      ++frames_with_pose;
+    }
+    record["segments"] = segmentsToJson(r);
+    record["detections"] = detectionsToJson(r);
+    record["timing_ms"] = timing;
+    folder.appendFrame(record);
+    times.add(timing);
+    std::set<std::string> seen;
+    sightings.clear();
+    for (const Detection& d : r.detections) {
+      ++detections[d.category];
+      seen.insert(d.category);
+      if (d.world) sightings.push_back({frames, d.category, *d.world, d.score});
+    }
+    for (const std::string& c : seen) ++frames_with[c];
+    if (frame.world_from_camera) map.addFrame(frames, *frame.world_from_camera, sightings);
+    ++frames;
+    bar.tick();
+    if (view && !view->show(frame, r, overlay)) break;
+  }
+  bar.finish();
+  if (frames == 0) throw Error(o.input, "no frames to detect in");
+  if (o.map) {
+    if (frames_with_pose == 0) {
+      throw Error(o.input, "--map needs camera poses and no frame has one");
+    }
+    folder.writeText("map.json", map.toJson().dump(2) + "\n");
+    folder.writeImage("map.png", map.drawTopDown());
+  }
+  nlohmann::json categories = nlohmann::json::array();
+  for (const Category& c : store.categories) {
+    categories.push_back({{"name", c.name}, {"templates", c.templates.size()}});
+  }
+  nlohmann::json summary = {{"command", "detect"},
+                            {"input", source->name()},
+                            {"format", source->format()},
+                            {"store", o.store},
+                            {"categories", categories},
+                            {"frames", frames},
+                            {"frames_with_pose", frames_with_pose},
+                            {"timing_ms", times.summary()},
+                            {"detections", detections},
+                            {"frames_with_detection", frames_with},
+                            {"config", configToJson(config)}};
+  if (o.map) summary["map"] = {{"objects", map.mappedObjectCount()}};
+  folder.writeSummary(summary);
+  folder.commit();
+}
+
+}  // namespace
+
+void addDetectCommand(CLI::App& app, GlobalOptions& global) {
+  auto* cmd = app.add_subcommand(
+      "detect", "recognise the store's object categories in a stream: masks, overlays, JSON");
+  auto o = std::make_shared<DetectOptions>();
+  cmd->add_option("INPUT", o->input, "recording: TUM/7-Scenes folder, PCD, pattern, openni2://")
+      ->required();
+  cmd->add_option("-t,--templates", o->store, "template store (segcat learn writes it)")
+      ->required();
+  cmd->add_option("-o,--output", o->output, "output folder")->required();
+  cmd->add_option("--category", o->categories,
+                  "detect only this category of the store (repeatable; default: all)");
+  cmd->add_flag("--view", o->view, "show a live window: image, segments, consistency, objects");
+  cmd->add_flag("--map", o->map, "also fuse detections into map.json and map.png (needs poses)");
+  cmd->add_flag("--overwrite", o->overwrite, "replace an existing output folder");
+  cmd->add_flag("--no-overlay", o->no_overlay, "do not write overlay/ images");
+  cmd->add_option("--config", global.config_file, "load parameters from this JSON file");
+  cmd->add_flag("--quiet", global.quiet, "no progress bar");
+  addSourceOptions(*cmd, o->source);
+  cmd->callback([o, &global] { runDetect(*o, global); });
+}
+
+}  // namespace segcat::cli

@@ -1,0 +1,152 @@
+// ObjectMap: fusing hand-made world-frame detections into objects, map.json and the picture.
+#include "segcat/core.hpp"
+#include "segcat/object_map.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+namespace segcat {
+namespace {
+
+// A camera at (x, y, 1.4) in a z-up world looking along +x (optical z forward, y down).
+Eigen::Isometry3d cameraAt(double x, double y) {
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  Eigen::Matrix3d r;
+  r.col(0) = Eigen::Vector3d(0, -1, 0);  // optical x → world −y
+  r.col(1) = Eigen::Vector3d(0, 0, -1);  // optical y (down) → world −z
+  r.col(2) = Eigen::Vector3d(1, 0, 0);   // optical z → world +x
+  pose.linear() = r;
+  pose.translation() = Eigen::Vector3d(x, y, 1.4);
+  return pose;
+}
+
+MapSighting sighting(int frame, const std::string& category, double x, double y, double z = 0.5) {
+  return {frame, category, Eigen::Vector3d(x, y, z), 0.5};
+}
+
+TEST(ObjectMap, RepeatedSightingsMergeDistantOnesDoNot) {
+  ObjectMap map;
+  const MapSighting f0[] = {sighting(0, "door", 2.0, 0.0), sighting(0, "door", 2.0, 2.0)};
+  map.addFrame(0, cameraAt(0, 0), f0);
+  const MapSighting f1[] = {sighting(1, "door", 2.05, 0.0)};  // 5 cm from the first door
+  map.addFrame(1, cameraAt(0.1, 0), f1);
+  ASSERT_EQ(map.objects().size(), 2u);
+  EXPECT_EQ(map.objects()[0].sightings, 2);
+  EXPECT_NEAR(map.objects()[0].position.x(), 2.025, 1e-12);
+  EXPECT_NEAR(map.objects()[0].spread, 0.025, 1e-12);
+  EXPECT_EQ(map.objects()[0].first_frame, 0);
+  EXPECT_EQ(map.objects()[0].last_frame, 1);
+  EXPECT_EQ(map.objects()[1].sightings, 1);
+  EXPECT_NEAR(map.objects()[1].position.y(), 2.0, 1e-12);
+  EXPECT_EQ(map.trajectory().size(), 2u);
+  EXPECT_EQ(map.mappedObjectCount(), 2);
+}
+
+TEST(ObjectMap, DifferentCategoriesNeverMerge) {
+  ObjectMap map;
+  const MapSighting f0[] = {sighting(0, "chair", 1.0, 1.0)};
+  map.addFrame(0, cameraAt(0, 0), f0);
+  const MapSighting f1[] = {sighting(1, "file_cabinet", 1.0, 1.0)};  // same place
+  map.addFrame(1, cameraAt(0, 0), f1);
+  ASSERT_EQ(map.objects().size(), 2u);
+  EXPECT_EQ(map.objects()[0].category, "chair");
+  EXPECT_EQ(map.objects()[1].category, "file_cabinet");
+}
+
+TEST(ObjectMap, TwoDetectionsOfOneFrameAreTwoObjects) {
+  ObjectMap map;
+  // Two chairs 30 cm apart, inside the merge radius, seen together: never one object.
+  const MapSighting f0[] = {sighting(0, "chair", 1.0, 0.0), sighting(0, "chair", 1.3, 0.0)};
+  map.addFrame(0, cameraAt(0, 0), f0);
+  ASSERT_EQ(map.objects().size(), 2u);
+  // The next frame's sightings each join the nearer one.
+  const MapSighting f1[] = {sighting(1, "chair", 1.32, 0.0), sighting(1, "chair", 0.98, 0.0)};
+  map.addFrame(1, cameraAt(0, 0), f1);
+  ASSERT_EQ(map.objects().size(), 2u);
+  EXPECT_NEAR(map.objects()[0].position.x(), 0.99, 1e-12);
+  EXPECT_NEAR(map.objects()[1].position.x(), 1.31, 1e-12);
+}
+
+TEST(ObjectMap, MinSightingsAndJson) {
+  ObjectMapParams params;
+  params.min_sightings = 2;
+  ObjectMap map(params);
+  for (int f = 0; f < 3; ++f) {
+    const MapSighting s[] = {sighting(f, "door", 3.0 + 0.01 * f, 0.0)};
+    map.addFrame(f, cameraAt(f * 0.5, 0), s);
+  }
+  const MapSighting once[] = {sighting(3, "door", -3.0, 0.0)};
+  map.addFrame(3, cameraAt(1.5, 0), once);
+  EXPECT_EQ(map.objects().size(), 2u);
+  EXPECT_EQ(map.mappedObjectCount(), 1);
+  const nlohmann::json j = map.toJson();
+  EXPECT_EQ(j["format"], "segcat-map");
+  EXPECT_EQ(j["floor"]["right"], "x");
+  EXPECT_EQ(j["floor"]["up_in_picture"], "y");
+  EXPECT_EQ(j["floor"]["up"], "+z");
+  ASSERT_EQ(j["objects"].size(), 1u);
+  EXPECT_EQ(j["objects"][0]["sightings"], 3);
+  EXPECT_EQ(j["categories"]["door"]["objects"], 1);
+  EXPECT_EQ(j["categories"]["door"]["sightings"], 4);
+  EXPECT_EQ(j["sightings"].size(), 4u);
+  EXPECT_EQ(j["sightings"][3]["object"], nullptr);
+  EXPECT_NEAR(j["trajectory_length_m"].get<double>(), 1.5, 1e-9);
+  const cv::Mat picture = map.drawTopDown();
+  EXPECT_EQ(picture.type(), CV_8UC3);
+  EXPECT_GT(picture.cols, params.picture_size);
+}
+
+TEST(ObjectMap, FloorFollowsTheCamerasUp) {
+  // A y-up world (camera optical y = world −y): the floor is z–x.
+  ObjectMap map;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() = Eigen::Vector3d(1, -1, -1).asDiagonal();  // x right, y down→−y, z forward→−z
+  map.addFrame(0, pose, {});
+  const ObjectMap::Floor f = map.floor();
+  EXPECT_EQ(f.up, 1);
+  EXPECT_TRUE(f.up_positive);
+  EXPECT_EQ(f.right, 2);
+  EXPECT_EQ(f.up_in_picture, 0);
+}
+
+TEST(ObjectMap, ReadsFramesJsonlAndRejectsBrokenFiles) {
+  const test::TempDir tmp;
+  const auto path = tmp / "frames.jsonl";
+  {
+    std::ofstream out(path);
+    out << R"({"frame":0,"pose":{"t":[0,0,1.4],"q":[0,0,0,1]},"detections":[{"category":"door","world":[2,0,1]}]})"
+        << "\n"
+        << R"({"frame":1,"detections":[{"category":"door","centroid":[0,0,2]}]})"
+        << "\n"
+        << R"({"frame":2,"pose":{"t":[0.5,0,1.4],"q":[0,0,0,1]},"detections":[{"category":"door","world":[2.1,0,1]}]})"
+        << "\n";
+  }
+  const ObjectMap map = objectMapFromFrames(path, {});
+  ASSERT_EQ(map.objects().size(), 1u);
+  EXPECT_EQ(map.objects()[0].sightings, 2);
+  EXPECT_EQ(map.trajectory().size(), 2u);
+
+  EXPECT_THROW(objectMapFromFrames(tmp / "missing.jsonl", {}), Error);
+  {
+    std::ofstream out(tmp / "broken.jsonl");
+    out << R"({"frame":0,"pose":{"t":[0,0,1.4],"q":[0,0,0,1]},"detections":[]})"
+        << "\n{oops\n";
+  }
+  try {
+    objectMapFromFrames(tmp / "broken.jsonl", {});
+    FAIL() << "broken line accepted";
+  } catch (const Error& e) {
+    EXPECT_NE(e.reason().find("line 2"), std::string::npos) << e.what();
+  }
+  {
+    std::ofstream out(tmp / "noposes.jsonl");
+    out << R"({"frame":0,"detections":[]})"
+        << "\n";
+  }
+  EXPECT_THROW(objectMapFromFrames(tmp / "noposes.jsonl", {}), Error);
+}
+
+}  // namespace
+}  // namespace segcat
