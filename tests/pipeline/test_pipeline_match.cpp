@@ -1,5 +1,6 @@
 // The match stage of the Pipeline: learn a file cabinet from a rendered orbit with TemplateLearner,
 // then detect it in later frames of the same orbit.
+#include "learn_from_truth.hpp"
 #include "segcat/pipeline.hpp"
 #include "segcat/synth.hpp"
 
@@ -56,30 +57,17 @@ class PipelineMatch : public ::testing::Test {
 std::vector<Rendered>* PipelineMatch::frames_ = nullptr;
 int PipelineMatch::cabinet_ = 0;
 
-// Learns the cabinet's segments selected on frame 0 over the first `learn_frames` frames.
+// Learns the cabinet's large segments selected on frame 0 over the first `learn_frames` frames.
 ObjectTemplate learnCabinet(const std::vector<Rendered>& frames, int cabinet, int learn_frames) {
-  Pipeline pipeline;
-  std::vector<MatchCandidate> candidates;
-  const PipelineResult& first = pipeline.process(frames[0].frame);
-  const cv::Mat mask = frames[0].instances == cabinet;
-  // The cabinet's large faces (front, top): its small fragments are not stable enough to follow.
-  std::vector<int> labels;
-  for (int label : selectInMask(first.segmentation, mask, 0.5, "truth")) {
-    if (first.segmentation.segments[static_cast<std::size_t>(label) - 1].pixels >= 400) {
-      labels.push_back(label);
-    }
-  }
-  matchCandidates(first, candidates);
-  TemplateLearner learner(candidates, labels, frames[0].frame.world_from_camera);
-  for (int i = 1; i < learn_frames; ++i) {
-    const PipelineResult& r = pipeline.process(frames[static_cast<std::size_t>(i)].frame);
-    matchCandidates(r, candidates);
-    if (learner.addFrame(candidates, frames[static_cast<std::size_t>(i)].frame.world_from_camera) ==
-        TemplateLearner::Status::kStopped) {
-      break;
-    }
-  }
-  return learner.objectTemplate();
+  std::size_t i = 0;
+  return test::learnFromTruth(
+      [&](RgbdFrame& frame, cv::Mat& instances) {
+        if (i >= frames.size()) return false;
+        frame = frames[i].frame;
+        instances = frames[i++].instances;
+        return true;
+      },
+      cabinet, learn_frames);
 }
 
 TEST_F(PipelineMatch, DetectsTheLearnedCabinetInsideItsGroundTruth) {

@@ -1,0 +1,236 @@
+// `segcat detect` and `segcat map` end to end: a rendered cabinet orbit, a store learned from its
+// ground truth, every SPEC §7 output checked; bad stores and categories leave old output alone.
+#include "learn_from_truth.hpp"
+#include "segcat/io.hpp"
+#include "segcat/objects.hpp"
+#include "segcat/output.hpp"
+#include "segcat/synth.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <sstream>
+
+namespace segcat::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr int kFrames = 30;
+constexpr int kLearnFrames = 15;
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+int countFiles(const fs::path& dir) {
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(dir)) n += e.is_regular_file();
+  return n;
+}
+
+std::vector<nlohmann::json> readLines(const fs::path& p) {
+  std::vector<nlohmann::json> out;
+  std::ifstream in(p);
+  std::string line;
+  while (std::getline(in, line)) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+std::string q(const fs::path& p) {
+  return "'" + p.string() + "'";
+}
+
+// One rendered sequence and a store learned from its first frames, shared by the tests.
+class CliDetect : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir;
+    const CommandResult r =
+        runSegcat("synth --scene cabinet-orbit --path orbit --frames " + std::to_string(kFrames) +
+                  " --seed 3 --width 320 --height 240 --no-noise --quiet -o " + q(seq()));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const synth::GroundTruthReader truth(seq());
+    int cabinet = 0;
+    for (const auto& o : truth.scene().objects) {
+      if (o.category == synth::kFileCabinet) cabinet = o.instance_id;
+    }
+    ASSERT_GT(cabinet, 0);
+    auto source = openSource(seq().string(), {});
+    std::size_t i = 0;
+    const ObjectTemplate learned = learnFromTruth(
+        [&](RgbdFrame& frame, cv::Mat& instances) {
+          if (!source->next(frame)) return false;
+          instances = truth.read(i++).instances;
+          return true;
+        },
+        cabinet, kLearnFrames);
+    ASSERT_GE(learned.samples(), 3);
+    TemplateStore store;
+    store.category("file_cabinet").templates.push_back(learned);
+    saveTemplateStore(store, store_path().string());
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static fs::path seq() { return dir_->path() / "seq"; }
+  static fs::path store_path() { return dir_->path() / "store.json"; }
+  static TempDir* dir_;
+};
+TempDir* CliDetect::dir_ = nullptr;
+
+TEST_F(CliDetect, WritesEveryOutputWithTheKnownDetections) {
+  const TempDir tmp;
+  const fs::path out = tmp / "out";
+  const CommandResult r = runSegcat("detect " + q(seq()) + " -t " + q(store_path()) + " -o " +
+                                    q(out) + " --map --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  for (const char* sub : {"labels", "objects", "overlay"}) {
+    EXPECT_EQ(countFiles(out / sub), kFrames) << sub;
+  }
+  const std::vector<nlohmann::json> frames = readLines(out / "frames.jsonl");
+  ASSERT_EQ(frames.size(), static_cast<std::size_t>(kFrames));
+  int with_cabinet = 0;
+  for (const nlohmann::json& f : frames) {
+    const int i = f["frame"].get<int>();
+    ASSERT_TRUE(f.contains("pose")) << "synthetic frames have poses";
+    for (const char* stage : {"segment", "features", "track", "match", "total"}) {
+      EXPECT_TRUE(f["timing_ms"].contains(stage)) << stage;
+    }
+    EXPECT_FALSE(f["segments"].empty());
+    const cv::Mat objects = readLabelImage(out / "objects" / frameFileName(i));
+    double lo = 0, hi = 0;
+    cv::minMaxLoc(objects, &lo, &hi);
+    const auto& detections = f["detections"];
+    EXPECT_EQ(static_cast<std::size_t>(hi), detections.size()) << "frame " << i;
+    bool cabinet = false;
+    for (const auto& d : detections) {
+      EXPECT_EQ(d["category"], "file_cabinet");
+      EXPECT_EQ(d["world"].size(), 3u);
+      const int instance = d["instance"].get<int>();
+      EXPECT_EQ(cv::countNonZero(objects == instance), d["pixels"].get<int>()) << "frame " << i;
+      cabinet = true;
+    }
+    with_cabinet += cabinet;
+  }
+  // Learned on frames 0–14; the tracker needs a few frames before segments are consistent.
+  EXPECT_GE(with_cabinet, kFrames - 8);
+
+  const nlohmann::json summary = nlohmann::json::parse(slurp(out / "summary.json"));
+  EXPECT_EQ(summary["frames"], kFrames);
+  EXPECT_EQ(summary["frames_with_detection"]["file_cabinet"], with_cabinet);
+  EXPECT_GE(summary["detections"]["file_cabinet"].get<int>(), with_cabinet);
+  EXPECT_TRUE(summary["timing_ms"]["match"].contains("median"));
+
+  // One cabinet in the scene: its sightings fuse into one object.
+  const nlohmann::json map = nlohmann::json::parse(slurp(out / "map.json"));
+  EXPECT_EQ(map["floor"]["up"], "+z");
+  EXPECT_EQ(map["categories"]["file_cabinet"]["objects"], 1);
+  EXPECT_EQ(map["categories"]["file_cabinet"]["sightings"], summary["detections"]["file_cabinet"]);
+  EXPECT_TRUE(fs::exists(out / "map.png"));
+
+  // `segcat map` rebuilds the same map from frames.jsonl, into another folder or in place.
+  const CommandResult m = runSegcat("map " + q(out) + " -o " + q(tmp / "map"));
+  ASSERT_EQ(m.exit_code, 0) << m.err;
+  EXPECT_NE(m.out.find("1 objects"), std::string::npos) << m.out;
+  // frames.jsonl holds positions to 0.1 mm, so the rebuilt mean may differ in the last digit.
+  auto sameObjects = [&](const nlohmann::json& rebuilt) {
+    ASSERT_EQ(rebuilt["objects"].size(), map["objects"].size());
+    for (std::size_t k = 0; k < rebuilt["objects"].size(); ++k) {
+      const auto& a = rebuilt["objects"][k];
+      const auto& b = map["objects"][k];
+      EXPECT_EQ(a["category"], b["category"]);
+      EXPECT_EQ(a["sightings"], b["sightings"]);
+      for (std::size_t c = 0; c < 3; ++c) {
+        EXPECT_NEAR(a["position"][c].get<double>(), b["position"][c].get<double>(), 1e-3);
+      }
+    }
+  };
+  sameObjects(nlohmann::json::parse(slurp(tmp / "map" / "map.json")));
+  fs::remove(out / "map.json");
+  ASSERT_EQ(runSegcat("map " + q(out) + " --quiet").exit_code, 0);
+  sameObjects(nlohmann::json::parse(slurp(out / "map.json")));
+}
+
+TEST_F(CliDetect, BadStoresAndCategoriesLeaveTheOldOutputAlone) {
+  const TempDir tmp;
+  const fs::path out = tmp / "out";
+  ASSERT_EQ(runSegcat("detect " + q(seq()) + " -t " + q(store_path()) + " -o " + q(out) +
+                      " --count 3 --quiet")
+                .exit_code,
+            0);
+  const std::string before = slurp(out / "frames.jsonl");
+  ASSERT_FALSE(before.empty());
+
+  const fs::path empty = tmp / "empty.json";
+  TemplateStore no_templates;
+  no_templates.category("door");
+  saveTemplateStore(no_templates, empty.string());
+  const fs::path broken = tmp / "broken.json";
+  std::ofstream(broken) << "{\"format\": \"segcat-templates\", \"version\": 1, \"categories\": [";
+  const fs::path missing = tmp / "missing.json";
+
+  struct Case {
+    std::string args;
+    std::string file;  // named in the message
+    std::string reason;
+  };
+  const std::vector<Case> cases = {
+      {"-t " + q(empty), empty.string(), "no templates"},
+      {"-t " + q(broken), broken.string(), ""},
+      {"-t " + q(missing), missing.string(), ""},
+      {"-t " + q(store_path()) + " --category door", store_path().string(), "'door'"},
+  };
+  for (const Case& c : cases) {
+    const CommandResult r =
+        runSegcat("detect " + q(seq()) + " " + c.args + " -o " + q(out) + " --overwrite --quiet");
+    EXPECT_EQ(r.exit_code, 1) << c.args;
+    EXPECT_EQ(r.err.rfind("segcat: " + c.file + ": ", 0), 0u) << r.err;
+    EXPECT_NE(r.err.find(c.reason), std::string::npos) << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+    EXPECT_EQ(slurp(out / "frames.jsonl"), before) << c.args;
+  }
+  // Without --overwrite an existing output is refused.
+  EXPECT_NE(runSegcat("detect " + q(seq()) + " -t " + q(store_path()) + " -o " + q(out) +
+                      " --count 2 --quiet")
+                .exit_code,
+            0);
+  EXPECT_EQ(slurp(out / "frames.jsonl"), before);
+  // map: not a detect folder, no poses.
+  const CommandResult not_detect = runSegcat("map " + q(tmp / "nothing"));
+  EXPECT_EQ(not_detect.exit_code, 1);
+  EXPECT_NE(not_detect.err.find("nothing"), std::string::npos);
+}
+
+TEST_F(CliDetect, LiveViewRunsUnderXvfb) {
+  if (std::system("command -v xvfb-run >/dev/null 2>&1") != 0) {
+    GTEST_SKIP() << "xvfb-run is not installed (apt-get install xvfb)";
+  }
+  const TempDir tmp;
+  const fs::path out = tmp / "out";
+  const fs::path err = tmp / "stderr";
+  const std::string cmd = std::string("xvfb-run -a '") + SEGCAT_BINARY + "' detect " + q(seq()) +
+                          " -t " + q(store_path()) + " -o " + q(out) +
+                          " --view --count 6 --quiet </dev/null >/dev/null 2>" + q(err);
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(err);
+  EXPECT_EQ(countFiles(out / "objects"), 6);
+  // Without a display --view is a one-line error, not a crash.
+  const CommandResult r = runSegcat("detect " + q(seq()) + " -t " + q(store_path()) + " -o " +
+                                    q(tmp / "x") + " --view --count 2 --quiet");
+  if (std::getenv("DISPLAY") == nullptr) {
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("DISPLAY"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(tmp / "x"));
+  }
+}
+
+}  // namespace
+}  // namespace segcat::test
