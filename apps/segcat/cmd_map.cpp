@@ -76,8 +76,9 @@ void runMap(const MapOptions& o, const GlobalOptions& global) {
   for (const MapObject& m : map.objects()) {
     if (m.sightings >= config.object_map.min_sightings) ++per_category[m.category];
   }
-  std::printf("%d objects from %zu detections over %zu posed frames", map.mappedObjectCount(),
-              map.sightings().size(), map.trajectory().size());
+  const int objects = map.mappedObjectCount();
+  std::printf("%d object%s from %zu detections over %zu posed frames", objects,
+              objects == 1 ? "" : "s", map.sightings().size(), map.trajectory().size());
   const char* sep = ": ";
   for (const auto& [name, n] : per_category) {
     std::printf("%s%s %d", sep, name.c_str(), n);

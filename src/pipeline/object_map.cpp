@@ -230,7 +230,19 @@ cv::Mat ObjectMap::drawTopDown() const {
   for (const auto& entry : per_category)
     marker[entry.first] = static_cast<Marker>(k++ % kMarkerCount);
 
-  const int legend_w = 300, title_h = 34;
+  auto entry = [](const std::string& name, std::pair<int, int> counts) {
+    return name + ": " + std::to_string(counts.first) +
+           (counts.first == 1 ? " object, " : " objects, ") + std::to_string(counts.second) +
+           (counts.second == 1 ? " sighting" : " sightings");
+  };
+  int text_w = 220;  // "detection (category colour)"
+  for (const auto& [name, counts] : per_category) {
+    int baseline = 0;
+    text_w = std::max(
+        text_w,
+        cv::getTextSize(entry(name, counts), cv::FONT_HERSHEY_SIMPLEX, 0.45, 1, &baseline).width);
+  }
+  const int legend_w = text_w + 60, title_h = 34;
   const int legend_h = 40 + 26 * (static_cast<int>(per_category.size()) + 3);
   cv::Mat img(std::max(map_h, legend_h) + title_h, map_w + legend_w, CV_8UC3,
               cv::Scalar(245, 245, 245));
@@ -293,8 +305,7 @@ cv::Mat ObjectMap::drawTopDown() const {
   legendText("detection (category colour)");
   for (const auto& [name, counts] : per_category) {
     drawMarker(img, cv::Point2d(lx + 9, ly), marker[name], 8, scalar(detectionColor(name)));
-    legendText(name + ": " + std::to_string(counts.first) + " objects, " +
-               std::to_string(counts.second) + " sightings");
+    legendText(entry(name, counts));
   }
   return img;
 }

@@ -140,7 +140,7 @@ TEST_F(CliDetect, WritesEveryOutputWithTheKnownDetections) {
   // `segcat map` rebuilds the same map from frames.jsonl, into another folder or in place.
   const CommandResult m = runSegcat("map " + q(out) + " -o " + q(tmp / "map"));
   ASSERT_EQ(m.exit_code, 0) << m.err;
-  EXPECT_NE(m.out.find("1 objects"), std::string::npos) << m.out;
+  EXPECT_NE(m.out.find("1 object from"), std::string::npos) << m.out;
   // frames.jsonl holds positions to 0.1 mm, so the rebuilt mean may differ in the last digit.
   auto sameObjects = [&](const nlohmann::json& rebuilt) {
     ASSERT_EQ(rebuilt["objects"].size(), map["objects"].size());
