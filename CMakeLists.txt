@@ -17,6 +17,9 @@ option(SEGCAT_WITH_PCL "PCD input and the PCL benchmark peer" ON)
 option(SEGCAT_WITH_OPENNI2 "Live OpenNI2 cameras" ON)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+# Link only the shared libraries a binary uses: PCL's pkg-config pulls in ~200 (VTK, Qt, ...) that
+# cost ~0.4 s of dynamic linking at every start of segcat and of every test.
+add_link_options(-Wl,--as-needed)
 # Rebuilds of unchanged files (other worktrees, sanitizer build) come from the cache when it exists.
 find_program(SEGCAT_CCACHE ccache)
 if(SEGCAT_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
