@@ -29,5 +29,6 @@ void addTrackCommand(CLI::App& app, GlobalOptions& global);
 void addEvalTrackingCommands(CLI::App& eval, GlobalOptions& global);  // consistency, tracking
 void addTemplatesCommand(CLI::App& app, GlobalOptions& global);
 void addSegmentCommand(CLI::App& app, GlobalOptions& global);
+void addLearnCommand(CLI::App& app, GlobalOptions& global);
 
 }  // namespace segcat::cli

@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   segcat::cli::addTrackCommand(app, global);
   segcat::cli::addTemplatesCommand(app, global);
   segcat::cli::addSegmentCommand(app, global);
+  segcat::cli::addLearnCommand(app, global);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

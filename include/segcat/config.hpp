@@ -3,6 +3,7 @@
 #pragma once
 
 #include "segcat/features.hpp"
+#include "segcat/learning.hpp"
 #include "segcat/objects.hpp"
 #include "segcat/segmentation.hpp"
 #include "segcat/synth.hpp"
@@ -22,6 +23,7 @@ struct Config {
   TrackerParams tracker;
   MatcherParams matcher;  // objects.hpp: Algorithm 2 thresholds and σ floors
   LearnerParams learner;  // objects.hpp: supervised learning from video
+  LabelLearningParams label_learning;  // learning.hpp: learning from ground-truth labels
 };
 
 // All parameters with their current values, grouped by stage.

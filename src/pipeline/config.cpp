@@ -72,6 +72,7 @@ nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   j["synth"] = config.synth;
   j["matcher"] = config.matcher;
   j["learner"] = config.learner;
+  j["label_learning"] = config.label_learning;
   shortenFloats(j);
   return j;
 }
@@ -89,6 +90,7 @@ Config configFromJson(const nlohmann::json& json, const std::string& source) {
     read("synth", config.synth);
     read("matcher", config.matcher);
     read("learner", config.learner);
+    read("label_learning", config.label_learning);
   } catch (const nlohmann::json::exception& e) {
     throw Error(source, e.what());
   }

@@ -1,0 +1,237 @@
+// The interactive selection window of `segcat learn` (docs/objects.md, "Learning").
+#include "learn_window.hpp"
+
+#include "segcat/core.hpp"
+#include "segcat/pipeline.hpp"
+
+#include <opencv2/highgui.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <optional>
+
+namespace segcat::cli {
+namespace {
+
+constexpr int kStatusHeight = 36;  // px below the image for the status lines (clicks keep image
+                                   // coordinates)
+constexpr int kFastForward = 10;   // frames skipped by 'f'
+
+struct MouseClicks {
+  std::vector<cv::Point> points;
+};
+
+void onMouse(int event, int x, int y, int /*flags*/, void* data) {
+  if (event == cv::EVENT_LBUTTONDOWN) static_cast<MouseClicks*>(data)->points.emplace_back(x, y);
+}
+
+// The frame's segmentation in track-ID colours with the highlighted labels in bright yellow,
+// and two status lines below.
+void drawView(const RgbdFrame& frame, const PipelineResult& r, const std::vector<int>& highlight,
+              const std::string& line1, const std::string& line2, cv::Mat& overlay, cv::Mat& view) {
+  drawTrackOverlay(frame.color, r, overlay);
+  std::vector<std::uint8_t> lit(static_cast<std::size_t>(r.segmentation.count()) + 1, 0);
+  for (int l : highlight) {
+    if (l > 0 && l <= r.segmentation.count()) lit[l] = 1;
+  }
+  const cv::Mat& labels = r.segmentation.labels;
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    cv::Vec3b* o = overlay.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < labels.cols; ++x) {
+      if (l[x] <= 0 || l[x] > r.segmentation.count() || !lit[l[x]]) continue;
+      o[x] = cv::Vec3b(static_cast<std::uint8_t>(o[x][0] / 4),
+                       static_cast<std::uint8_t>(o[x][1] / 4 + 190),
+                       static_cast<std::uint8_t>(o[x][2] / 4 + 190));
+    }
+  }
+  view.create(overlay.rows + kStatusHeight, overlay.cols, CV_8UC3);
+  view.setTo(cv::Scalar(30, 30, 30));
+  overlay.copyTo(view(cv::Rect(0, 0, overlay.cols, overlay.rows)));
+  const double scale = std::clamp(overlay.cols / 1100.0, 0.3, 0.55);
+  cv::putText(view, line1, {4, overlay.rows + 14}, cv::FONT_HERSHEY_SIMPLEX, scale,
+              cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
+  cv::putText(view, line2, {4, overlay.rows + 30}, cv::FONT_HERSHEY_SIMPLEX, scale,
+              cv::Scalar(180, 220, 255), 1, cv::LINE_AA);
+}
+
+bool isQuit(int key) {
+  return key == 27 || key == 'q' || key == 'Q';
+}
+bool isEnter(int key) {
+  return key == 13 || key == 10;
+}
+
+}  // namespace
+
+void saveLearnedTemplate(const TemplateLearner& learner, const std::string& category,
+                         int selection_frame, int last_frame, const std::string& reason,
+                         const std::string& template_source, const std::string& input,
+                         const std::string& store_path, TemplateStore& store) {
+  std::printf(
+      "%s: %d segment(s) selected on frame %d, %lld samples over frames %d-%d, "
+      "%d re-association(s); stopped: %s\n",
+      category.c_str(), learner.objectTemplate().segmentCount(), selection_frame,
+      static_cast<long long>(learner.samples()), selection_frame, last_frame,
+      learner.reassociations(), reason.c_str());
+  if (learner.samples() == 0) {
+    throw Error(input,
+                "no sample learned (" + reason + "); store " + store_path + " left unchanged");
+  }
+  ObjectTemplate learned = learner.objectTemplate();
+  learned.source = template_source;
+  store.category(category).templates.push_back(std::move(learned));
+  saveTemplateStore(store, store_path);
+}
+
+std::string learnWindowHelp() {
+  return "Interactive selection (no --select*/--from-labels flag; needs a display): the window '" +
+         std::string(kLearnWindowName) +
+         "' shows the segmentation of the current frame (inconsistent segments hatched red).\n"
+         "  left click    select / deselect the segment under the pointer (yellow)\n"
+         "  n or space   next frame (the selection follows its track IDs)\n"
+         "  f            10 frames forward\n"
+         "  c            clear the selection\n"
+         "  Enter        start learning: the window follows the selection and counts samples\n"
+         "  q or Esc     quit; while learning: stop and save what was learned\n"
+         "Learning also ends (and saves) when a selected segment is lost or the input ends.";
+}
+
+void runInteractiveLearning(const InteractiveLearning& session, const SourceOptions& source_options,
+                            const Config& config, TemplateStore& store) {
+  const char* display = std::getenv("DISPLAY");
+  const char* wayland = std::getenv("WAYLAND_DISPLAY");
+  if ((display == nullptr || *display == '\0') && (wayland == nullptr || *wayland == '\0')) {
+    throw Error(session.input,
+                "no display for the interactive selection (DISPLAY is not set); give "
+                "--from-labels, --select, --select-box or --select-mask");
+  }
+  auto source = openSource(session.input, source_options);
+  Pipeline pipeline(config);
+  std::vector<MatchCandidate> candidates;
+  RgbdFrame frame;
+  int f = -1;
+  const auto advance = [&]() {
+    if (!source->next(frame)) return false;
+    ++f;
+    pipeline.process(frame);
+    matchCandidates(pipeline.result(), candidates);
+    return true;
+  };
+  while (f < session.first_frame) {
+    if (!advance()) {
+      throw Error(session.input, "frame " + std::to_string(session.first_frame) +
+                                     " is beyond the sequence (" + std::to_string(f + 1) +
+                                     " frame(s))");
+    }
+  }
+
+  cv::namedWindow(kLearnWindowName, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
+  MouseClicks clicks;
+  cv::setMouseCallback(kLearnWindowName, onMouse, &clicks);
+  cv::Mat overlay, view;
+
+  // Selection: segments are remembered by track ID, so the selection survives frame steps.
+  std::vector<std::int64_t> selected;
+  std::string message = "click the object's segments, then press Enter";
+  const auto labelsOf = [&](const std::vector<std::int64_t>& ids) {
+    std::vector<int> labels;
+    for (const MatchCandidate& c : candidates) {
+      if (std::find(ids.begin(), ids.end(), c.track_id) != ids.end()) labels.push_back(c.label);
+    }
+    return labels;
+  };
+  for (;;) {
+    for (const cv::Point& p : clicks.points) {
+      try {
+        const cv::Point one[] = {p};
+        const int label = selectAtPoints(pipeline.result().segmentation, one, session.input)[0];
+        const std::int64_t id = candidates[label - 1].track_id;
+        const auto it = std::find(selected.begin(), selected.end(), id);
+        const bool add = it == selected.end();
+        if (add) {
+          selected.push_back(id);
+        } else {
+          selected.erase(it);
+        }
+        message = std::string(add ? "selected" : "deselected") + " segment " +
+                  std::to_string(label) + " (track ID " + std::to_string(id) + ")";
+        std::printf("frame %d: %s at %d,%d\n", f, message.c_str(), p.x, p.y);
+        std::fflush(stdout);
+      } catch (const Error& e) {
+        message = e.reason();
+      }
+    }
+    clicks.points.clear();
+    drawView(frame, pipeline.result(), labelsOf(selected),
+             "frame " + std::to_string(f) + ", " + std::to_string(selected.size()) +
+                 " selected | click: toggle  n: next  f: +10  c: clear  Enter: learn  q: quit",
+             message, overlay, view);
+    cv::imshow(kLearnWindowName, view);
+    const int key = cv::waitKey(30);
+    if (key < 0) continue;
+    if (isQuit(key)) {
+      cv::destroyWindow(kLearnWindowName);
+      std::printf("quit before learning; %s left unchanged\n", session.store_path.c_str());
+      return;
+    }
+    if (isEnter(key)) {
+      if (!selected.empty()) break;
+      message = "nothing selected: click the object's segments first";
+    } else if (key == 'n' || key == ' ' || key == 'f') {
+      const int steps = key == 'f' ? kFastForward : 1;
+      bool more = true;
+      for (int i = 0; i < steps && more; ++i) more = advance();
+      if (!more) message = "this is the last frame";
+      const std::vector<std::int64_t> before = selected;
+      std::erase_if(selected, [&](std::int64_t id) {
+        return std::none_of(candidates.begin(), candidates.end(),
+                            [id](const MatchCandidate& c) { return c.track_id == id; });
+      });
+      if (selected.size() != before.size()) message = "a selected segment vanished";
+    } else if (key == 'c') {
+      selected.clear();
+      message = "selection cleared";
+    }
+  }
+
+  // Learning: follow the selection frame by frame until it is lost, the input ends or q.
+  TemplateLearner learner(candidates, labelsOf(selected), frame.world_from_camera, config.learner,
+                          config.matcher.sigma);
+  const int selection_frame = f;
+  std::string reason;
+  for (;;) {
+    const bool stopped = learner.status() == TemplateLearner::Status::kStopped;
+    if (stopped) reason = learner.stopReason();
+    drawView(frame, pipeline.result(), learner.currentLabels(),
+             "learning " + session.category + ": frame " + std::to_string(f) + ", " +
+                 std::to_string(learner.samples()) + " samples | q: stop and save",
+             stopped ? "stopped: " + reason
+                     : (learner.status() == TemplateLearner::Status::kWarmingUp
+                            ? std::string("waiting for the selection to become consistent")
+                            : std::string("sampling")),
+             overlay, view);
+    cv::imshow(kLearnWindowName, view);
+    const int key = cv::waitKey(stopped ? 800 : 1);
+    if (stopped) break;
+    if (key >= 0 && isQuit(key)) {
+      reason = "ended by the user";
+      break;
+    }
+    if (!advance()) {
+      reason = "end of the sequence";
+      break;
+    }
+    learner.addFrame(candidates, frame.world_from_camera);
+  }
+  cv::destroyWindow(kLearnWindowName);
+  cv::waitKey(1);
+  saveLearnedTemplate(learner, session.category, selection_frame, f, reason,
+                      session.input + " frames " + std::to_string(selection_frame) + "-" +
+                          std::to_string(f) + " (interactive)",
+                      session.input, session.store_path, store);
+}
+
+}  // namespace segcat::cli

@@ -1,0 +1,200 @@
+// `segcat learn` end to end on a short rendered sequence: ground-truth and scripted selection,
+// adding to a store, and bad input that must leave the store untouched.
+#include "segcat/objects.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <fstream>
+#include <memory>
+#include <sstream>
+
+namespace segcat::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::string q(const fs::path& p) {
+  return "'" + p.string() + "'";
+}
+
+// cabinet-orbit seed 1, 20 frames at 320 × 240: the file cabinet in view the whole time.
+class CliLearn : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = std::make_unique<TempDir>();
+    const CommandResult r = runSegcat(
+        "synth --scene cabinet-orbit --frames 20 --seed 1 --width 320 "
+        "--height 240 --quiet -o " +
+        q(seq()));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  static void TearDownTestSuite() { dir_.reset(); }
+  static fs::path seq() { return dir_->path() / "seq"; }
+  static std::unique_ptr<TempDir> dir_;
+  TempDir tmp_;
+};
+std::unique_ptr<TempDir> CliLearn::dir_;
+
+TEST_F(CliLearn, FromLabelsLearnsTheCabinetAndAddsToTheStore) {
+  const fs::path store = tmp_ / "t.json";
+  CommandResult r = runSegcat("learn " + q(seq()) + " --from-labels --category file_cabinet -t " +
+                              q(store) + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("20 frames"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("file_cabinet: 1 template(s)"), std::string::npos) << r.out;
+  TemplateStore s = loadTemplateStore(store.string());
+  ASSERT_NE(s.find("file_cabinet"), nullptr);
+  ASSERT_EQ(s.find("file_cabinet")->templates.size(), 1u);
+  const ObjectTemplate& t = s.find("file_cabinet")->templates[0];
+  EXPECT_GE(t.samples(), 10);
+  EXPECT_LE(t.samples(), 20);
+  EXPECT_NE(t.source.find("ground-truth instance"), std::string::npos) << t.source;
+
+  // A second run (explicit DIR, JSON report) adds to the same category.
+  r = runSegcat("learn " + q(seq()) + " --from-labels " + q(seq()) +
+                " --category file_cabinet --category paper -t " + q(store) + " --quiet --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json report = nlohmann::json::parse(r.out);
+  EXPECT_EQ(report.at("frames"), 20);
+  ASSERT_EQ(report.at("categories").size(), 2u);
+  EXPECT_EQ(report["categories"][0]["category"], "file_cabinet");
+  EXPECT_EQ(report["categories"][0]["templates"][0]["samples"], t.samples());  // deterministic
+  EXPECT_FALSE(report["categories"][0]["runs"][0]["stop_reason"].get<std::string>().empty());
+  s = loadTemplateStore(store.string());
+  EXPECT_EQ(s.find("file_cabinet")->templates.size(), 2u);
+}
+
+TEST_F(CliLearn, BrokenStoreIsReportedAndNeverOverwritten) {
+  const fs::path store = tmp_ / "broken.json";
+  { std::ofstream(store) << "{\"format\": \"segcat-templates\", \"version\": 1, \"categ"; }
+  const std::string before = slurp(store);
+  const CommandResult r =
+      runSegcat("learn " + q(seq()) + " --from-labels --category all -t " + q(store) + " --quiet");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find(store.string()), std::string::npos) << r.err;
+  EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;  // one line
+  EXPECT_EQ(slurp(store), before);
+}
+
+// The ground-truth mask of the file cabinet in frame `frame`, as 0/255.
+cv::Mat cabinetMask(const fs::path& seq, int frame) {
+  const nlohmann::json scene = nlohmann::json::parse(slurp(seq / "scene.json"));
+  int id = -1;
+  for (const auto& o : scene.at("objects")) {
+    if (o.at("category") == "file_cabinet") id = o.at("instance").get<int>();
+  }
+  char name[32];
+  std::snprintf(name, sizeof name, "instances/%06d.png", frame);
+  const cv::Mat instances = cv::imread((seq / name).string(), cv::IMREAD_UNCHANGED);
+  return instances == id;
+}
+
+TEST_F(CliLearn, ScriptedBoxAndMaskSelections) {
+  const fs::path store = tmp_ / "t.json";
+  // The box around the cabinet on the first frame: the tracker warms up before samples count.
+  const cv::Rect box = cv::boundingRect(cabinetMask(seq(), 0));
+  ASSERT_GT(box.area(), 2000);
+  CommandResult r = runSegcat("learn " + q(seq()) + " --category cabinet --frame 0 --select-box " +
+                              std::to_string(box.x) + "," + std::to_string(box.y) + "," +
+                              std::to_string(box.width) + "," + std::to_string(box.height) +
+                              " -t " + q(store) + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("selected on frame 0"), std::string::npos) << r.out;
+  // Its mask on frame 5.
+  const fs::path mask = tmp_ / "cabinet.png";
+  cv::imwrite(mask.string(), cabinetMask(seq(), 5));
+  r = runSegcat("learn " + q(seq()) + " --category cabinet --frame 5 --select-mask " + q(mask) +
+                " -t " + q(store) + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("selected on frame 5"), std::string::npos) << r.out;
+  const TemplateStore s = loadTemplateStore(store.string());
+  ASSERT_NE(s.find("cabinet"), nullptr);
+  const auto& templates = s.find("cabinet")->templates;
+  ASSERT_EQ(templates.size(), 2u);
+  EXPECT_GE(templates[0].samples(), 8);  // frames 0-19, the first three warm up
+  EXPECT_LE(templates[0].samples(), 17);
+  EXPECT_GE(templates[1].samples(), 8);  // frames 5-19
+  EXPECT_LE(templates[1].samples(), 15);
+  EXPECT_NE(templates[1].source.find("frames 5-"), std::string::npos) << templates[1].source;
+}
+
+TEST_F(CliLearn, BadSelectionsLeaveTheStoreUntouched) {
+  // An existing store that must survive every failure byte for byte.
+  const fs::path store = tmp_ / "t.json";
+  TemplateStore existing;
+  existing.category("door").templates.emplace_back(1);
+  saveTemplateStore(existing, store.string());
+  const std::string before = slurp(store);
+
+  // A pixel without depth in frame 0.
+  const cv::Mat depth =
+      cv::imread((seq() / "depth").string() + "/000000.png", cv::IMREAD_UNCHANGED);
+  ASSERT_FALSE(depth.empty());
+  cv::Point hole(-1, -1);
+  for (int y = 0; y < depth.rows && hole.x < 0; ++y) {
+    for (int x = 0; x < depth.cols; ++x) {
+      if (depth.at<std::uint16_t>(y, x) == 0) {
+        hole = {x, y};
+        break;
+      }
+    }
+  }
+  ASSERT_GE(hole.x, 0) << "frame 0 has depth everywhere";
+  const fs::path small_mask = tmp_ / "small.png";
+  cv::imwrite(small_mask.string(), cv::Mat(10, 10, CV_8U, cv::Scalar(255)));
+  const fs::path garbage = tmp_ / "garbage.png";
+  std::ofstream(garbage) << "not a png";
+
+  struct Case {
+    std::string args;
+    std::string expect;  // in the error line
+  };
+  const std::vector<Case> cases = {
+      {"--select " + std::to_string(hole.x) + "," + std::to_string(hole.y), "no depth reading"},
+      {"--select 400,10", "outside the 320x240 image"},
+      {"--select-box 1000,1000,20,20", "lies outside the 320x240 image"},
+      {"--frame 500 --select-box 0,0,320,240", "frame 500 is beyond the sequence (20 frame(s))"},
+      {"--select-mask " + q(tmp_ / "missing.png"), "cannot read the selection mask"},
+      {"--select-mask " + q(garbage), "cannot read the selection mask"},
+      {"--select-mask " + q(small_mask), "the selection mask is 10x10, the frame 320x240"},
+      {"--select 1,1 --select-box 0,0,5,5", "give one of --select"},
+      {"--from-labels --select 1,1", "cannot be combined"},
+      {"--category chair --select 1,1", "learns one category"},
+  };
+  for (const Case& c : cases) {
+    const CommandResult r = runSegcat("learn " + q(seq()) + " --category file_cabinet " + c.args +
+                                      " -t " + q(store) + " --quiet");
+    EXPECT_EQ(r.exit_code, 1) << c.args;
+    EXPECT_EQ(r.err.rfind("segcat: ", 0), 0u) << c.args << ": " << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.args << ": " << r.err;
+    EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << c.args << ": " << r.err;
+    EXPECT_EQ(slurp(store), before) << c.args;
+  }
+}
+
+TEST_F(CliLearn, GroundTruthErrors) {
+  const fs::path store = tmp_ / "t.json";
+  CommandResult r =
+      runSegcat("learn " + q(seq()) + " --from-labels --category sofa -t " + q(store) + " --quiet");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("unknown category 'sofa'"), std::string::npos) << r.err;
+  r = runSegcat("learn " + q(seq()) + " --from-labels " + q(tmp_.path()) + " --category door -t " +
+                q(store) + " --quiet");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("no ground truth here"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(store));
+}
+
+}  // namespace
+}  // namespace segcat::test
