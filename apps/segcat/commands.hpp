@@ -31,5 +31,6 @@ void addTemplatesCommand(CLI::App& app, GlobalOptions& global);
 void addSegmentCommand(CLI::App& app, GlobalOptions& global);
 void addDetectCommand(CLI::App& app, GlobalOptions& global);
 void addMapCommand(CLI::App& app, GlobalOptions& global);
+void addLearnCommand(CLI::App& app, GlobalOptions& global);
 
 }  // namespace segcat::cli

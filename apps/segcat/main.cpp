@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   segcat::cli::addSegmentCommand(app, global);
   segcat::cli::addDetectCommand(app, global);
   segcat::cli::addMapCommand(app, global);
+  segcat::cli::addLearnCommand(app, global);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "segcat/features.hpp"
+#include "segcat/learning.hpp"
 #include "segcat/object_map.hpp"
 #include "segcat/objects.hpp"
 #include "segcat/segmentation.hpp"
@@ -24,6 +25,7 @@ struct Config {
   MatcherParams matcher;       // objects.hpp: Algorithm 2 thresholds and σ floors
   LearnerParams learner;       // objects.hpp: supervised learning from video
   ObjectMapParams object_map;  // object_map.hpp: fusing detections into a map (detect --map, map)
+  LabelLearningParams label_learning;  // learning.hpp: learning from ground-truth labels
 };
 
 // All parameters with their current values, grouped by stage.

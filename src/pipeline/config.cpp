@@ -73,6 +73,7 @@ nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   j["matcher"] = config.matcher;
   j["learner"] = config.learner;
   j["object_map"] = config.object_map;
+  j["label_learning"] = config.label_learning;
   shortenFloats(j);
   return j;
 }
@@ -91,6 +92,7 @@ Config configFromJson(const nlohmann::json& json, const std::string& source) {
     read("matcher", config.matcher);
     read("learner", config.learner);
     read("object_map", config.object_map);
+    read("label_learning", config.label_learning);
   } catch (const nlohmann::json::exception& e) {
     throw Error(source, e.what());
   }
