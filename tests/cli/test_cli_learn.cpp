@@ -24,8 +24,11 @@ std::string slurp(const fs::path& p) {
   return ss.str();
 }
 
+// The path in single quotes for the shell (appended: GCC 12 warns falsely on "'" + s + "'").
 std::string q(const fs::path& p) {
-  return "'" + p.string() + "'";
+  std::string out(1, '\'');
+  out.append(p.string()).push_back('\'');
+  return out;
 }
 
 // cabinet-orbit seed 1, 20 frames at 320 × 240: the file cabinet in view the whole time.
