@@ -149,6 +149,7 @@ void runFromLabels(const LearnOptions& o, const GlobalOptions& global, const Con
   }
   if (result.frames == 0) throw Error(o.input, "no frames to learn from");
   printLabelLearning(result, global.json);
+  std::fflush(stdout);
   std::size_t learned = 0;
   for (const CategoryLearning& c : result.categories) {
     learned += c.templates.size();

@@ -76,6 +76,7 @@ void saveLearnedTemplate(const TemplateLearner& learner, const std::string& cate
       category.c_str(), learner.objectTemplate().segmentCount(), selection_frame,
       static_cast<long long>(learner.samples()), selection_frame, last_frame,
       learner.reassociations(), reason.c_str());
+  std::fflush(stdout);  // before the error line, in order on a terminal
   if (learner.samples() == 0) {
     throw Error(input,
                 "no sample learned (" + reason + "); store " + store_path + " left unchanged");

@@ -199,5 +199,75 @@ TEST_F(CliLearn, GroundTruthErrors) {
   EXPECT_FALSE(fs::exists(store));
 }
 
+bool haveProgram(const std::string& name) {
+  return std::system(("command -v " + name + " >/dev/null 2>&1").c_str()) == 0;
+}
+
+// Drives the interactive window: waits for it, clicks at ($X, $Y), presses Return, and waits
+// for learning to end (q after 30 s).
+constexpr const char* kDriver = R"(#!/bin/sh
+"$SEGCAT" learn "$SEQ" --category cabinet -t "$STORE" --quiet > "$OUT" 2>&1 &
+pid=$!
+w=""
+for i in $(seq 200); do
+  w=$(xdotool search --name "segcat learn" 2>/dev/null | head -1)
+  [ -n "$w" ] && break
+  sleep 0.1
+done
+if [ -z "$w" ]; then echo "no window" >> "$OUT"; kill $pid; exit 3; fi
+sleep 0.5
+xdotool windowfocus --sync "$w" 2>/dev/null
+xdotool mousemove --window "$w" "$X" "$Y" click 1
+sleep 0.5
+xdotool key Return
+for i in $(seq 300); do kill -0 $pid 2>/dev/null || break; sleep 0.1; done
+if kill -0 $pid 2>/dev/null; then xdotool key q; sleep 1; fi
+wait $pid
+)";
+
+TEST_F(CliLearn, InteractiveSelectionUnderXvfb) {
+  if (!haveProgram("xvfb-run") || !haveProgram("xdotool")) {
+    GTEST_SKIP() << "xvfb-run or xdotool missing (scripts/install-deps.sh installs them)";
+  }
+  // Click on the most interior pixel of the cabinet in frame 0: one of its segments.
+  cv::Mat inside = cabinetMask(seq(), 0), distance;
+  cv::distanceTransform(inside, distance, cv::DIST_L2, 3);
+  cv::Point click;
+  cv::minMaxLoc(distance, nullptr, nullptr, nullptr, &click);
+  const fs::path driver = tmp_ / "drive.sh";
+  std::ofstream(driver) << kDriver;
+  fs::permissions(driver, fs::perms::owner_all);
+  const fs::path store = tmp_ / "t.json", out = tmp_ / "out.txt";
+  const std::string cmd = "SEGCAT='" SEGCAT_BINARY "' SEQ=" + q(seq()) + " STORE=" + q(store) +
+                          " OUT=" + q(out) + " X=" + std::to_string(click.x) +
+                          " Y=" + std::to_string(click.y) + " xvfb-run -a " + q(driver) +
+                          " >/dev/null 2>&1";
+  const int status = std::system(cmd.c_str());
+  const std::string log = slurp(out);
+  ASSERT_EQ(status, 0) << log;
+  EXPECT_NE(log.find("frame 0: selected segment"), std::string::npos) << log;
+  EXPECT_NE(log.find("cabinet: 1 segment(s) selected on frame 0"), std::string::npos) << log;
+  const TemplateStore s = loadTemplateStore(store.string());
+  ASSERT_NE(s.find("cabinet"), nullptr) << log;
+  ASSERT_EQ(s.find("cabinet")->templates.size(), 1u);
+  const ObjectTemplate& t = s.find("cabinet")->templates[0];
+  EXPECT_EQ(t.segmentCount(), 1);  // one click, one segment
+  EXPECT_GT(t.samples(), 0);
+  EXPECT_LE(t.samples(), 20);
+  EXPECT_NE(t.source.find("(interactive)"), std::string::npos) << t.source;
+}
+
+TEST_F(CliLearn, InteractiveWithoutADisplayIsAnError) {
+  const fs::path store = tmp_ / "t.json", err = tmp_ / "err.txt";
+  const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY '" SEGCAT_BINARY "' learn " +
+                          q(seq()) + " --category cabinet -t " + q(store) +
+                          " --quiet </dev/null >/dev/null 2>" + q(err);
+  const int status = std::system(cmd.c_str());
+  EXPECT_NE(status, 0);
+  EXPECT_NE(slurp(err).find("no display for the interactive selection"), std::string::npos)
+      << slurp(err);
+  EXPECT_FALSE(fs::exists(store));
+}
+
 }  // namespace
 }  // namespace segcat::test
