@@ -199,6 +199,38 @@ TEST_F(CliLearn, GroundTruthErrors) {
   EXPECT_FALSE(fs::exists(store));
 }
 
+// Real keyframes (TUM fr3/cabinet via CubeSLAM): the cabinet selected by its first 2-D box. The
+// measured outcome today (docs/objects.md, "Measured"): the cabinet's faces split differently on
+// every keyframe, none becomes consistent, so learning stops with 0 samples within the first
+// keyframes and the store is not written. Update the expectation when segmentation or tracking
+// keep the faces stable on this sequence.
+TEST(CliLearnReal, TumCabinetByItsFirstBox) {
+  SEGCAT_SHARED_DATA(dir, "tum-fr3-cabinet-cubeslam");
+  std::ifstream box_file(dir / "filter_2d_obj_txts" / "0000_yolo2_0.15.txt");
+  double x1 = 0, y1 = 0, w = 0, h = 0;
+  ASSERT_TRUE(box_file >> x1 >> y1 >> w >> h);
+  // MATLAB 1-based → 0-based pixels.
+  const std::string box =
+      std::to_string(static_cast<int>(x1) - 1) + "," + std::to_string(static_cast<int>(y1) - 1) +
+      "," + std::to_string(static_cast<int>(w)) + "," + std::to_string(static_cast<int>(h));
+  EXPECT_EQ(box, "174,23,385,373");
+  const TempDir tmp;
+  const fs::path store = tmp / "t.json";
+  const CommandResult r = runSegcat(
+      "learn " + q(dir) +
+      " --color 'raw_imgs/%04d_rgb_raw.jpg' --depth 'depth_imgs/%04d_depth_raw.png' "
+      "--depth-scale 5000 --poses truth_cam_poses.txt --intrinsics 535.4,539.2,320.1,247.6 "
+      "--category file_cabinet --frame 0 --select-box " +
+      box + " -t " + q(store) + " --quiet");
+  EXPECT_NE(r.out.find("file_cabinet: 8 segment(s) selected on frame 0, 0 samples"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("was lost after 1 frame(s)"), std::string::npos) << r.out;
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("no sample learned"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(store));
+}
+
 bool haveProgram(const std::string& name) {
   return std::system(("command -v " + name + " >/dev/null 2>&1").c_str()) == 0;
 }
