@@ -91,7 +91,7 @@ std::string learnWindowHelp() {
   return "Interactive selection (no --select*/--from-labels flag; needs a display): the window '" +
          std::string(kLearnWindowName) +
          "' shows the segmentation of the current frame (inconsistent segments hatched red).\n"
-         "  left click    select / deselect the segment under the pointer (yellow)\n"
+         "  left click   select / deselect the segment under the pointer (yellow)\n"
          "  n or space   next frame (the selection follows its track IDs)\n"
          "  f            10 frames forward\n"
          "  c            clear the selection\n"
