@@ -71,6 +71,9 @@ class Segmenter {
   // Throws Error on a size or type mismatch.
   void segment(const RgbdFrame& frame, Segmentation& out);
   const SegmenterTiming& lastTiming() const { return timing_; }
+  // CPU time of the calling thread per stage of the last call, ms (equals the wall time when the
+  // machine is idle and threads = 1; used by the benchmark on a shared machine).
+  const SegmenterTiming& lastCpuTiming() const { return cpu_timing_; }
   const SegmenterParams& params() const { return params_; }
 
   // Edge ids (2·pixel + {0 right, 1 down}) of the last frame: the uncut edges by weight, then the
@@ -82,9 +85,10 @@ class Segmenter {
   int edgeBin(std::uint32_t edge) const;
 
  private:
-  void buildGraph(const cv::Mat& color, const cv::Mat& depth);
+  void buildGraph(const cv::Mat& color);
   void contourFilter(const cv::Mat& depth);
   void sortEdges();
+  template <bool kThesis>
   void superpixels();
   void joinSuperpixels();
   void cleanup(Segmentation& out);
@@ -93,13 +97,14 @@ class Segmenter {
 
   SegmenterParams params_;
   SegmenterTiming timing_;
+  SegmenterTiming cpu_timing_;
   int width_ = 0;
   int height_ = 0;
   int bins_ = 1024;
   float bin_width_ = 0.0f;  // HSV-cone distance per bin
 
-  struct Node {
-    int parent;
+  // Per root of the union-find forest; after the cleanup, size < 0 holds −label.
+  struct Root {
     int size;
     float threshold;
   };
@@ -111,15 +116,18 @@ class Segmenter {
   std::vector<std::uint16_t> weight_right_, weight_down_;
   static constexpr std::uint16_t kAbsent = 0xFFFF;
   std::vector<std::uint8_t> valid_;             // per pixel: has depth
+  std::vector<std::uint32_t> histogram_;        // per thread row block: edges per sort key
   std::vector<std::uint32_t> bin_start_;        // counting sort: first sorted index per key
   std::vector<std::uint32_t> cursor_;           // counting sort scratch
   std::vector<std::uint32_t> sorted_;           // uncut then cut edge ids, each part by weight
   std::vector<std::uint32_t> candidates_;       // cleanup: edges touching a small segment
   std::vector<std::uint32_t> candidate_order_;  // cleanup: their order by weight
   std::size_t uncut_count_ = 0;
-  std::vector<Node> nodes_;         // union-find forest, one node per pixel
-  std::vector<int> label_of_root_;  // compact label per root pixel, 0 = not yet seen
-  std::vector<int> bounds_;         // per label x0, y0, x1, y1 while building the output
+  // Union-find forest, one entry per pixel: parents apart from the root data so that the common
+  // "same parent" test and the finds touch 4 bytes per pixel.
+  std::vector<int> parent_;
+  std::vector<Root> root_;
+  std::vector<int> bounds_;  // per label x0, y0, x1, y1 while building the output
 };
 
 }  // namespace segcat

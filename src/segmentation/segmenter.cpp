@@ -7,6 +7,8 @@
 #include <cmath>
 #include <thread>
 
+#include <time.h>
+
 namespace segcat {
 
 namespace json_detail {
@@ -27,34 +29,62 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-double msSince(Clock::time_point& start) {
-  const auto now = Clock::now();
-  const double ms = std::chrono::duration<double, std::milli>(now - start).count();
-  start = now;
-  return ms;
-}
+// Wall and calling-thread CPU time of consecutive stages.
+class StageClock {
+ public:
+  StageClock()
+      : wall_start_(Clock::now()), wall_(wall_start_), cpu_start_(cpuNow()), cpu_(cpu_start_) {}
+  // Time since the previous lap (or construction), ms.
+  void lap(double& wall_ms, double& cpu_ms) {
+    const auto wall = Clock::now();
+    const double cpu = cpuNow();
+    wall_ms = std::chrono::duration<double, std::milli>(wall - wall_).count();
+    cpu_ms = cpu - cpu_;
+    wall_ = wall;
+    cpu_ = cpu;
+  }
+  void total(double& wall_ms, double& cpu_ms) const {
+    wall_ms = std::chrono::duration<double, std::milli>(wall_ - wall_start_).count();
+    cpu_ms = cpu_ - cpu_start_;
+  }
+
+ private:
+  static double cpuNow() {
+    timespec t{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+    return 1e3 * static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_nsec);
+  }
+  Clock::time_point wall_start_, wall_;
+  double cpu_start_, cpu_;
+};
 
 constexpr float kMaxConeDistance = 2.0f;  // two opposite fully saturated hues
 constexpr int kReferencePixels = 640 * 480;
 
-// Runs fn(row_begin, row_end) over [0, rows) on `threads` threads (contiguous row blocks, so the
-// result is identical whatever the thread count as long as fn writes only its own rows).
+// Runs fn(block, row_begin, row_end) over [0, rows) on `threads` threads (contiguous row blocks
+// of rowBlock(rows, threads) rows, so the result is identical whatever the thread count as long as
+// fn writes only its own rows and its own per-block scratch).
+int rowBlock(int rows, int threads) {
+  threads = std::clamp(threads, 1, std::max(1, rows));
+  return std::max(1, (rows + threads - 1) / threads);
+}
+
 template <class Fn>
 void parallelRows(int rows, int threads, Fn fn) {
   threads = std::clamp(threads, 1, std::max(1, rows));
   if (threads == 1) {
-    fn(0, rows);
+    fn(0, 0, rows);
     return;
   }
   std::vector<std::thread> workers;
   workers.reserve(static_cast<std::size_t>(threads - 1));
-  const int block = (rows + threads - 1) / threads;
+  const int block = rowBlock(rows, threads);
   for (int t = 1; t < threads; ++t) {
     const int begin = std::min(rows, t * block);
     const int end = std::min(rows, begin + block);
-    workers.emplace_back([&fn, begin, end] { fn(begin, end); });
+    workers.emplace_back([&fn, t, begin, end] { fn(t, begin, end); });
   }
-  fn(0, std::min(rows, block));
+  fn(0, 0, std::min(rows, block));
   for (auto& w : workers) w.join();
 }
 
@@ -140,9 +170,10 @@ Segmenter::Segmenter(SegmenterParams params) : params_(std::move(params)) {
   if (params_.rule != "thesis" && params_.rule != "felzenszwalb") {
     throw Error("segmenter", "rule must be 'thesis' or 'felzenszwalb', got '" + params_.rule + "'");
   }
-  if (params_.hsv_bins < 2 || params_.hsv_bins > 65535) {
+  // Sort keys (bins + bin for cut edges) must fit in 16 bits below kAbsent.
+  if (params_.hsv_bins < 2 || params_.hsv_bins > 32767) {
     throw Error("segmenter",
-                "hsv_bins must be in [2, 65535], got " + std::to_string(params_.hsv_bins));
+                "hsv_bins must be in [2, 32767], got " + std::to_string(params_.hsv_bins));
   }
   if (!(params_.depth_threshold > 0.0f) || params_.D < 0 || params_.threads < 1) {
     throw Error("segmenter", "depth_threshold must be > 0, D >= 0 and threads >= 1");
@@ -170,9 +201,9 @@ void Segmenter::depthCutMask(cv::Mat& mask) const {
 }
 
 void Segmenter::segment(const RgbdFrame& frame, Segmentation& out) {
-  auto start = Clock::now();
-  const auto call_start = start;
+  StageClock clock;
   timing_ = {};
+  cpu_timing_ = {};
   const cv::Mat& color = frame.color;
   const cv::Mat& depth = frame.depth;
   if (color.empty() && depth.empty()) {
@@ -199,52 +230,75 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out) {
     weight_right_.resize(n);
     weight_down_.resize(n);
     valid_.resize(n);
-    nodes_.resize(n);
-    label_of_root_.resize(n);
+    parent_.resize(n);
+    root_.resize(n);
     sorted_.reserve(2 * n);
   }
 
-  buildGraph(color, depth);
-  timing_.graph = msSince(start);
+  buildGraph(color);
+  clock.lap(timing_.graph, cpu_timing_.graph);
   contourFilter(depth);
-  timing_.contour_filter = msSince(start);
+  clock.lap(timing_.contour_filter, cpu_timing_.contour_filter);
   sortEdges();
-  timing_.sort = msSince(start);
-  superpixels();
-  timing_.union_find = msSince(start);
+  clock.lap(timing_.sort, cpu_timing_.sort);
+  if (params_.rule == "thesis") {
+    superpixels<true>();
+  } else {
+    superpixels<false>();
+  }
+  clock.lap(timing_.union_find, cpu_timing_.union_find);
   joinSuperpixels();
-  timing_.joining = msSince(start);
+  clock.lap(timing_.joining, cpu_timing_.joining);
   cleanup(out);
-  timing_.cleanup = msSince(start);
-  timing_.total = std::chrono::duration<double, std::milli>(Clock::now() - call_start).count();
+  clock.lap(timing_.cleanup, cpu_timing_.cleanup);
+  clock.total(timing_.total, cpu_timing_.total);
 }
 
 // Graph (thesis 4.1): HSV-cone coordinates per pixel, then the quantised distance of each pixel to
 // its right and lower neighbour. Edges off the image get weight 0 and state "absent" later.
-void Segmenter::buildGraph(const cv::Mat& color, const cv::Mat& /*depth*/) {
+void Segmenter::buildGraph(const cv::Mat& color) {
   const int w = width_;
-  row_scratch_.resize(static_cast<std::size_t>(3) * w * params_.threads);
-  const int block = (height_ + params_.threads - 1) / params_.threads;
-  parallelRows(height_, params_.threads, [&](int row_begin, int row_end) {
-    // Each thread's own three scratch rows (planar B, G, R as float).
-    float* pb = row_scratch_.data() + static_cast<std::size_t>(3) * w * (row_begin / block);
+  const int h = height_;
+  row_scratch_.resize(static_cast<std::size_t>(6) * w * params_.threads);
+  const float inv_bin = 1.0f / bin_width_;
+  const int max_bin = bins_ - 1;
+  parallelRows(h, params_.threads, [&](int block, int row_begin, int row_end) {
+    // Each thread's own scratch rows: planar B, G, R as float, and the cone points of the row
+    // below its block (the next block's first row, which that block's thread writes itself).
+    float* pb = row_scratch_.data() + static_cast<std::size_t>(6) * w * block;
     float* pg = pb + w;
     float* pr = pg + w;
-    for (int y = row_begin; y < row_end; ++y) {
+    float* below_x = pr + w;
+    float* below_y = below_x + w;
+    float* below_v = below_y + w;
+    auto convert = [&](int y, float* cx, float* cy, float* cv) {
       const std::uint8_t* bgr = color.ptr<std::uint8_t>(y);
       for (int x = 0; x < w; ++x) {
         pb[x] = bgr[3 * x];
         pg[x] = bgr[3 * x + 1];
         pr[x] = bgr[3 * x + 2];
       }
-      const std::size_t row = static_cast<std::size_t>(y) * w;
-      coneRow(pb, pg, pr, w, cone_x_.data() + row, cone_y_.data() + row, cone_v_.data() + row);
-    }
-  });
-  const float inv_bin = 1.0f / bin_width_;
-  const int max_bin = bins_ - 1;
-  parallelRows(height_, params_.threads, [&](int row_begin, int row_end) {
+      coneRow(pb, pg, pr, w, cx, cy, cv);
+    };
+    auto shared = [&](std::vector<float>& v, int y) {
+      return v.data() + static_cast<std::size_t>(y) * w;
+    };
+    convert(row_begin, shared(cone_x_, row_begin), shared(cone_y_, row_begin),
+            shared(cone_v_, row_begin));
     for (int y = row_begin; y < row_end; ++y) {
+      // Row y + 1 is converted just before row y's lower edges need it (still in cache).
+      const float *nx = nullptr, *ny = nullptr, *nv = nullptr;
+      if (y + 1 < row_end) {
+        convert(y + 1, shared(cone_x_, y + 1), shared(cone_y_, y + 1), shared(cone_v_, y + 1));
+        nx = shared(cone_x_, y + 1);
+        ny = shared(cone_y_, y + 1);
+        nv = shared(cone_v_, y + 1);
+      } else if (y + 1 < h) {
+        convert(y + 1, below_x, below_y, below_v);
+        nx = below_x;
+        ny = below_y;
+        nv = below_v;
+      }
       const std::size_t row = static_cast<std::size_t>(y) * w;
       const float* cx = cone_x_.data() + row;
       const float* cy = cone_y_.data() + row;
@@ -252,9 +306,8 @@ void Segmenter::buildGraph(const cv::Mat& color, const cv::Mat& /*depth*/) {
       weightRow(cx, cy, cv, cx + 1, cy + 1, cv + 1, w - 1, inv_bin, max_bin,
                 weight_right_.data() + row);
       weight_right_[row + w - 1] = 0;
-      if (y + 1 < height_) {
-        weightRow(cx, cy, cv, cx + w, cy + w, cv + w, w, inv_bin, max_bin,
-                  weight_down_.data() + row);
+      if (nx) {
+        weightRow(cx, cy, cv, nx, ny, nv, w, inv_bin, max_bin, weight_down_.data() + row);
       } else {
         std::fill_n(weight_down_.data() + row, w, std::uint16_t{0});
       }
@@ -264,7 +317,8 @@ void Segmenter::buildGraph(const cv::Mat& color, const cv::Mat& /*depth*/) {
 
 // Contour filter (thesis 4.2): an edge with an endpoint without depth is absent; an edge across a
 // depth step larger than the threshold is cut (kept only for the small-segment cleanup). The
-// weight arrays become sort keys in place: bin (uncut), bins + bin (cut) or kAbsent.
+// weight arrays become sort keys in place: bin (uncut), bins + bin (cut) or kAbsent. Each row
+// block also counts its keys (the counting sort's histogram) while they are in cache.
 void Segmenter::contourFilter(const cv::Mat& depth) {
   const int w = width_;
   // Adaptive: max(min, c·z_mean²) = max(min, c/4·(z_a + z_b)²); coefficient 0 = fixed only.
@@ -272,7 +326,11 @@ void Segmenter::contourFilter(const cv::Mat& depth) {
       params_.depth_adaptive ? params_.depth_threshold_min : params_.depth_threshold;
   const float coeff = params_.depth_adaptive ? params_.depth_noise_coeff * 0.25f : 0.0f;
   const int bins = bins_;
-  parallelRows(height_, params_.threads, [&](int row_begin, int row_end) {
+  const std::size_t keys = static_cast<std::size_t>(2) * bins_;
+  histogram_.resize((keys + 1) * static_cast<std::size_t>(params_.threads));
+  parallelRows(height_, params_.threads, [&](int block, int row_begin, int row_end) {
+    std::uint32_t* count = histogram_.data() + (keys + 1) * static_cast<std::size_t>(block);
+    std::fill_n(count, keys + 1, 0u);
     for (int y = row_begin; y < row_end; ++y) {
       const float* z = depth.ptr<float>(y);
       const std::size_t row = static_cast<std::size_t>(y) * w;
@@ -287,22 +345,28 @@ void Segmenter::contourFilter(const cv::Mat& depth) {
       } else {
         std::fill(kd, kd + w, kAbsent);
       }
+      // kAbsent lands in the spare slot count[keys]: no branch per edge.
+      for (int x = 0; x < w; ++x) {
+        ++count[std::min<std::size_t>(kr[x], keys)];
+        ++count[std::min<std::size_t>(kd[x], keys)];
+      }
     }
   });
 }
 
 // Counting sort (thesis 4.3) of all present edges by key (uncut bins, then cut bins), stable in
-// edge id (2·pixel + direction). Same order as detail::countingSort, unrolled per pixel.
+// edge id (2·pixel + direction). Same order as detail::countingSort, unrolled per pixel; the
+// histogram comes from the contour filter's row blocks.
 void Segmenter::sortEdges() {
   const std::uint16_t* kr = weight_right_.data();
   const std::uint16_t* kd = weight_down_.data();
   const std::size_t n = cone_x_.size();
   const int keys = 2 * bins_;
+  const int blocks = static_cast<int>(histogram_.size() / (static_cast<std::size_t>(keys) + 1));
   bin_start_.assign(static_cast<std::size_t>(keys) + 1, 0);
-  std::uint32_t* count = bin_start_.data() + 1;
-  for (std::size_t p = 0; p < n; ++p) {
-    if (kr[p] != kAbsent) ++count[kr[p]];
-    if (kd[p] != kAbsent) ++count[kd[p]];
+  for (int b = 0; b < blocks; ++b) {
+    const std::uint32_t* count = histogram_.data() + (static_cast<std::size_t>(keys) + 1) * b;
+    for (int k = 0; k < keys; ++k) bin_start_[k + 1] += count[k];
   }
   for (int k = 0; k < keys; ++k) bin_start_[k + 1] += bin_start_[k];
   const std::uint32_t total = bin_start_[keys];
@@ -319,53 +383,68 @@ void Segmenter::sortEdges() {
 }
 
 int Segmenter::find(int x) {
-  Node* nodes = nodes_.data();
-  while (nodes[x].parent != x) {  // path halving
-    nodes[x].parent = nodes[nodes[x].parent].parent;
-    x = nodes[x].parent;
+  int* parent = parent_.data();
+  while (parent[x] != x) {  // path halving
+    parent[x] = parent[parent[x]];
+    x = parent[x];
   }
   return x;
 }
 
 int Segmenter::unite(int a, int b) {
-  Node* nodes = nodes_.data();
-  if (nodes[a].size < nodes[b].size || (nodes[a].size == nodes[b].size && b < a)) std::swap(a, b);
-  nodes[b].parent = a;
-  nodes[a].size += nodes[b].size;
+  Root* roots = root_.data();
+  if (roots[a].size < roots[b].size || (roots[a].size == roots[b].size && b < a)) std::swap(a, b);
+  parent_[b] = a;
+  roots[a].size += roots[b].size;
   return a;
 }
 
 // Felzenszwalb superpixels over the uncut edges in weight order (thesis Algorithm 1, or the
 // original rule of Felzenszwalb & Huttenlocher 2004).
+template <bool kThesis>
 void Segmenter::superpixels() {
-  const int n = static_cast<int>(nodes_.size());
-  const bool thesis = params_.rule == "thesis";
-  const float initial = thesis ? params_.T : params_.k;  // original: Int(C) = 0, τ = k/1
-  Node* nodes = nodes_.data();
-  for (int i = 0; i < n; ++i) nodes[i] = {i, 1, initial};
+  const int n = static_cast<int>(parent_.size());
+  const float initial = kThesis ? params_.T : params_.k;  // original: Int(C) = 0, τ = k/1
+  int* parent = parent_.data();
+  Root* roots = root_.data();
+  for (int i = 0; i < n; ++i) {
+    parent[i] = i;
+    roots[i] = {1, initial};
+  }
   const int w = width_;
   const float k = params_.k;
+  const std::uint32_t* edges = sorted_.data();
+  const auto uncut = static_cast<std::uint32_t>(uncut_count_);
+  // The endpoints' parents are scattered over 1.2 MB (edges are in weight order): prefetch them
+  // this many edges ahead so that the loads overlap.
+  constexpr std::uint32_t kAhead = 24;
   for (int bin = 0; bin < bins_; ++bin) {
     const float weight = static_cast<float>(bin) * bin_width_;
     const std::uint32_t end = bin_start_[bin + 1];
     for (std::uint32_t i = bin_start_[bin]; i < end; ++i) {
-      const std::uint32_t e = sorted_[i];
+      if (i + kAhead < uncut) {
+        const std::uint32_t ahead = edges[i + kAhead];
+        const int pa = static_cast<int>(ahead >> 1);
+        __builtin_prefetch(parent + pa, 1);
+        __builtin_prefetch(parent + pa + ((ahead & 1u) ? w : 1), 1);
+      }
+      const std::uint32_t e = edges[i];
       const int p = static_cast<int>(e >> 1);
       const int q = p + ((e & 1u) ? w : 1);
-      if (nodes[p].parent == nodes[q].parent) continue;  // common case, no find needed
-      const int a = find(nodes[p].parent);
-      const int b = find(nodes[q].parent);
-      nodes[p].parent = a;  // point the endpoints at their roots: raster neighbours share them
-      nodes[q].parent = b;
+      if (parent[p] == parent[q]) continue;  // common case, no find needed
+      const int a = find(parent[p]);
+      const int b = find(parent[q]);
+      parent[p] = a;  // point the endpoints at their roots: raster neighbours share them
+      parent[q] = b;
       if (a == b) continue;
-      if (thesis) {
-        if (weight < nodes[a].threshold && weight < nodes[b].threshold) {
+      if constexpr (kThesis) {
+        if (weight < roots[a].threshold && weight < roots[b].threshold) {
           const int root = unite(a, b);
-          nodes[root].threshold += k / static_cast<float>(nodes[root].size);
+          roots[root].threshold += k / static_cast<float>(roots[root].size);
         }
-      } else if (weight <= nodes[a].threshold && weight <= nodes[b].threshold) {
+      } else if (weight <= roots[a].threshold && weight <= roots[b].threshold) {
         const int root = unite(a, b);
-        nodes[root].threshold = weight + k / static_cast<float>(nodes[root].size);
+        roots[root].threshold = weight + k / static_cast<float>(roots[root].size);
       }
     }
   }
@@ -375,7 +454,7 @@ void Segmenter::superpixels() {
 // below A joins them. Only the sorted prefix below A needs visiting.
 void Segmenter::joinSuperpixels() {
   const int w = width_;
-  Node* nodes = nodes_.data();
+  int* parent = parent_.data();
   // Bins whose quantised weight b·bin_width is < A.
   int last_bin = static_cast<int>(std::ceil(params_.A / bin_width_));
   while (last_bin > 0 && static_cast<float>(last_bin - 1) * bin_width_ >= params_.A) --last_bin;
@@ -386,11 +465,11 @@ void Segmenter::joinSuperpixels() {
     const std::uint32_t e = sorted_[i];
     const int p = static_cast<int>(e >> 1);
     const int q = p + ((e & 1u) ? w : 1);
-    if (nodes[p].parent == nodes[q].parent) continue;
-    const int a = find(nodes[p].parent);
-    const int b = find(nodes[q].parent);
-    nodes[p].parent = a;
-    nodes[q].parent = b;
+    if (parent[p] == parent[q]) continue;
+    const int a = find(parent[p]);
+    const int b = find(parent[q]);
+    parent[p] = a;
+    parent[q] = b;
     if (a != b) unite(a, b);
   }
 }
@@ -401,25 +480,26 @@ void Segmenter::joinSuperpixels() {
 // are collected by one raster scan and counting-sorted instead of visiting all edges. Then compact
 // labels in raster order and the per-segment info.
 void Segmenter::cleanup(Segmentation& out) {
-  const int n = static_cast<int>(nodes_.size());
+  const int n = static_cast<int>(parent_.size());
   const int w = width_;
-  Node* nodes = nodes_.data();
+  int* parent = parent_.data();
+  Root* roots = root_.data();
   const int min_size =
       static_cast<int>(std::lround(static_cast<double>(params_.D) * n / kReferencePixels));
   if (min_size > 1) {
-    for (int p = 0; p < n; ++p) nodes[p].parent = find(p);  // flatten: one hop from here on
+    for (int p = 0; p < n; ++p) parent[p] = find(p);  // flatten: one hop from here on
     const std::uint16_t* kr = weight_right_.data();
     const std::uint16_t* kd = weight_down_.data();
     candidates_.clear();
-    auto small = [nodes, min_size](int root) { return nodes[root].size < min_size; };
+    auto small = [roots, min_size](int root) { return roots[root].size < min_size; };
     for (int p = 0; p < n; ++p) {
-      const int a = nodes[p].parent;
+      const int a = parent[p];
       if (kr[p] != kAbsent) {
-        const int b = nodes[p + 1].parent;
+        const int b = parent[p + 1];
         if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p);
       }
       if (kd[p] != kAbsent) {
-        const int b = nodes[p + w].parent;
+        const int b = parent[p + w];
         if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p + 1u);
       }
     }
@@ -444,36 +524,53 @@ void Segmenter::cleanup(Segmentation& out) {
     }
   }
 
+  // Compact labels in raster order of first pixel. Pixels with the same parent share the root, so
+  // a run of one parent needs one find; the label is kept in the root's (now unused) size as
+  // −label. Segment info is accumulated per run of one label within a row.
   out.labels.create(height_, w, CV_32S);
   out.segments.clear();
   bounds_.clear();
-  std::fill(label_of_root_.begin(), label_of_root_.end(), 0);
+  int last_parent = -1, last_label = 0;
   for (int y = 0; y < height_; ++y) {
     int* labels = out.labels.ptr<int>(y);
+    const int row = y * w;
+    const std::uint8_t* valid = valid_.data() + row;
     const bool border_row = y == 0 || y == height_ - 1;
+    int run_label = 0, run_start = 0;
+    auto flush = [&](int run_end) {  // the run [run_start, run_end) of run_label
+      if (run_label == 0) return;
+      SegmentInfo& info = out.segments[run_label - 1];
+      info.pixels += run_end - run_start;
+      int* b = &bounds_[4 * (run_label - 1)];
+      b[0] = std::min(b[0], run_start);
+      b[2] = std::max(b[2], run_end - 1);
+      b[3] = y;  // raster order: y only grows
+      if (border_row || run_start == 0 || run_end == w) info.touches_border = true;
+    };
     for (int x = 0; x < w; ++x) {
-      const int p = y * w + x;
-      if (!valid_[p]) {
-        labels[x] = 0;
-        continue;
-      }
-      const int root = find(p);
-      int label = label_of_root_[root];
-      if (label == 0) {
-        out.segments.push_back({});
-        bounds_.insert(bounds_.end(), {x, y, x, y});
-        label = static_cast<int>(out.segments.size());
-        label_of_root_[root] = label;
+      int label = 0;
+      if (valid[x]) {
+        const int v = parent[row + x];
+        if (v != last_parent) {
+          const int root = find(row + x);
+          if (roots[root].size >= 0) {  // first pixel of this segment
+            out.segments.push_back({});
+            bounds_.insert(bounds_.end(), {x, y, x, y});
+            roots[root].size = -static_cast<int>(out.segments.size());
+          }
+          last_parent = v;
+          last_label = -roots[root].size;
+        }
+        label = last_label;
       }
       labels[x] = label;
-      SegmentInfo& info = out.segments[label - 1];
-      ++info.pixels;
-      int* b = &bounds_[4 * (label - 1)];
-      b[0] = std::min(b[0], x);
-      b[2] = std::max(b[2], x);
-      b[3] = y;  // raster order: y only grows
-      if (border_row || x == 0 || x == w - 1) info.touches_border = true;
+      if (label != run_label) {
+        flush(x);
+        run_label = label;
+        run_start = x;
+      }
     }
+    flush(w);
   }
   for (std::size_t i = 0; i < out.segments.size(); ++i) {
     const int* b = &bounds_[4 * i];
