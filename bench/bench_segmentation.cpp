@@ -16,7 +16,17 @@
 #include <string>
 #include <vector>
 
+#include <time.h>
+#include <opencv2/core.hpp>
+
 namespace {
+
+// CPU time of the calling thread, ms (the machine is shared: wall time would count others' work).
+double cpuMs() {
+  timespec t{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &t);
+  return 1e3 * static_cast<double>(t.tv_sec) + 1e-6 * static_cast<double>(t.tv_nsec);
+}
 
 double median(std::vector<double> v) {
   if (v.empty()) return 0.0;
@@ -37,6 +47,7 @@ using Medians = std::map<std::string, double>;
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);
+  cv::setNumThreads(1);  // every method on one core (OpenCV would use both for the blur)
   const auto path = dataDir() / "7scenes-redkitchen-tsdf";
   if (!std::filesystem::exists(path)) {
     std::fprintf(stderr, "bench_segmentation: %s absent, nothing to measure\n", path.c_str());
@@ -57,52 +68,52 @@ int main(int argc, char** argv) {
 
   for (int threads : {1, 2}) {
     const std::string name = "segcat/threads:" + std::to_string(threads);
-    benchmark::RegisterBenchmark(name.c_str(),
-                                 [&frames, &medians, threads, name](benchmark::State& state) {
-                                   segcat::SegmenterParams params;
-                                   params.threads = threads;
-                                   segcat::Segmenter segmenter(params);
-                                   segcat::Segmentation out;
-                                   std::map<std::string, std::vector<double>> stages;
-                                   std::size_t i = 0;
-                                   segmenter.segment(frames[0],
-                                                     out);  // first call sizes the buffers
-                                   for (auto _ : state) {
-                                     segmenter.segment(frames[i++ % frames.size()], out);
-                                     const auto& t = segmenter.lastTiming();
-                                     stages["graph"].push_back(t.graph);
-                                     stages["contour"].push_back(t.contour_filter);
-                                     stages["sort"].push_back(t.sort);
-                                     stages["union_find"].push_back(t.union_find);
-                                     stages["joining"].push_back(t.joining);
-                                     stages["cleanup"].push_back(t.cleanup);
-                                     stages["total"].push_back(t.total);
-                                     benchmark::DoNotOptimize(out.segments.data());
-                                   }
-                                   for (const auto& [stage, v] : stages)
-                                     state.counters[stage + "_ms"] = median(v);
-                                   medians[name] = median(stages["total"]);
-                                 })
+    benchmark::RegisterBenchmark(
+        name.c_str(),
+        [&frames, &medians, threads, name](benchmark::State& state) {
+          segcat::SegmenterParams params;
+          params.threads = threads;
+          segcat::Segmenter segmenter(params);
+          segcat::Segmentation out;
+          std::map<std::string, std::vector<double>> stages;
+          std::size_t i = 0;
+          segmenter.segment(frames[0],
+                            out);  // first call sizes the buffers
+          for (auto _ : state) {
+            segmenter.segment(frames[i++ % frames.size()], out);
+            // CPU time of this thread per stage (the machine is
+            // shared); with 2 threads the stages' wall time.
+            const auto& t = threads == 1 ? segmenter.lastCpuTiming() : segmenter.lastTiming();
+            stages["graph"].push_back(t.graph);
+            stages["contour"].push_back(t.contour_filter);
+            stages["sort"].push_back(t.sort);
+            stages["union_find"].push_back(t.union_find);
+            stages["joining"].push_back(t.joining);
+            stages["cleanup"].push_back(t.cleanup);
+            stages["total"].push_back(t.total);
+            benchmark::DoNotOptimize(out.segments.data());
+          }
+          for (const auto& [stage, v] : stages) state.counters[stage + "_ms"] = median(v);
+          medians[name] = median(stages["total"]);
+        })
         ->Iterations(20 * static_cast<int>(frames.size()))
         ->Unit(benchmark::kMillisecond);
   }
 
-  benchmark::RegisterBenchmark(
-      "opencv_graph_segmentation/rgb_defaults",
-      [&](benchmark::State& state) {
-        std::vector<double> ms;
-        cv::Mat labels;
-        std::size_t i = 0;
-        for (auto _ : state) {
-          const auto start = std::chrono::steady_clock::now();
-          segcat::eval::opencvGraphSegment(frames[i++ % frames.size()], {}, labels);
-          ms.push_back(
-              std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                  .count());
-        }
-        state.counters["total_ms"] = median(ms);
-        medians["opencv_graph_segmentation"] = median(ms);
-      })
+  benchmark::RegisterBenchmark("opencv_graph_segmentation/rgb_defaults",
+                               [&](benchmark::State& state) {
+                                 std::vector<double> ms;
+                                 cv::Mat labels;
+                                 std::size_t i = 0;
+                                 for (auto _ : state) {
+                                   const double start = cpuMs();
+                                   segcat::eval::opencvGraphSegment(frames[i++ % frames.size()], {},
+                                                                    labels);
+                                   ms.push_back(cpuMs() - start);
+                                 }
+                                 state.counters["total_ms"] = median(ms);
+                                 medians["opencv_graph_segmentation"] = median(ms);
+                               })
       ->Iterations(static_cast<int>(frames.size()))
       ->Unit(benchmark::kMillisecond);
 
@@ -117,8 +128,9 @@ int main(int argc, char** argv) {
                                    cv::Mat labels;
                                    std::size_t i = 0;
                                    for (auto _ : state) {
+                                     const double start = cpuMs();
                                      pcl.segment(frames[i++ % frames.size()], labels);
-                                     total.push_back(pcl.lastPrepareMs() + pcl.lastSegmentMs());
+                                     total.push_back(cpuMs() - start);
                                      segment.push_back(pcl.lastSegmentMs());
                                    }
                                    state.counters["total_ms"] = median(total);
@@ -135,7 +147,8 @@ int main(int argc, char** argv) {
 
   const double ours = medians["segcat/threads:1"];
   std::printf(
-      "\nmedian ms per 640x480 frame, and how many times slower than segcat (1 thread, %.2f ms):\n",
+      "\nmedian CPU ms per 640x480 frame (segcat 2 threads: wall), and how many times slower than "
+      "segcat (1 thread, %.2f ms):\n",
       ours);
   for (const auto& [name, ms] : medians) {
     std::printf("  %-48s %9.2f ms  %7.1fx\n", name.c_str(), ms, ours > 0 ? ms / ours : 0.0);

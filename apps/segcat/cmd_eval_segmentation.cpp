@@ -7,16 +7,22 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <iostream>
+#include <memory>
 
 namespace segcat::cli {
 namespace {
 
 struct EvalSegmentationOptions {
-  std::string data;       // folder with learn/ and test/
-  bool tune = false;      // also grid-search our parameters on learn*
-  std::string tune_rule;  // "" tunes both rules
-  bool peers = true;      // run the peers
+  std::string data;                     // folder with learn/ and test/
+  bool tune = false;                    // also grid-search our parameters on learn*
+  std::string tune_rule;                // "" tunes both rules
+  bool peers = true;                    // run the peers
+  std::vector<std::string> synth;       // segcat synth folders to report on as well
+  std::vector<std::string> tune_synth;  // segcat synth folders added to the tuning set
+  int synth_step = 1;                   // every N-th frame of the synthetic folders
+  int synth_min_pixels = 500;  // synthetic objects with fewer pixels with depth are not scored
 };
 
 nlohmann::json toJson(const eval::MethodQuality& q) {
@@ -40,65 +46,102 @@ void printRow(const eval::MethodQuality& q) {
   std::fflush(stdout);
 }
 
+// One labelling method with its parameters, applied to every reported set.
+struct Method {
+  std::string name;
+  std::string params;  // compact JSON
+  std::function<void(const RgbdFrame&, cv::Mat&)> label;
+};
+
 void run(const EvalSegmentationOptions& options, const GlobalOptions& global) {
   const Config config = loadConfig(global.config_file);
   namespace fs = std::filesystem;
-  const auto learn = eval::loadMosdFolder((fs::path(options.data) / "learn").string(), "learn");
-  const auto test = eval::loadMosdFolder((fs::path(options.data) / "test").string(), "test");
-  std::vector<eval::MethodQuality> rows;
-  if (!global.json) {
-    std::printf("mOSD: %zu learn clouds (tuning), %zu test clouds (reported)\n\n", learn.size(),
-                test.size());
-    std::printf("| %-44s | obj | mean best IoU | >=0.5 | >=0.8 | incl. table | median ms |\n",
-                "method (test*)");
-    std::printf("|---|---|---|---|---|---|---|\n");
+  auto learn = eval::loadMosdFolder((fs::path(options.data) / "learn").string(), "learn");
+  const std::size_t mosd_learn = learn.size();
+  for (const std::string& dir : options.tune_synth) {
+    auto frames = eval::loadSynthFolder(dir, options.synth_step, options.synth_min_pixels);
+    learn.insert(learn.end(), std::make_move_iterator(frames.begin()),
+                 std::make_move_iterator(frames.end()));
   }
-  auto add = [&](eval::MethodQuality q) {
-    if (!global.json) printRow(q);
-    rows.push_back(std::move(q));
+  std::vector<std::pair<std::string, std::vector<eval::LabelledFrame>>> sets;
+  sets.emplace_back("mOSD test*",
+                    eval::loadMosdFolder((fs::path(options.data) / "test").string(), "test"));
+  for (const std::string& dir : options.synth) {
+    sets.emplace_back("synth " + fs::path(dir).filename().string(),
+                      eval::loadSynthFolder(dir, options.synth_step, options.synth_min_pixels));
+  }
+  if (!global.json) {
+    std::printf("tuning set: %zu mOSD learn clouds + %zu synthetic frames\n", mosd_learn,
+                learn.size() - mosd_learn);
+    std::fflush(stdout);
+  }
+
+  // The methods; peers and (with --tune) ours tuned on the tuning set.
+  std::vector<Method> methods;
+  auto ours = [&](const SegmenterParams& p, const std::string& name) {
+    auto segmenter = std::make_shared<Segmenter>(p);
+    auto segmentation = std::make_shared<Segmentation>();
+    methods.push_back({name, nlohmann::json(p).dump(),
+                       [segmenter, segmentation](const RgbdFrame& f, cv::Mat& labels) {
+                         segmenter->segment(f, *segmentation);
+                         labels = segmentation->labels;
+                       }});
   };
-  add(eval::segmenterQuality(test, config.segmenter,
-                             "segcat (config: rule " + config.segmenter.rule + ")"));
+  ours(config.segmenter, "segcat (config: rule " + config.segmenter.rule + ")");
   if (options.tune) {
     for (const std::string rule : {"thesis", "felzenszwalb"}) {
       if (!options.tune_rule.empty() && options.tune_rule != rule) continue;
       const auto tuned = eval::tuneSegmenter(learn, rule, config.segmenter);
-      add(eval::segmenterQuality(test, tuned.best.get<SegmenterParams>(),
-                                 "segcat tuned on learn, rule " + rule + " (learn " +
-                                     std::to_string(tuned.best_score).substr(0, 5) + ")"));
+      ours(tuned.best.get<SegmenterParams>(), "segcat tuned, rule " + rule + " (tuning set " +
+                                                  std::to_string(tuned.best_score).substr(0, 5) +
+                                                  ")");
     }
   }
   if (options.peers) {
     auto opencv = [&](const eval::OpencvGraphParams& p, const std::string& name) {
-      auto q = eval::measureQuality(test, [&p](const RgbdFrame& f, cv::Mat& labels) {
-        eval::opencvGraphSegment(f, p, labels);
-      });
-      q.method = name;
-      q.params = nlohmann::json(p).dump();
-      add(q);
+      methods.push_back({name, nlohmann::json(p).dump(), [p](const RgbdFrame& f, cv::Mat& labels) {
+                           eval::opencvGraphSegment(f, p, labels);
+                         }});
     };
     opencv({}, "OpenCV GraphSegmentation RGB, defaults");
     opencv(eval::tuneOpencvGraph(learn, false).best.get<eval::OpencvGraphParams>(),
-           "OpenCV GraphSegmentation RGB, tuned on learn");
+           "OpenCV GraphSegmentation RGB, tuned");
     opencv(eval::tuneOpencvGraph(learn, true).best.get<eval::OpencvGraphParams>(),
            "OpenCV GraphSegmentation RGB+depth, tuned");
     for (const std::string comparator : {"euclidean", "rgb-plane"}) {
       const auto p = eval::tunePclOrganized(learn, comparator).best.get<eval::PclOrganizedParams>();
-      eval::PclOrganizedSegmenter pcl(p);
-      auto q = eval::measureQuality(
-          test, [&pcl](const RgbdFrame& f, cv::Mat& labels) { pcl.segment(f, labels); });
-      q.method = "PCL OrganizedCC " + comparator + ", tuned";
-      q.params = nlohmann::json(p).dump();
-      add(q);
+      auto pcl = std::make_shared<eval::PclOrganizedSegmenter>(p);
+      methods.push_back({"PCL OrganizedCC " + comparator + ", tuned", nlohmann::json(p).dump(),
+                         [pcl](const RgbdFrame& f, cv::Mat& labels) { pcl->segment(f, labels); }});
+    }
+  }
+
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& [set_name, frames] : sets) {
+    if (!global.json) {
+      std::printf("\n%s: %zu frames\n\n", set_name.c_str(), frames.size());
+      std::printf("| %-44s | obj | mean best IoU | >=0.5 | >=0.8 | incl. table | median ms |\n",
+                  "method");
+      std::printf("|---|---|---|---|---|---|---|\n");
+    }
+    for (const Method& m : methods) {
+      eval::MethodQuality q = eval::measureQuality(frames, m.label);
+      q.method = m.name;
+      q.params = m.params;
+      if (global.json) {
+        auto row = toJson(q);
+        row["set"] = set_name;
+        out.push_back(row);
+      } else {
+        printRow(q);
+      }
     }
   }
   if (global.json) {
-    nlohmann::json out = nlohmann::json::array();
-    for (const auto& q : rows) out.push_back(toJson(q));
     std::cout << out.dump(2) << '\n';
   } else {
     std::printf("\nparameters:\n");
-    for (const auto& q : rows) std::printf("  %s: %s\n", q.method.c_str(), q.params.c_str());
+    for (const Method& m : methods) std::printf("  %s: %s\n", m.name.c_str(), m.params.c_str());
   }
 }
 
@@ -115,6 +158,14 @@ void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global) {
       ->capture_default_str();
   cmd->add_flag("--tune", options->tune, "grid-search our T, k, A, rule on learn* as well");
   cmd->add_option("--tune-rule", options->tune_rule, "tune only this rule (thesis|felzenszwalb)");
+  cmd->add_option("--synth", options->synth, "also report on these segcat synth folders");
+  cmd->add_option("--tune-synth", options->tune_synth,
+                  "segcat synth folders added to mOSD learn* for all tuning");
+  cmd->add_option("--synth-step", options->synth_step, "every N-th synthetic frame")
+      ->capture_default_str();
+  cmd->add_option("--synth-min-pixels", options->synth_min_pixels,
+                  "synthetic objects with fewer pixels with depth count as background")
+      ->capture_default_str();
   cmd->add_flag("!--no-peers", options->peers, "skip the OpenCV and PCL peers");
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file first");
   cmd->add_flag("--json", global.json, "print the results as JSON");

@@ -29,6 +29,11 @@ LabelledFrame loadMosdCloud(const std::string& path);
 // Every `prefix`*.pcd in `dir`, sorted by the number after the prefix (learn0, learn17, ...).
 std::vector<LabelledFrame> loadMosdFolder(const std::string& dir, const std::string& prefix);
 
+// Every `step`-th frame of a `segcat synth` folder with its instance masks as ground truth: 0 no
+// depth, 1 structure (walls, floor, ceiling) and objects with fewer than `min_pixels` pixels with
+// depth, 2.. the other instances. Error naming the folder when it cannot be read.
+std::vector<LabelledFrame> loadSynthFolder(const std::string& dir, int step, int min_pixels);
+
 // For every ground-truth object of `truth` (ids >= first_object; 2 skips the table), the best IoU
 // of one predicted segment of `predicted` (CV_32S, 0 = unlabelled), appended to `best_iou`. Only
 // pixels with a ground-truth label (= valid depth) count, for us and the peers alike.

@@ -129,6 +129,10 @@ void PclOrganizedSegmenter::segment(const RgbdFrame& frame, cv::Mat& labels) {
   pcl::OrganizedConnectedComponentSegmentation<Point, pcl::Label> segmentation(comparator);
   segmentation.setInputCloud(impl_->cloud);
   impl_->components.clear();
+  // segment() fills only new label entries with "invalid" (labels.resize(n, invalid)): a label
+  // cloud kept from the previous frame would leave stale labels that index past its run table
+  // (wrong components, or a crash with the RGB-plane comparator). Start from an empty one.
+  impl_->labels.clear();
   segmentation.segment(impl_->labels, impl_->components);
   segment_ms_ = std::chrono::duration<double, std::milli>(Clock::now() - prepared).count();
 

@@ -415,36 +415,50 @@ void Segmenter::superpixels() {
   const float k = params_.k;
   const std::uint32_t* edges = sorted_.data();
   const auto uncut = static_cast<std::uint32_t>(uncut_count_);
-  // The endpoints' parents are scattered over 1.2 MB (edges are in weight order): prefetch them
-  // this many edges ahead so that the loads overlap.
-  constexpr std::uint32_t kAhead = 24;
+  // The endpoints' parents are scattered over 1.2 MB and their roots' data over 2.4 MB (edges are
+  // in weight order): prefetch the parents kAhead edges ahead, and kAhead / 2 edges ahead (by
+  // then the parents are in cache) the roots they point to, so that the loads overlap.
+  constexpr std::uint32_t kAhead = 32;
+  auto endpoints = [w](std::uint32_t e) {
+    const int p = static_cast<int>(e >> 1);
+    return std::pair<int, int>(p, p + ((e & 1u) ? w : 1));
+  };
   for (int bin = 0; bin < bins_; ++bin) {
     const float weight = static_cast<float>(bin) * bin_width_;
     const std::uint32_t end = bin_start_[bin + 1];
     for (std::uint32_t i = bin_start_[bin]; i < end; ++i) {
       if (i + kAhead < uncut) {
-        const std::uint32_t ahead = edges[i + kAhead];
-        const int pa = static_cast<int>(ahead >> 1);
+        const auto [pa, qa] = endpoints(edges[i + kAhead]);
         __builtin_prefetch(parent + pa, 1);
-        __builtin_prefetch(parent + pa + ((ahead & 1u) ? w : 1), 1);
+        __builtin_prefetch(parent + qa, 1);
+        const auto [pb, qb] = endpoints(edges[i + kAhead / 2]);
+        __builtin_prefetch(roots + parent[pb]);
+        __builtin_prefetch(roots + parent[qb]);
       }
-      const std::uint32_t e = edges[i];
-      const int p = static_cast<int>(e >> 1);
-      const int q = p + ((e & 1u) ? w : 1);
-      if (parent[p] == parent[q]) continue;  // common case, no find needed
-      const int a = find(parent[p]);
-      const int b = find(parent[q]);
-      parent[p] = a;  // point the endpoints at their roots: raster neighbours share them
-      parent[q] = b;
-      if (a == b) continue;
+      const auto [p, q] = endpoints(edges[i]);
+      const int parent_p = parent[p], parent_q = parent[q];
+      if (parent_p == parent_q) continue;  // common case, no find needed
+      const int a = find(parent_p);
+      const int b = find(parent_q);
+      if (a == b) {
+        parent[p] = parent[q] = a;  // point the endpoints at the root: neighbours share it
+        continue;
+      }
+      int root = -1;
       if constexpr (kThesis) {
         if (weight < roots[a].threshold && weight < roots[b].threshold) {
-          const int root = unite(a, b);
+          root = unite(a, b);
           roots[root].threshold += k / static_cast<float>(roots[root].size);
         }
       } else if (weight <= roots[a].threshold && weight <= roots[b].threshold) {
-        const int root = unite(a, b);
+        root = unite(a, b);
         roots[root].threshold = weight + k / static_cast<float>(roots[root].size);
+      }
+      if (root >= 0) {
+        parent[p] = parent[q] = root;
+      } else {
+        parent[p] = a;
+        parent[q] = b;
       }
     }
   }

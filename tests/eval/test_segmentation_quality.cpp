@@ -62,3 +62,36 @@ TEST(Mosd, SegmenterQualityRegression) {
 
 }  // namespace
 }  // namespace segcat::eval
+
+namespace segcat::eval {
+namespace {
+
+// Both PCL comparators label a real cloud: several components, 0 exactly where there is no depth,
+// and a peer reused over frames gives the same labels as a fresh one (PCL's segment() keeps stale
+// labels in a reused label cloud: wrong components or a crash before the fix).
+TEST(PclPeer, BothComparatorsLabelAMosdCloudAndCanBeReused) {
+  SEGCAT_SHARED_DATA(dir, "pcl-mosd-labeled/test");
+  const LabelledFrame f0 = loadMosdCloud((dir / "test0.pcd").string());
+  const LabelledFrame f1 = loadMosdCloud((dir / "test16.pcd").string());
+  for (const std::string comparator : {"euclidean", "rgb-plane"}) {
+    PclOrganizedParams params;
+    params.comparator = comparator;
+    params.depth_dependent = false;
+    params.distance_threshold = 0.005f;
+    PclOrganizedSegmenter pcl(params);
+    cv::Mat first, other, again;
+    pcl.segment(f0.frame, first);
+    pcl.segment(f1.frame, other);
+    pcl.segment(f0.frame, again);
+    ASSERT_EQ(first.type(), CV_32S) << comparator;
+    ASSERT_EQ(first.size(), f0.frame.depth.size()) << comparator;
+    EXPECT_EQ(cv::countNonZero(first != again), 0) << comparator;
+    double max_label = 0;
+    cv::minMaxLoc(first, nullptr, &max_label);
+    EXPECT_GE(max_label, 3) << comparator;
+    EXPECT_EQ(cv::countNonZero((first > 0) & (f0.frame.depth <= 0)), 0) << comparator;
+  }
+}
+
+}  // namespace
+}  // namespace segcat::eval
