@@ -150,24 +150,48 @@ TEST(Segmenter, NoSuperpixelCrossesADepthCut) {
   }
 }
 
-TEST(Segmenter, SmoothColourRampIsOneSegment) {
-  // Hue sweeps red -> yellow -> green over 320 px at constant depth (≤ 1 level per px).
+// Hue sweeps red -> yellow -> green over 320 px at constant depth (1 or 2 levels per px); `blue`
+// is the constant third channel.
+RgbdFrame hueRamp(int blue) {
   RgbdFrame frame = makeFrame(320, 60, {0, 0, 0}, 1.0f);
   for (int x = 0; x < 320; ++x) {
     const int t = x * 510 / 319;
     const int r = t <= 255 ? 255 : 510 - t;
     const int g = std::min(t, 255);
-    frame.color.col(x).setTo(cv::Scalar(30, g, r));
+    frame.color.col(x).setTo(cv::Scalar(blue, g, r));
   }
-  // Thesis rule (tuned T, k): one segment. The default original rule splits this 1.6-level/px
-  // ramp into 3 (its k/|C| term shrinks as segments grow; docs/segmentation.md).
-  SegmenterParams params;
-  params.rule = "thesis";
-  params.k = 0.01f;
-  Segmenter segmenter(params);
+  return frame;
+}
+
+TEST(Segmenter, SmoothColourRampIsOneSegment) {
+  // Blue 0: chroma stays 255, so every column step is the same HSV-cone distance (bins 2 and 4
+  // alternating). The default rule keeps it one segment.
+  const RgbdFrame frame = hueRamp(0);
+  Segmenter segmenter;
   Segmentation s;
   segmenter.segment(frame, s);
   expectConsistent(frame, s);
+  EXPECT_EQ(s.count(), 1);
+}
+
+TEST(Segmenter, RampWhoseRateJumpsSplitsUnderTheOriginalRuleOnly) {
+  // Blue 30: while g (left end) or r (right end) is below 30 the minimum channel moves too, so
+  // the cone distance per column is 1.5x larger there (bins 3/6 against 2/4). Under the original
+  // rule a large segment's threshold tends to its largest internal edge (k/|C| -> 0), so the
+  // 282-column middle (bin 4, τ = 4 bins + 16/16920) rejects the bin-6 steps: exactly 3 segments.
+  // The thesis rule's thresholds only grow (T += k/N): one segment. docs/segmentation.md.
+  const RgbdFrame frame = hueRamp(30);
+  Segmentation s;
+  Segmenter(SegmenterParams{}).segment(frame, s);
+  expectConsistent(frame, s);
+  ASSERT_EQ(s.count(), 3);
+  EXPECT_EQ(s.segments[0].bbox, cv::Rect(0, 0, 19, 60));
+  EXPECT_EQ(s.segments[1].bbox, cv::Rect(19, 0, 282, 60));
+  EXPECT_EQ(s.segments[2].bbox, cv::Rect(301, 0, 19, 60));
+  SegmenterParams thesis;
+  thesis.rule = "thesis";
+  thesis.k = 0.01f;
+  Segmenter(thesis).segment(frame, s);
   EXPECT_EQ(s.count(), 1);
 }
 
@@ -326,6 +350,27 @@ TEST(Segmenter, BadAndDegenerateInput) {
   SegmenterParams bad;
   bad.rule = "nope";
   EXPECT_THROW(Segmenter{bad}, Error);
+}
+
+TEST(Segmenter, ColourAndDepthSizeMismatchIsAnErrorNamingTheFrame) {
+  Segmenter segmenter;
+  Segmentation s;
+  RgbdFrame frame = makeFrame(64, 48, {1, 2, 3}, 1.0f);
+  frame.name = "frame-000007";
+  frame.depth = cv::Mat(47, 64, CV_32F, cv::Scalar(1.0f));
+  try {
+    segmenter.segment(frame, s);
+    FAIL() << "no Error for 64x48 colour with 64x47 depth";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.file(), "frame-000007");
+    EXPECT_NE(std::string(e.what()).find("64x48"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("64x47"), std::string::npos) << e.what();
+  }
+  frame.color.release();  // depth without colour
+  EXPECT_THROW(segmenter.segment(frame, s), Error);
+  // The segmenter still works on a good frame afterwards.
+  segmenter.segment(makeFrame(64, 48, {1, 2, 3}, 1.0f), s);
+  EXPECT_EQ(s.count(), 1);
 }
 
 TEST(SegmenterParams, JsonRoundTrip) {
