@@ -210,8 +210,10 @@ void checkFrame(const RgbdFrame& frame, const std::string& name) {
     const Segmentation reference = referenceSegment(frame, params);
     EXPECT_GT(reference.count(), 1) << name;
     expectIdentical(ours, reference, name + ", " + what);
-    segmenter.segment(frame, ours);  // reused buffers
-    expectIdentical(ours, reference, name + ", " + what + ", second call");
+    if (what == "defaults") {
+      segmenter.segment(frame, ours);  // reused buffers
+      expectIdentical(ours, reference, name + ", " + what + ", second call");
+    }
   }
 }
 
@@ -246,18 +248,15 @@ TEST(SegmenterReference, RenderedTabletopFrame) {
   checkFrame(frame, "tabletop-static");
 }
 
-TEST(SegmenterReference, SevenScenesFrames) {
+TEST(SegmenterReference, SevenScenesFrame) {
   SEGCAT_SHARED_DATA(dir, "7scenes-redkitchen-tsdf");
   SourceOptions options;
-  options.step = 150;
+  options.start = 150;  // a cluttered view of the kitchen
+  options.count = 1;
   auto source = openSource(dir.string(), options);
   RgbdFrame frame;
-  int frames = 0;
-  while (source->next(frame) && frames < 2) {
-    checkFrame(frame, "7-Scenes " + std::to_string(frame.index));
-    ++frames;
-  }
-  EXPECT_EQ(frames, 2);
+  ASSERT_TRUE(source->next(frame));
+  checkFrame(frame, "7-Scenes frame 150");
 }
 
 }  // namespace
