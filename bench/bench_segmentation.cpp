@@ -136,7 +136,7 @@ int main(int argc, char** argv) {
                                    state.counters["total_ms"] = median(total);
                                    state.counters["segmentation_only_ms"] = median(segment);
                                    medians[name] = median(total);
-                                   medians[name + " (PCL segment() only)"] = median(segment);
+                                   medians[name + " (PCL segment() only, wall)"] = median(segment);
                                  })
         ->Iterations(static_cast<int>(frames.size()))
         ->Unit(benchmark::kMillisecond);
