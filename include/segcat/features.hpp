@@ -41,10 +41,12 @@ void from_json(const nlohmann::json& j, FeatureParams& p);
 
 // Computes one SFV per segment of a Segmentation (SFV l-1 describes label l).
 //
-// One pass over the pixels accumulates, per segment, in double: the count, the sums of x, y, z and
-// of their products relative to the segment's first pixel in raster order (a point of the segment,
-// so the offsets are bounded by the segment's own extent and the covariance does not suffer from
-// cancellation 5 m away), and the integer sums of R, G, B and max(R, G, B) for the colour. The
+// One pass over the pixels accumulates, per segment: the count, the sums of x, y, z and of their
+// products relative to the segment's first pixel in raster order (a point of the segment, so the
+// offsets are bounded by the segment's own extent and the covariance does not suffer from
+// cancellation 5 m away), and the integer sums of R, G, B and max(R, G, B) for the colour. Each
+// run of a label along a row is summed in float, four pixels at a time, then added to the
+// segment's double sums (float error ~1e-7 of one row's sums, not of the segment's). The
 // covariance's eigen-decomposition is Eigen's closed-form 3x3 solver (computeDirect).
 //
 // The moments are area-weighted: each pixel counts with the surface area it covers, which on a
@@ -78,13 +80,15 @@ class FeatureExtractor {
  private:
   struct Accumulator {
     double n, w, x, y, z, xx, xy, xz, yy, yz, zz;  // w: Σ z³; x..zz: weighted by z³
-    double ref_x, ref_y, ref_z;
-    std::uint64_t r, g, b, v, colour_n;
+    double ref_x, ref_y, ref_z;                    // float values (the run sums are float)
+    std::uint64_t r, g, b, v;
+    bool has_ref;
   };
+  void addRun(Accumulator& a, float ry, const float* depth_row, const std::uint8_t* color_row,
+              int begin, int end) const;
   FeatureParams params_;
-  std::vector<Accumulator> acc_;
-  std::vector<double> ray_x_;  // (u - cx) / fx per column
-  std::vector<double> ray_y_;  // (v - cy) / fy per row
+  std::vector<Accumulator> acc_;  // per segment, contiguous
+  std::vector<float> ray_x_;      // (u - cx) / fx per column
 };
 
 // --- wire format -------------------------------------------------------------------------------

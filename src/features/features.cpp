@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 namespace segcat {
 
@@ -47,7 +48,108 @@ std::uint8_t roundToByte(double value) {
   return static_cast<std::uint8_t>(std::clamp(std::lround(value), 0L, 255L));
 }
 
+// Four floats or int32 in one SIMD register (GCC/Clang vector extensions: SSE on x86-64, NEON on
+// ARM); arithmetic is lane-wise, comparisons give -1 (all bits) or 0 per lane.
+using Float4 = float __attribute__((vector_size(16)));
+using Int4 = std::int32_t __attribute__((vector_size(16)));
+
+// Sum of the lanes (the float rounding is that of one more addition in the run's float sums).
+double sum4(Float4 x) {
+  return static_cast<double>((x[0] + x[1]) + (x[2] + x[3]));
+}
+
 }  // namespace
+
+// Adds the pixels begin..end-1 of one row (all of segment `a`) to its accumulator. Per pixel only
+// the x and z offsets are summed: on a row y = ry·z, so y's moments follow from z's (dy = ry·dz + k
+// with k = ry·ref_z − ref_y, the row's height above the reference at its depth, bounded by the
+// segment's extent like the offsets themselves). Float sums over at most one row are exact to
+// ~1e-7 relative; they are added to the segment's double sums.
+void FeatureExtractor::addRun(Accumulator& a, float ry, const float* depth_row,
+                              const std::uint8_t* color_row, int begin, int end) const {
+  const auto ref_x = static_cast<float>(a.ref_x);
+  const auto ref_z = static_cast<float>(a.ref_z);
+  const Float4 zero{};
+  Float4 sw{}, sx{}, sz{}, sxx{}, sxz{}, szz{};
+  Int4 sn{};
+  const auto block = [&](Float4 raw, Float4 ray) {
+    const Int4 valid = raw > zero;  // no reading: 0 (also NaN)
+    const Float4 z = reinterpret_cast<Float4>(reinterpret_cast<Int4>(raw) & valid);
+    // Each pixel weighs its surface area, ∝ z³ on a plane (see the header); w = 0 without depth.
+    const Float4 w = z * z * z;
+    const Float4 dx = ray * z - ref_x;
+    const Float4 dz = z - ref_z;
+    const Float4 wx = w * dx;
+    const Float4 wz = w * dz;
+    sw += w;
+    sx += wx;
+    sz += wz;
+    sxx += wx * dx;
+    sxz += wx * dz;
+    szz += wz * dz;
+    sn -= valid;
+  };
+  int t = begin;
+  for (; t + 4 <= end; t += 4) {
+    Float4 raw, ray;
+    std::memcpy(&raw, depth_row + t, sizeof raw);
+    std::memcpy(&ray, ray_x_.data() + t, sizeof ray);
+    block(raw, ray);
+  }
+  if (t < end) {  // the last 1..3 pixels; the empty lanes have no depth
+    Float4 raw = zero, ray = zero;
+    raw[0] = depth_row[t];
+    ray[0] = ray_x_[static_cast<std::size_t>(t)];
+    if (t + 1 < end) {
+      raw[1] = depth_row[t + 1];
+      ray[1] = ray_x_[static_cast<std::size_t>(t) + 1];
+    }
+    if (t + 2 < end) {
+      raw[2] = depth_row[t + 2];
+      ray[2] = ray_x_[static_cast<std::size_t>(t) + 2];
+    }
+    block(raw, ray);
+  }
+  // Colour of every pixel of the run, then, in the rare runs with pixels without depth (the
+  // segmenter labels only pixels with depth), those taken out again.
+  std::uint32_t sr = 0, sg = 0, sb = 0, sv = 0;
+  for (const std::uint8_t *bgr = color_row + 3 * begin, *stop = color_row + 3 * end; bgr < stop;
+       bgr += 3) {
+    sb += bgr[0];
+    sg += bgr[1];
+    sr += bgr[2];
+    sv += std::max(std::max(bgr[0], bgr[1]), bgr[2]);
+  }
+  const std::int32_t valid_count = sn[0] + sn[1] + sn[2] + sn[3];
+  if (valid_count != end - begin) {
+    for (int p = begin; p < end; ++p) {
+      if (depth_row[p] > 0.0f) continue;
+      const std::uint8_t* bgr = color_row + 3 * p;
+      sb -= bgr[0];
+      sg -= bgr[1];
+      sr -= bgr[2];
+      sv -= std::max(std::max(bgr[0], bgr[1]), bgr[2]);
+    }
+  }
+  const double w = sum4(sw), x = sum4(sx), z = sum4(sz);
+  const double xz = sum4(sxz), zz = sum4(szz);
+  const double k = static_cast<double>(ry) * a.ref_z - a.ref_y;
+  a.n += valid_count;
+  a.w += w;
+  a.x += x;
+  a.y += ry * z + k * w;
+  a.z += z;
+  a.xx += sum4(sxx);
+  a.xy += ry * xz + k * x;
+  a.xz += xz;
+  a.yy += ry * (ry * zz + 2.0 * k * z) + k * k * w;
+  a.yz += ry * zz + k * z;
+  a.zz += zz;
+  a.r += sr;
+  a.g += sg;
+  a.b += sb;
+  a.v += sv;
+}
 
 void FeatureExtractor::extract(const RgbdFrame& frame, const Segmentation& segmentation,
                                std::vector<SegmentFeatureVector>& out) {
@@ -74,19 +176,17 @@ void FeatureExtractor::extract(const RgbdFrame& frame, const Segmentation& segme
   const int width = labels.cols;
   const int height = labels.rows;
   ray_x_.resize(static_cast<std::size_t>(width));
-  ray_y_.resize(static_cast<std::size_t>(height));
-  for (int u = 0; u < width; ++u) ray_x_[u] = (u - k.cx) / k.fx;
-  for (int v = 0; v < height; ++v) ray_y_[v] = (v - k.cy) / k.fy;
+  for (int u = 0; u < width; ++u) ray_x_[u] = static_cast<float>((u - k.cx) / k.fx);
   acc_.assign(static_cast<std::size_t>(count), Accumulator{});
 
-  // The one pass: sums per segment. Labels come in runs along a row; each run is summed in
-  // registers and added to its segment's accumulator once (3x faster than per-pixel updates).
+  // The one pass: sums per segment. Labels come in runs along a row; each run is summed in float
+  // registers, four pixels at a time, and added to its segment's double accumulator once.
   const auto max_label = static_cast<unsigned>(count);
   for (int v = 0; v < height; ++v) {
     const int* label_row = labels.ptr<int>(v);
     const float* depth_row = depth.ptr<float>(v);
     const std::uint8_t* color_row = color.ptr<std::uint8_t>(v);
-    const double ry = ray_y_[v];
+    const auto ry = static_cast<float>((v - k.cy) / k.fy);
     int u = 0;
     while (u < width) {
       const int label = label_row[u];
@@ -99,67 +199,29 @@ void FeatureExtractor::extract(const RgbdFrame& frame, const Segmentation& segme
                                           std::to_string(u) + "," + std::to_string(v) +
                                           ") is outside 1.." + std::to_string(count));
       }
+      // The run's end, four labels at a time (a 16-byte compare).
+      const int same[4] = {label, label, label, label};
       int end = u + 1;
+      while (end + 4 <= width && std::memcmp(label_row + end, same, sizeof same) == 0) end += 4;
       while (end < width && label_row[end] == label) ++end;
       Accumulator& a = acc_[static_cast<std::size_t>(label - 1)];
-      if (a.n == 0.0) {  // the reference point: the segment's first pixel with depth
+      if (!a.has_ref) {  // the reference point: the segment's first pixel with depth
         for (int t = u; t < end; ++t) {
-          const double z = depth_row[t];
-          if (z > 0.0) {
+          const float z = depth_row[t];
+          if (z > 0.0f) {
             a.ref_x = ray_x_[t] * z;
             a.ref_y = ry * z;
             a.ref_z = z;
+            a.has_ref = true;
             break;
           }
         }
+        if (!a.has_ref) {
+          u = end;
+          continue;
+        }
       }
-      const double ref_x = a.ref_x, ref_y = a.ref_y, ref_z = a.ref_z;
-      double n = 0, sw = 0, sx = 0, sy = 0, sz = 0, sxx = 0, sxy = 0, sxz = 0, syy = 0, syz = 0,
-             szz = 0;
-      std::uint32_t sr = 0, sg = 0, sb = 0, sv = 0;
-      for (int t = u; t < end; ++t) {
-        const double z = depth_row[t];
-        if (!(z > 0.0)) continue;  // no reading (also rejects NaN)
-        const double dx = ray_x_[t] * z - ref_x;
-        const double dy = ry * z - ref_y;
-        const double dz = z - ref_z;
-        // Each pixel weighs its surface area, ∝ z³ on a plane (see the header).
-        const double w = z * z * z;
-        const double wx = w * dx;
-        const double wy = w * dy;
-        const double wz = w * dz;
-        n += 1.0;
-        sw += w;
-        sx += wx;
-        sy += wy;
-        sz += wz;
-        sxx += wx * dx;
-        sxy += wx * dy;
-        sxz += wx * dz;
-        syy += wy * dy;
-        syz += wy * dz;
-        szz += wz * dz;
-        const std::uint8_t* bgr = color_row + 3 * t;
-        sb += bgr[0];
-        sg += bgr[1];
-        sr += bgr[2];
-        sv += std::max({bgr[0], bgr[1], bgr[2]});
-      }
-      a.n += n;
-      a.w += sw;
-      a.x += sx;
-      a.y += sy;
-      a.z += sz;
-      a.xx += sxx;
-      a.xy += sxy;
-      a.xz += sxz;
-      a.yy += syy;
-      a.yz += syz;
-      a.zz += szz;
-      a.r += sr;
-      a.g += sg;
-      a.b += sb;
-      a.v += sv;
+      addRun(a, ry, depth_row, color_row, u, end);
       u = end;
     }
   }
