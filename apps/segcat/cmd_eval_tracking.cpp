@@ -32,6 +32,7 @@ struct EvalOptions {
   int min_pixels = 1;
   double min_object_iou = 0.5;
   bool all_segments = false;  // Table 6.1 against every segment of j, not only consistent ones
+  std::string pairing = "overlap";  // "overlap" or "size": JaccardPairing
   double long_m = 0.3;
   int min_part_pixels = 500;
 };
@@ -50,22 +51,25 @@ cv::Mat groundTruth(const EvalOptions& o, int index) {
   return readLabelImage(path);
 }
 
+// A (weighted) mean; n counts the values.
 struct Mean {
-  double sum = 0;
+  double sum = 0, weight = 0;
   std::int64_t n = 0;
-  void add(double v) {
-    sum += v;
+  void add(double v, double w = 1.0) {
+    sum += w * v;
+    weight += w;
     ++n;
   }
+  double value() const { return weight > 0 ? sum / weight : 0.0; }
   nlohmann::json json() const {
-    return n ? nlohmann::json(std::round(sum / n * 1e4) / 1e4) : nlohmann::json(nullptr);
+    return n ? nlohmann::json(std::round(value() * 1e4) / 1e4) : nlohmann::json(nullptr);
   }
 };
 
 std::string cell(const Mean& m) {
   if (m.n == 0) return "   -  ";
   std::ostringstream s;
-  s << std::fixed << std::setprecision(3) << m.sum / m.n;
+  s << std::fixed << std::setprecision(3) << m.value();
   return s.str();
 }
 
@@ -91,14 +95,20 @@ void runConsistency(const EvalOptions& o, const GlobalOptions& global) {
   } else {
     for (int s = 0; s < o.starts; ++s) starts.push_back(o.warmup + s * std::max(max_offset, 1));
   }
+  const JaccardPairing pairing =
+      o.pairing == "size" ? JaccardPairing::largest_segment : JaccardPairing::most_overlap;
   struct Start {
     int frame;
     cv::Mat labels;
+    std::vector<int> pixels;         // per segment of frame i
+    std::vector<bool> consistent;    // per segment of frame i, as the tracker said in frame i
     std::vector<int> object_labels;  // our segment standing for each GT object
   };
   std::deque<Start> kept;
-  std::map<int, Mean> all, objects;
-  Mean object_iou;
+  // Per offset: mean over segments of i, the same weighted by their pixels, the mean over the
+  // segments of i that were consistent, the GT objects.
+  std::map<int, Mean> all, weighted, consistent_i, objects;
+  Mean object_iou, segments_per_start, consistent_share;
   ProgressBar bar("eval consistency", size, global.quiet);
   RgbdFrame frame;
   int index = 0;
@@ -112,17 +122,31 @@ void runConsistency(const EvalOptions& o, const GlobalOptions& global) {
     for (const Start& st : kept) {
       const int k = index - st.frame;
       if (std::find(o.offsets.begin(), o.offsets.end(), k) == o.offsets.end()) continue;
-      for (double j : segmentJaccard(st.labels, r.segmentation.labels, consistent, o.min_pixels)) {
-        all[k].add(j);
+      // One value per segment of i (every label of a segmentation has pixels).
+      const std::vector<double> js =
+          segmentJaccard(st.labels, r.segmentation.labels, consistent, 1, pairing);
+      if (js.size() != st.pixels.size()) throw Error(o.input, "segment labels are not 1..S");
+      for (std::size_t s = 0; s < js.size(); ++s) {
+        if (st.pixels[s] < o.min_pixels) continue;
+        all[k].add(js[s]);
+        weighted[k].add(js[s], st.pixels[s]);
+        if (st.consistent[s]) consistent_i[k].add(js[s]);
       }
       for (int label : st.object_labels) {
         if (label > 0)
-          objects[k].add(segmentJaccardOf(label, st.labels, r.segmentation.labels, consistent));
+          objects[k].add(
+              segmentJaccardOf(label, st.labels, r.segmentation.labels, consistent, pairing));
       }
     }
     while (!kept.empty() && index - kept.front().frame >= max_offset) kept.pop_front();
     if (next_start < starts.size() && starts[next_start] == index) {
-      Start st{index, r.segmentation.labels.clone(), {}};
+      Start st{index, r.segmentation.labels.clone(), {}, {}, {}};
+      for (std::size_t s = 0; s < r.tracked.segments.size(); ++s) {
+        st.pixels.push_back(r.segmentation.segments[s].pixels);
+        st.consistent.push_back(r.tracked.segments[s].consistent);
+        consistent_share.add(r.tracked.segments[s].consistent ? 1.0 : 0.0);
+      }
+      segments_per_start.add(static_cast<double>(r.tracked.segments.size()));
       const cv::Mat gt = groundTruth(o, frame.index);
       if (!gt.empty()) {
         const ObjectSegments picks = objectSegments(r.segmentation.labels, gt, o.min_object_iou);
@@ -142,10 +166,16 @@ void runConsistency(const EvalOptions& o, const GlobalOptions& global) {
   nlohmann::json report = {{"input", source->name()},
                            {"frames", index},
                            {"starts", starts.size()},
-                           {"against", o.all_segments ? "all segments" : "consistent segments"}};
+                           {"against", o.all_segments ? "all segments" : "consistent segments"},
+                           {"pairing", o.pairing},
+                           {"segments_per_start_frame", segments_per_start.json()},
+                           {"consistent_share_at_start", consistent_share.json()}};
   for (int k : o.offsets) {
     report["all_segments"]["+" + std::to_string(k)] = all[k].json();
     report["segments_compared"]["+" + std::to_string(k)] = all[k].n;
+    report["pixel_weighted"]["+" + std::to_string(k)] = weighted[k].json();
+    report["consistent_in_i"]["+" + std::to_string(k)] = consistent_i[k].json();
+    report["consistent_in_i_compared"]["+" + std::to_string(k)] = consistent_i[k].n;
     if (!o.gt_pattern.empty()) {
       report["objects"]["+" + std::to_string(k)] = objects[k].json();
       report["objects_compared"]["+" + std::to_string(k)] = objects[k].n;
@@ -158,12 +188,15 @@ void runConsistency(const EvalOptions& o, const GlobalOptions& global) {
   }
   std::cout << "Table 6.1 (Jaccard of segments, frame i vs i+k) on " << source->name() << ": "
             << index << " frames, " << starts.size() << " start frames, against "
-            << report["against"].get<std::string>() << "\n  k     all segments (n)";
+            << report["against"].get<std::string>() << ", " << cell(segments_per_start)
+            << " segments per start frame (" << cell(consistent_share) << " consistent)\n"
+            << "  k     all segments (n)   pixel-weighted   consistent in i (n)";
   if (!o.gt_pattern.empty()) std::cout << "   objects (n)";
   std::cout << '\n';
   for (int k : o.offsets) {
     std::cout << "  +" << std::left << std::setw(4) << k << "  " << cell(all[k]) << " (" << all[k].n
-              << ")";
+              << ")   " << cell(weighted[k]) << "   " << cell(consistent_i[k]) << " ("
+              << consistent_i[k].n << ")";
     if (!o.gt_pattern.empty())
       std::cout << "   " << cell(objects[k]) << " (" << objects[k].n << ")";
     std::cout << '\n';
@@ -362,6 +395,11 @@ void addEvalTrackingCommands(CLI::App& eval_command, GlobalOptions& global) {
                           "a segment stands for a GT object when their IoU is at least this");
   consistency->add_flag("--all-segments", c->all_segments,
                         "compare with every segment of frame j, not only consistent ones");
+  consistency
+      ->add_option("--pairing", c->pairing,
+                   "segment of j compared with a segment of i: the consistent one sharing most "
+                   "pixels (overlap) or the largest consistent one touching it (size)")
+      ->check(CLI::IsMember({"overlap", "size"}));
   consistency->callback([c, &global] { runConsistency(*c, global); });
 
   auto t = std::make_shared<EvalOptions>();

@@ -12,14 +12,18 @@
 
 namespace segcat {
 
+// Which consistent segment m of frame j a segment n of frame i is compared with (Table 6.1's
+// "largest consistent segment that intersects"): the one sharing most pixels with n (our reading),
+// or the largest one by its own size that touches n (the literal one).
+enum class JaccardPairing { most_overlap, largest_segment };
+
 // Table 6.1 for one pair of frames: for every segment n of frame i (labels_i, CV_32S, 1..S_i) with
-// at least `min_pixels` pixels, the consistent segment m of frame j (consistent_j[m - 1]) with the
-// largest intersection with n — our reading of the thesis's "largest consistent segment that
-// intersects" (the largest by size would pair every small segment with its big neighbour) — and the
-// Jaccard index |n ∩ m| / |n ∪ m| (0 when no consistent segment of j touches n). Returns one value
-// per segment considered, in label order.
+// at least `min_pixels` pixels, the consistent segment m of frame j (consistent_j[m - 1]) chosen by
+// `pairing`, and the Jaccard index |n ∩ m| / |n ∪ m| (0 when no consistent segment of j touches
+// n). Returns one value per segment considered, in label order.
 std::vector<double> segmentJaccard(const cv::Mat& labels_i, const cv::Mat& labels_j,
-                                   const std::vector<bool>& consistent_j, int min_pixels = 1);
+                                   const std::vector<bool>& consistent_j, int min_pixels = 1,
+                                   JaccardPairing pairing = JaccardPairing::most_overlap);
 
 // The segment of `labels` standing for each ground-truth object of `objects` (CV_32S or CV_16U,
 // 0 = none, instances 1..K): the one with the highest IoU with the object. best_label[k - 1] = 0
@@ -32,7 +36,8 @@ ObjectSegments objectSegments(const cv::Mat& labels, const cv::Mat& objects, dou
 
 // Table 6.1 restricted to chosen segments of frame i (e.g. objectSegments' picks).
 double segmentJaccardOf(int label_i, const cv::Mat& labels_i, const cv::Mat& labels_j,
-                        const std::vector<bool>& consistent_j);
+                        const std::vector<bool>& consistent_j,
+                        JaccardPairing pairing = JaccardPairing::most_overlap);
 
 // What the tracker said about one frame, for the warping measure.
 struct TrackedView {

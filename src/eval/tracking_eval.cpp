@@ -47,14 +47,21 @@ Contingency contingency(const cv::Mat& a, const cv::Mat& b) {
   return c;
 }
 
-// The consistent segment of frame j that overlaps segment n of frame i most (ties: the larger).
-double jaccardOfRow(const Contingency& c, int n, const std::vector<bool>& consistent_j) {
+// The consistent segment of frame j paired with segment n of frame i (ties: the larger, then the
+// lower label).
+double jaccardOfRow(const Contingency& c, int n, const std::vector<bool>& consistent_j,
+                    JaccardPairing pairing) {
   int best = 0;
   for (int m = 1; m < c.cols; ++m) {
     if (c.at(n, m) == 0) continue;
     if (static_cast<std::size_t>(m - 1) >= consistent_j.size() || !consistent_j[m - 1]) continue;
-    if (best == 0 || c.at(n, m) > c.at(n, best) ||
-        (c.at(n, m) == c.at(n, best) && c.size_b[m] > c.size_b[best])) {
+    if (best == 0) {
+      best = m;
+    } else if (pairing == JaccardPairing::most_overlap) {
+      if (c.at(n, m) > c.at(n, best) ||
+          (c.at(n, m) == c.at(n, best) && c.size_b[m] > c.size_b[best]))
+        best = m;
+    } else if (c.size_b[m] > c.size_b[best]) {
       best = m;
     }
   }
@@ -66,23 +73,24 @@ double jaccardOfRow(const Contingency& c, int n, const std::vector<bool>& consis
 }  // namespace
 
 std::vector<double> segmentJaccard(const cv::Mat& labels_i, const cv::Mat& labels_j,
-                                   const std::vector<bool>& consistent_j, int min_pixels) {
+                                   const std::vector<bool>& consistent_j, int min_pixels,
+                                   JaccardPairing pairing) {
   requireSameLabels(labels_i, labels_j);
   const Contingency c = contingency(labels_i, labels_j);
   std::vector<double> out;
   for (int n = 1; n < c.rows; ++n) {
     if (c.size_a[n] < std::max(min_pixels, 1)) continue;
-    out.push_back(jaccardOfRow(c, n, consistent_j));
+    out.push_back(jaccardOfRow(c, n, consistent_j, pairing));
   }
   return out;
 }
 
 double segmentJaccardOf(int label_i, const cv::Mat& labels_i, const cv::Mat& labels_j,
-                        const std::vector<bool>& consistent_j) {
+                        const std::vector<bool>& consistent_j, JaccardPairing pairing) {
   requireSameLabels(labels_i, labels_j);
   const Contingency c = contingency(labels_i, labels_j);
   if (label_i < 1 || label_i >= c.rows || c.size_a[label_i] == 0) return 0.0;
-  return jaccardOfRow(c, label_i, consistent_j);
+  return jaccardOfRow(c, label_i, consistent_j, pairing);
 }
 
 ObjectSegments objectSegments(const cv::Mat& labels, const cv::Mat& objects, double min_iou) {

@@ -37,6 +37,26 @@ TEST(SegmentJaccard, TakesTheConsistentSegmentOverlappingMost) {
   EXPECT_THROW(segmentJaccard(a, cv::Mat(50, 50, CV_32S, cv::Scalar(1)), {true}), Error);
 }
 
+TEST(SegmentJaccard, SizePairingTakesTheLargestConsistentSegmentTouching) {
+  // A 10x10 square (label 3 of a) moved 2 px right in b, on the boundary of b's big segment 1
+  // (columns 0..79 less the square) and b's 2 (columns 80..99).
+  cv::Mat a = halves(50);
+  a(cv::Rect(75, 0, 10, 10)).setTo(3);
+  cv::Mat b = halves(80);
+  b(cv::Rect(77, 0, 10, 10)).setTo(3);
+  // The square of a meets b's 1 in 20 px and b's 3 in 80 px.
+  auto j = segmentJaccard(a, b, {true, true, true});
+  ASSERT_EQ(j.size(), 3u);
+  EXPECT_DOUBLE_EQ(j[2], 80.0 / 120.0);
+  j = segmentJaccard(a, b, {true, true, true}, 1, JaccardPairing::largest_segment);
+  EXPECT_DOUBLE_EQ(j[2], 20.0 / (100.0 + 7970.0 - 20.0));
+  // Only consistent segments count: without b's 1 the largest touching one is b's 3.
+  j = segmentJaccard(a, b, {false, true, true}, 1, JaccardPairing::largest_segment);
+  EXPECT_DOUBLE_EQ(j[2], 80.0 / 120.0);
+  EXPECT_DOUBLE_EQ(segmentJaccardOf(3, a, b, {true, true, true}, JaccardPairing::largest_segment),
+                   20.0 / 8050.0);
+}
+
 TEST(ObjectSegments, PicksTheBestIouSegmentPerObject) {
   const cv::Mat labels = halves(50);
   cv::Mat objects = cv::Mat::zeros(100, 100, CV_16U);
