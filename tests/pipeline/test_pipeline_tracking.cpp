@@ -40,7 +40,9 @@ TEST(PipelineTracking, StaticSequenceKeepsTheIdsOfLargeSegments) {
       EXPECT_EQ(t.label, static_cast<int>(s) + 1);
       EXPECT_TRUE(ids.insert(t.id).second) << "ID " << t.id << " given twice in frame " << i;
       // Lifetimes are 1, 2, 3 in frames 0..2: nobody is consistent (> L = 3) before frame 3.
-      if (i < 3) EXPECT_FALSE(t.consistent) << "frame " << i;
+      if (i < 3) {
+        EXPECT_FALSE(t.consistent) << "frame " << i;
+      }
       const int pixels = r.segmentation.segments[s].pixels;
       if (pixels >= 300) {
         ++frames_per_large_id[t.id];
