@@ -1,9 +1,24 @@
 #!/usr/bin/env bash
-# Thesis Tables 6.1 / 6.2 on the shared real data (docs/tracking.md), run by `make bench`.
-# Usage: scripts/eval_tracking.sh [BUILD]   (SEGCAT_SHARED_DATA overrides ../shared/data)
+# Thesis Tables 6.1 / 6.2 on synthetic sequences and the shared real data (docs/tracking.md), run by
+# `make bench`. Usage: scripts/eval_tracking.sh [BUILD]   (SEGCAT_SHARED_DATA overrides
+# ../shared/data; SEGCAT_EVAL_SYNTH=0 skips the synthetic part, ~10 CPU minutes)
 set -euo pipefail
 build=${1:-build}
 segcat="$build/bin/segcat"
+if [ "${SEGCAT_EVAL_SYNTH:-1}" != 0 ]; then
+  synth=$(mktemp -d)
+  trap 'rm -rf "$synth"' EXIT
+  for seed in 1 2 3; do
+    echo "== Table 6.1, synthetic tabletop-static seed $seed (100 frames)"
+    "$segcat" synth --scene tabletop-static --frames 100 --seed "$seed" --quiet -o "$synth/tt$seed"
+    "$segcat" eval consistency "$synth/tt$seed" --warmup 5 --gt-pattern 'instances/%06d.png' --quiet
+    "$segcat" eval consistency "$synth/tt$seed" --warmup 5 --gt-pattern 'instances/%06d.png' \
+      --all-segments --quiet
+  done
+  echo "== Table 6.2, synthetic office-tour seed 1 (900 frames, 30 s), per ground-truth part"
+  "$segcat" synth --scene office-tour --frames 900 --seed 1 --quiet -o "$synth/office"
+  "$segcat" eval tracking "$synth/office" --gt-pattern 'parts/%06d.png' --quiet
+fi
 data=${SEGCAT_SHARED_DATA:-$(cd "$(dirname "$0")/.." && pwd)/../shared/data}
 if [ ! -d "$data" ]; then
   echo "eval_tracking: shared data absent ($data), skipped"
