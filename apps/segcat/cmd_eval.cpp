@@ -8,6 +8,7 @@ void addEvalCommand(CLI::App& app, GlobalOptions& global) {
   eval->require_subcommand(1);
   addEvalSegmentationCommand(*eval, global);
   addEvalTrackingCommands(*eval, global);
+  addEvalDetectionCommand(*eval, global);
 }
 
 }  // namespace segcat::cli

@@ -27,6 +27,7 @@ void addEvalCommand(CLI::App& app, GlobalOptions& global);
 void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global);
 void addTrackCommand(CLI::App& app, GlobalOptions& global);
 void addEvalTrackingCommands(CLI::App& eval, GlobalOptions& global);  // consistency, tracking
+void addEvalDetectionCommand(CLI::App& eval, GlobalOptions& global);
 void addTemplatesCommand(CLI::App& app, GlobalOptions& global);
 void addSegmentCommand(CLI::App& app, GlobalOptions& global);
 

@@ -1,0 +1,395 @@
+// `segcat eval detection`: thesis Table 6.3 (FP and FN rates per category, SPEC §8).
+//   synthetic (default): learn every category from the ground truth of training office-tour seeds,
+//     detect on test seeds, one template per category and several; --tune picks the σ floors on
+//     the training seeds only;
+//   --cabinet DIR: tum-fr3-cabinet-cubeslam, learn the cabinet from the first frames (first 2-D
+//     box), detect on the rest, score against the boxes;
+//   --detections OUT --truth SYNTH_DIR: score an existing `segcat detect` output folder.
+// docs/detection.md.
+#include "commands.hpp"
+#include "progress.hpp"
+#include "segcat/config.hpp"
+#include "segcat/eval_detection.hpp"
+#include "segcat/output.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+namespace segcat::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+const std::vector<std::string> kCategories = {"door", "file_cabinet", "chair", "refrigerator",
+                                              "paper"};
+
+struct EvalDetectionOptions {
+  std::vector<unsigned> train_seeds = {1, 2};
+  std::vector<unsigned> test_seeds = {3, 4};
+  std::vector<std::string> train_dirs, test_dirs;  // written synthetic folders instead of seeds
+  int frames = 300;
+  std::string scene = "office-tour";
+  bool tune = false;
+  std::string store_out;  // write the several-templates store here
+  std::string cabinet;    // tum-fr3-cabinet-cubeslam folder
+  int learn_frames = 12;  // cabinet: frames learning may use
+  std::string detections, truth;
+  DetectionEvalParams eval;
+  TruthLearnParams learn;
+};
+
+std::string rate(double r) {
+  if (std::isnan(r)) return "  -  ";
+  char s[16];
+  std::snprintf(s, sizeof s, "%3.0f %%", r * 100.0);
+  return s;
+}
+
+void printTable(const std::string& title, const std::map<std::string, CategoryCounts>& counts,
+                const std::vector<std::string>& categories) {
+  std::printf("\n%s\n", title.c_str());
+  std::printf("| category | FP | FN | frames with detection | false | object-frames in view | "
+              "missed |\n|---|---|---|---|---|---|---|\n");
+  for (const std::string& name : categories) {
+    const auto it = counts.find(name);
+    const CategoryCounts c = it == counts.end() ? CategoryCounts{} : it->second;
+    std::printf("| %s | %s | %s | %lld | %lld | %lld | %lld |\n", name.c_str(),
+                rate(c.fpRate()).c_str(), rate(c.fnRate()).c_str(),
+                static_cast<long long>(c.frames_with_detection),
+                static_cast<long long>(c.frames_with_false_detection),
+                static_cast<long long>(c.objects_in_view),
+                static_cast<long long>(c.objects_missed));
+  }
+  std::fflush(stdout);
+}
+
+std::map<std::string, CategoryCounts> sum(
+    const std::vector<std::map<std::string, CategoryCounts>>& parts) {
+  std::map<std::string, CategoryCounts> total;
+  for (const auto& p : parts)
+    for (const auto& [name, c] : p) total[name] += c;
+  return total;
+}
+
+// The tuning objective (lower is better): how far each category is above the targets
+// (FN 15 %, FP 10 %), then the plain sum of rates. A category never detected has FP 0.
+double objective(const std::map<std::string, CategoryCounts>& counts) {
+  double gap = 0, plain = 0;
+  for (const std::string& name : kCategories) {
+    const auto it = counts.find(name);
+    const CategoryCounts c = it == counts.end() ? CategoryCounts{} : it->second;
+    const double fn = std::isnan(c.fnRate()) ? 0.0 : c.fnRate();
+    const double fp = std::isnan(c.fpRate()) ? 0.0 : c.fpRate();
+    gap += std::max(fn - 0.15, 0.0) + std::max(fp - 0.10, 0.0);
+    plain += fn + fp;
+  }
+  return gap * 100.0 + plain;
+}
+
+struct Recorded {
+  std::string name;
+  std::vector<RecordedFrame> frames;
+};
+
+Recorded recordSeed(const Config& config, const EvalDetectionOptions& o, unsigned seed,
+                    const GlobalOptions& global) {
+  synth::Scene scene = synth::makeScene(o.scene, seed);
+  auto poses = synth::makeCameraPath(scene, synth::pathKindFromName(scene.rig.default_path),
+                                     o.frames, seed, config.synth.path);
+  synth::SynthSource source(std::move(scene), std::move(poses), config.synth, seed);
+  Pipeline pipeline(config);
+  Recorded r{o.scene + " seed " + std::to_string(seed), {}};
+  ProgressBar bar("record " + r.name, source.size(), global.quiet);
+  r.frames =
+      recordSequence(source, pipeline, synthSourceTruth(source, o.eval), [&bar] { bar.tick(); });
+  bar.finish();
+  return r;
+}
+
+Recorded recordFolder(const Config& config, const EvalDetectionOptions& o, const std::string& dir,
+                      const GlobalOptions& global) {
+  synth::GroundTruthReader reader(dir);
+  auto source = openSource(dir, SourceOptions{});
+  Pipeline pipeline(config);
+  Recorded r{dir, {}};
+  ProgressBar bar("record " + dir, source->size(), global.quiet);
+  r.frames =
+      recordSequence(*source, pipeline, synthFolderTruth(reader, o.eval), [&bar] { bar.tick(); });
+  bar.finish();
+  return r;
+}
+
+std::vector<Recorded> recordAll(const Config& config, const EvalDetectionOptions& o,
+                                const std::vector<unsigned>& seeds,
+                                const std::vector<std::string>& dirs, const GlobalOptions& g) {
+  std::vector<Recorded> out;
+  if (!dirs.empty()) {
+    for (const std::string& d : dirs) out.push_back(recordFolder(config, o, d, g));
+  } else {
+    for (unsigned s : seeds) out.push_back(recordSeed(config, o, s, g));
+  }
+  return out;
+}
+
+std::vector<LearnedRun> learnAll(const std::vector<Recorded>& seqs, const TruthLearnParams& p) {
+  std::vector<LearnedRun> runs;
+  for (const Recorded& s : seqs) {
+    auto r = learnFromTruth(s.frames, kCategories, p, s.name);
+    runs.insert(runs.end(), std::make_move_iterator(r.begin()), std::make_move_iterator(r.end()));
+  }
+  return runs;
+}
+
+std::map<std::string, CategoryCounts> scoreAll(const std::vector<Recorded>& seqs,
+                                               const TemplateStore& store,
+                                               const MatcherParams& matcher,
+                                               const DetectionEvalParams& eval) {
+  std::vector<std::map<std::string, CategoryCounts>> parts;
+  for (const Recorded& s : seqs) parts.push_back(scoreRecorded(s.frames, store, matcher, eval));
+  return sum(parts);
+}
+
+// Grid search on the training sequences only: templates learned on each training sequence are
+// scored on the others (cross-fitting), summed; with one training sequence, on itself.
+MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOptions& o,
+                   const MatcherParams& base, int per_category, nlohmann::json& log) {
+  std::vector<std::vector<LearnedRun>> runs_of;
+  for (const Recorded& s : train) runs_of.push_back(learnFromTruth(s.frames, kCategories, o.learn, s.name));
+  MatcherParams best = base;
+  double best_score = 1e300;
+  for (double scale : {1.0, 1.5, 2.0, 3.0}) {
+    for (double floors : {0.5, 1.0, 1.5, 2.0, 3.0}) {
+      for (bool use_val : {true, false}) {
+        MatcherParams m = base;
+        m.sigma = scaledFloors(base.sigma, floors);
+        m.sigma.sigma_scale = scale;
+        m.sigma.use_val = use_val;
+        std::vector<std::map<std::string, CategoryCounts>> parts;
+        for (std::size_t learn = 0; learn < train.size(); ++learn) {
+          const TemplateStore store = storeFromRuns(runs_of[learn], per_category);
+          for (std::size_t test = 0; test < train.size(); ++test) {
+            if (test == learn && train.size() > 1) continue;
+            parts.push_back(scoreRecorded(train[test].frames, store, m, o.eval));
+          }
+        }
+        const auto counts = sum(parts);
+        const double score = objective(counts);
+        log.push_back({{"sigma_scale", scale},
+                       {"floor_factor", floors},
+                       {"use_val", use_val},
+                       {"objective", score},
+                       {"table", countsToJson(counts)}});
+        if (score < best_score) {
+          best_score = score;
+          best = m;
+        }
+      }
+    }
+  }
+  return best;
+}
+
+void runSynthetic(const EvalDetectionOptions& o, const GlobalOptions& global) {
+  const Config config = loadConfig(global.config_file);
+  const auto train = recordAll(config, o, o.train_seeds, o.train_dirs, global);
+  const auto test = recordAll(config, o, o.test_seeds, o.test_dirs, global);
+  nlohmann::json report = {{"scene", o.scene}, {"frames_per_sequence", o.frames}};
+  for (const Recorded& r : train) report["train"].push_back(r.name);
+  for (const Recorded& r : test) report["test"].push_back(r.name);
+  const std::vector<LearnedRun> runs = learnAll(train, o.learn);
+  std::map<std::string, int> runs_per_category;
+  for (const LearnedRun& r : runs) ++runs_per_category[r.category];
+  report["learning_runs"] = runs_per_category;
+  for (const auto& [label, per_category] :
+       std::vector<std::pair<std::string, int>>{{"one", 1}, {"several", 0}}) {
+    MatcherParams matcher = config.matcher;
+    if (o.tune) {
+      nlohmann::json log = nlohmann::json::array();
+      matcher = tune(train, o, config.matcher, per_category, log);
+      report["tuning"][label] = {{"chosen", matcher.sigma}, {"grid", log}};
+    }
+    const TemplateStore store = storeFromRuns(runs, per_category);
+    if (per_category == 0 && !o.store_out.empty()) saveTemplateStore(store, o.store_out);
+    const auto counts = scoreAll(test, store, matcher, o.eval);
+    report["templates"][label] = {{"templates", store.templateCount()},
+                                  {"table", countsToJson(counts)}};
+    if (!global.json) {
+      std::string title = "Table 6.3, synthetic: " + std::to_string(store.templateCount()) +
+                          " templates (" + label + " per category), learned on";
+      for (const Recorded& r : train) title += " " + r.name + ";";
+      title += " tested on";
+      for (const Recorded& r : test) title += " " + r.name + ";";
+      if (o.tune) title += " σ tuned on the training sequences";
+      printTable(title, counts, kCategories);
+    }
+  }
+  if (global.json) std::cout << report.dump(2) << '\n';
+}
+
+void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
+  const Config config = loadConfig(global.config_file);
+  const fs::path dir(o.cabinet);
+  SourceOptions so;
+  so.format = "pattern";
+  so.color_pattern = (dir / "raw_imgs/%04d_rgb_raw.jpg").string();
+  so.depth_pattern = (dir / "depth_imgs/%04d_depth_raw.png").string();
+  so.depth_scale = 5000;
+  so.poses_file = (dir / "truth_cam_poses.txt").string();
+  so.intrinsics = std::array<double, 4>{535.4, 539.2, 320.1, 247.6};
+  auto source = openSource(dir.string(), so);
+  const int n = static_cast<int>(source->size().value_or(0));
+  if (n < 2) throw Error(dir.string(), "fewer than 2 frames");
+  const std::vector<cv::Rect> boxes =
+      readCubeSlamBoxes((dir / "filter_2d_obj_txts/%04d_yolo2_0.15.txt").string(), n);
+  if (boxes[0].empty()) throw Error(dir.string(), "frame 0 has no 2-D box to learn from");
+  Pipeline pipeline(config);
+  ProgressBar bar("record cabinet", source->size(), global.quiet);
+  const auto frames = recordSequence(
+      *source, pipeline,
+      [&boxes](const RgbdFrame& f) {
+        const std::size_t i = static_cast<std::size_t>(f.index);
+        return boxTruth(i < boxes.size() ? boxes[i] : cv::Rect(), f.color.size(), "file_cabinet");
+      },
+      [&bar] { bar.tick(); });
+  bar.finish();
+  // Learning: the segments inside the first box (the thesis's single selection), followed until
+  // one is lost or learn_frames have passed; detection on every later frame.
+  TruthLearnParams lp = o.learn;
+  lp.require_consistent = false;  // frame 0: nothing is consistent yet, the learner warms up
+  lp.max_frames = o.learn_frames;
+  const auto runs = learnFromTruth(frames, {"file_cabinet"}, lp, "tum-fr3-cabinet", 0,
+                                   o.learn_frames - 1);
+  nlohmann::json report = {{"input", dir.string()}, {"frames", n}};
+  if (runs.empty()) {
+    report["error"] = "learning gave no template (fewer than min_samples samples)";
+    if (global.json) std::cout << report.dump(2) << '\n';
+    else std::printf("cabinet: learning from the first box gave no template\n");
+    return;
+  }
+  const LearnedRun& run = runs.front();
+  TemplateStore store;
+  store.category("file_cabinet").templates.push_back(run.object);
+  const int first_test = run.last_frame + 1;
+  const auto counts = scoreRecorded(frames, store, config.matcher, o.eval, first_test);
+  report["learned"] = {{"frames", {run.first_frame, run.last_frame}},
+                       {"segments", run.object.segmentCount()},
+                       {"samples", run.object.samples()}};
+  report["test_frames"] = {first_test, n - 1};
+  report["table"] = countsToJson(counts);
+  if (global.json) {
+    std::cout << report.dump(2) << '\n';
+    return;
+  }
+  printTable("Table 6.3, real: tum-fr3-cabinet-cubeslam, learned on frames " +
+                 std::to_string(run.first_frame) + "-" + std::to_string(run.last_frame) + " (" +
+                 std::to_string(run.object.segmentCount()) + " segments, " +
+                 std::to_string(run.object.samples()) + " samples), tested on frames " +
+                 std::to_string(first_test) + "-" + std::to_string(n - 1),
+             counts, {"file_cabinet"});
+}
+
+// Scores a `segcat detect` output folder (frames.jsonl + objects/) against a synthetic folder.
+void runScore(const EvalDetectionOptions& o, const GlobalOptions& global) {
+  const fs::path out(o.detections);
+  synth::GroundTruthReader reader(o.truth);
+  const fs::path jsonl = out / "frames.jsonl";
+  std::ifstream in(jsonl);
+  if (!in) throw Error(jsonl.string(), "cannot open");
+  auto source = openSource(o.truth, SourceOptions{});
+  DetectionScorer scorer(o.eval);
+  RgbdFrame frame;
+  std::string line;
+  int line_no = 0;
+  bool have_frame = false;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty()) continue;
+    nlohmann::json rec;
+    try {
+      rec = nlohmann::json::parse(line);
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(jsonl.string(), "line " + std::to_string(line_no) + ": " + e.what());
+    }
+    const int index = rec.value("frame", -1);
+    if (index < 0) throw Error(jsonl.string(), "line " + std::to_string(line_no) + ": no frame");
+    // The depth of the same frame decides "in range".
+    while (!have_frame || frame.index < index) {
+      if (!source->next(frame)) throw Error(o.truth, "has no frame " + std::to_string(index));
+      have_frame = true;
+    }
+    if (frame.index != index) throw Error(o.truth, "has no frame " + std::to_string(index));
+    const synth::SynthGroundTruth g = reader.read(static_cast<std::size_t>(index));
+    std::vector<std::string> categories;
+    for (const auto& d : rec.value("detections", nlohmann::json::array())) {
+      const int m = d.value("instance", 0);
+      if (m < 1) throw Error(jsonl.string(), "line " + std::to_string(line_no) + ": bad instance");
+      if (static_cast<int>(categories.size()) < m) categories.resize(static_cast<std::size_t>(m));
+      categories[static_cast<std::size_t>(m - 1)] = d.value("category", "");
+    }
+    const fs::path mask_path = out / "objects" / frameFileName(index);
+    const cv::Mat objects = fs::exists(mask_path) ? readLabelImage(mask_path)
+                                                  : cv::Mat(g.instances.size(), CV_32S, 0.0);
+    const auto truth = synthTruthObjects(g.instances, frame.depth, g.objects, g.world_from_camera,
+                                         frame.intrinsics, o.eval);
+    scorer.addFrame(truth, g.instances, objects, categories);
+  }
+  if (global.json) {
+    std::cout << nlohmann::json{{"detections", out.string()},
+                                {"truth", o.truth},
+                                {"frames", scorer.frames()},
+                                {"table", countsToJson(scorer.counts())}}
+                     .dump(2)
+              << '\n';
+    return;
+  }
+  printTable("Table 6.3: " + out.string() + " against " + o.truth + " (" +
+                 std::to_string(scorer.frames()) + " frames)",
+             scorer.counts(), kCategories);
+}
+
+}  // namespace
+
+void addEvalDetectionCommand(CLI::App& eval, GlobalOptions& global) {
+  auto o = std::make_shared<EvalDetectionOptions>();
+  auto* cmd = eval.add_subcommand(
+      "detection", "thesis Table 6.3: FP/FN rates per category (synthetic, real cabinet, or a "
+                   "detect output folder)");
+  cmd->add_option("--train-seeds", o->train_seeds, "synthetic training seeds")->delimiter(',');
+  cmd->add_option("--test-seeds", o->test_seeds, "synthetic test seeds")->delimiter(',');
+  cmd->add_option("--train", o->train_dirs, "written synthetic training folders (instead of seeds)");
+  cmd->add_option("--test", o->test_dirs, "written synthetic test folders (instead of seeds)");
+  cmd->add_option("--frames", o->frames, "frames per rendered sequence")->check(CLI::PositiveNumber);
+  cmd->add_option("--scene", o->scene, "synthetic preset");
+  cmd->add_flag("--tune", o->tune, "choose σ scale and floors on the training sequences");
+  cmd->add_option("--store-out", o->store_out, "write the learned store (several templates)");
+  cmd->add_option("--cabinet", o->cabinet, "tum-fr3-cabinet-cubeslam folder: real mode");
+  cmd->add_option("--learn-frames", o->learn_frames, "cabinet: frames learning may use")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--detections", o->detections, "score this `segcat detect` output folder");
+  cmd->add_option("--truth", o->truth, "synthetic folder with the ground truth of --detections");
+  cmd->add_option("--min-pixels", o->eval.min_pixels, "in view: visible GT pixels at least");
+  cmd->add_option("--max-range", o->eval.max_range, "in range: depth at most (m)");
+  cmd->add_option("--min-segment-pixels", o->learn.min_segment_pixels,
+                  "learning: smallest segment selected");
+  cmd->add_option("--max-segments", o->learn.max_segments, "learning: STs per template");
+  cmd->add_option("--config", global.config_file, "load parameters from this JSON file");
+  cmd->add_flag("--quiet", global.quiet, "no progress bar");
+  cmd->add_flag("--json", global.json, "print the report as JSON");
+  cmd->callback([o, &global] {
+    if (!o->detections.empty() || !o->truth.empty()) {
+      if (o->detections.empty() || o->truth.empty())
+        throw Error("eval detection", "--detections and --truth go together");
+      runScore(*o, global);
+    } else if (!o->cabinet.empty()) {
+      runCabinet(*o, global);
+    } else {
+      runSynthetic(*o, global);
+    }
+  });
+}
+
+}  // namespace segcat::cli

@@ -1,0 +1,194 @@
+// Detection quality (thesis 6.2, Table 6.3; SPEC §8): false-positive and false-negative rates per
+// category with the thesis's definitions, against per-pixel ground truth (synthetic instance masks)
+// or per-frame 2-D boxes (the real cabinet). docs/detection.md.
+#pragma once
+
+#include "segcat/core.hpp"
+#include "segcat/io.hpp"
+#include "segcat/objects.hpp"
+#include "segcat/pipeline.hpp"
+#include "segcat/synth.hpp"
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <utility>
+#include <vector>
+
+namespace segcat {
+
+struct DetectionEvalParams {
+  double true_min_fraction = 0.5;  // a detection is true when more than this share of its mask
+                                   // lies inside one GT instance of its category ("most of")
+  // "In view and range" (thesis: "in the camera's FOV and range"; our precise reading):
+  int min_pixels = 400;           // px at 640×480: fewer visible GT pixels is not "in view"
+  double min_depth_share = 0.5;   // share of its GT pixels with a depth reading ≤ max_range
+  double max_range = 4.0;         // m: the Kinect's useful range (thesis 6.2; synth max 4.5)
+};
+void to_json(nlohmann::json& j, const DetectionEvalParams& p);
+void from_json(const nlohmann::json& j, DetectionEvalParams& p);
+
+// One ground-truth object of a frame.
+struct TruthObject {
+  int instance = 0;      // its value in the frame's instance image
+  std::string category;  // category name ("door", "file_cabinet", ...)
+  bool in_view = false;  // counts for the FN rate (see DetectionEvalParams)
+};
+
+// One detection of a frame, reduced to what scoring needs: its category, mask size and how many
+// of its mask pixels fall on each GT instance.
+struct ScoredDetection {
+  std::string category;
+  std::int64_t pixels = 0;
+  std::vector<std::pair<int, std::int64_t>> overlap;  // (GT instance, pixels), instance > 0
+};
+
+// Counts of one category over a sequence (Table 6.3).
+struct CategoryCounts {
+  std::int64_t frames_with_detection = 0;        // FP denominator
+  std::int64_t frames_with_false_detection = 0;  // FP numerator
+  std::int64_t objects_in_view = 0;              // FN denominator: (frame, in-view object) pairs
+  std::int64_t objects_missed = 0;               // FN numerator: of those, not detected
+  std::int64_t true_detections = 0;
+  std::int64_t false_detections = 0;
+  double fpRate() const;  // NaN when there was no detection
+  double fnRate() const;  // NaN when the category was never in view
+  CategoryCounts& operator+=(const CategoryCounts& other);
+};
+
+// Accumulates Table 6.3 over frames.
+//   FP rate = frames with a false detection of c / frames with any detection of c;
+//   FN rate = (frame, object of c in view) pairs with no true detection on that object / such
+//             pairs (with one object of c in view per frame, exactly the thesis's frame count).
+// A detection is true when more than true_min_fraction of its pixels lie inside one GT instance
+// of its own category; that instance is then detected.
+class DetectionScorer {
+ public:
+  explicit DetectionScorer(DetectionEvalParams params = {}) : params_(params) {}
+  void addFrame(const std::vector<TruthObject>& truth, const std::vector<ScoredDetection>& found);
+  // Mask form: `objects` is the detections' instance image (CV_16U/CV_32S, 0 = none, value =
+  // index into `categories` + 1 — the SPEC §7 objects/ mask with `categories[m-1]` the category of
+  // instance m); `instances` the GT instance image of the same size.
+  void addFrame(const std::vector<TruthObject>& truth, const cv::Mat& instances,
+                const cv::Mat& objects, const std::vector<std::string>& categories);
+  const std::map<std::string, CategoryCounts>& counts() const { return counts_; }
+  std::int64_t frames() const { return frames_; }
+  const DetectionEvalParams& params() const { return params_; }
+
+ private:
+  DetectionEvalParams params_;
+  std::map<std::string, CategoryCounts> counts_;
+  std::int64_t frames_ = 0;
+};
+
+// Per-detection overlap with GT instances from an objects/ mask and a GT instance image.
+std::vector<ScoredDetection> overlapDetections(const cv::Mat& instances, const cv::Mat& objects,
+                                               const std::vector<std::string>& categories);
+
+// The GT objects of a synthetic frame (every non-structure object: detections on tables and
+// distractors are false too) with their in-view flags: its whole 3-D bounding box (scene.json)
+// projects in front of the camera and inside the image (in the FOV), its visible pixels do not
+// touch the image border, ≥ min_pixels are visible and ≥ min_depth_share of them have a depth
+// reading ≤ max_range in `depth` (CV_32F, m). Occlusion by other objects is not tested beyond the
+// pixel count (docs/detection.md).
+std::vector<TruthObject> synthTruthObjects(const cv::Mat& instances, const cv::Mat& depth,
+                                           const std::vector<synth::SceneObject>& objects,
+                                           const Eigen::Isometry3d& world_from_camera,
+                                           const Intrinsics& intrinsics,
+                                           const DetectionEvalParams& params);
+
+// The ground truth of one frame: an instance image (CV_16U/CV_32S, 0 = none) and its objects.
+struct FrameGroundTruth {
+  cv::Mat instances;
+  std::vector<TruthObject> objects;
+};
+
+// A 2-D box as ground truth (the real cabinet): instance image with the box as instance 1, and the
+// object in view when the box does not touch the image border (and lies inside the image).
+FrameGroundTruth boxTruth(const cv::Rect& box, cv::Size image, const std::string& category);
+
+// The per-frame 2-D boxes of tum-fr3-cabinet-cubeslam (`x1 y1 width height prob`, MATLAB 1-based
+// pixels) read from the printf pattern `pattern` for frames 0..frames-1; a frame whose file is
+// missing or empty gets an empty Rect. Error naming the file when a line is malformed.
+std::vector<cv::Rect> readCubeSlamBoxes(const std::string& pattern, int frames);
+
+// Table 6.3 as JSON: {"category": {"fp": r|null, "fn": r|null, "frames_with_detection": n, ...}}.
+nlohmann::json countsToJson(const std::map<std::string, CategoryCounts>& counts);
+
+// ---------------------------------------------------------------------------------------------
+// Recorded sequences: the pipeline runs once, matching and learning are repeated on the record
+// (tuning tries many σ settings on the same frames).
+
+struct RecordedFrame {
+  std::vector<MatchCandidate> candidates;  // candidates[l - 1]: label l (matchCandidates)
+  // Per label l - 1: (GT instance, pixels of label l on it), instance > 0.
+  std::vector<std::vector<std::pair<int, std::int64_t>>> label_overlap;
+  std::vector<TruthObject> truth;
+  std::optional<Eigen::Isometry3d> world_from_camera;
+};
+
+// Ground truth of a frame of the source being recorded.
+using TruthFunction = std::function<FrameGroundTruth(const RgbdFrame&)>;
+// Runs `pipeline` over every frame of `source` (after reset()) and records it with its ground
+// truth; `tick` is called after every frame.
+std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipeline,
+                                          const TruthFunction& truth,
+                                          const std::function<void()>& tick = {});
+
+// Ground truth of a synthetic source rendered in memory (SynthSource::truth() of the last frame).
+TruthFunction synthSourceTruth(const synth::SynthSource& source, DetectionEvalParams params);
+// Ground truth of a synthetic folder written by `segcat synth` (GroundTruthReader), by frame index.
+TruthFunction synthFolderTruth(const synth::GroundTruthReader& reader, DetectionEvalParams params);
+
+// Learning choices for templates taken from ground truth (selection = the segments with more than
+// select_min_fraction of their pixels on the object: selectInMask's rule).
+struct TruthLearnParams {
+  int min_segment_pixels = 300;  // px: smaller segments of the object are left out (handles,
+                                 // label cards: unstable, lost early) — our choice
+  int max_segments = 4;          // STs per template: the largest segments of the object
+  bool require_consistent = true;  // select only segments already consistent and off the border
+  int min_samples = 5;             // a learning run with fewer samples gives no template
+  int max_frames = 0;              // a run stops after this many frames; 0 = when a segment is lost
+  LearnerParams learner;           // TemplateLearner (select_min_fraction, re-association)
+};
+void to_json(nlohmann::json& j, const TruthLearnParams& p);
+void from_json(const nlohmann::json& j, TruthLearnParams& p);
+
+// One learning run: a template of one GT object learned over frames [first, last].
+struct LearnedRun {
+  std::string category;
+  int instance = 0;
+  int first_frame = 0, last_frame = 0;
+  ObjectTemplate object;
+};
+
+// Follows every in-view object of `categories` through the record: a TemplateLearner starts on
+// the first frame where the object is in view and its selection is non-empty, runs until it
+// stops (segment lost) and restarts on the next such frame. Frames from `first` to `last`
+// (inclusive; last < 0 = to the end) are used.
+std::vector<LearnedRun> learnFromTruth(const std::vector<RecordedFrame>& frames,
+                                       const std::vector<std::string>& categories,
+                                       const TruthLearnParams& params,
+                                       const std::string& source_name, int first = 0,
+                                       int last = -1);
+
+// A store from learning runs: `per_category` templates per category, the runs with the most
+// samples, at most one per GT instance (several = different objects of the category, as the
+// thesis's four chairs); per_category = 1 is the thesis's single training example.
+TemplateStore storeFromRuns(const std::vector<LearnedRun>& runs, int per_category);
+
+// Runs a Matcher with `params` over frames [first, last] of the record and scores it.
+std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFrame>& frames,
+                                                    const TemplateStore& store,
+                                                    const MatcherParams& params,
+                                                    const DetectionEvalParams& eval = {},
+                                                    int first = 0, int last = -1);
+
+// TemplateParams with every absolute and relative σ floor multiplied by `factor`.
+TemplateParams scaledFloors(const TemplateParams& base, double factor);
+
+}  // namespace segcat

@@ -1,0 +1,180 @@
+// Table 6.3 scoring on hand-made masks and detections with known FP/FN counts.
+#include "segcat/eval_detection.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+
+namespace segcat {
+namespace {
+
+// A 20×40 frame: door (instance 1) in columns 2..9, chair (instance 2) in columns 20..29.
+cv::Mat twoObjects() {
+  cv::Mat gt(20, 40, CV_16U, cv::Scalar(0));
+  gt(cv::Rect(2, 2, 8, 16)).setTo(1);
+  gt(cv::Rect(20, 5, 10, 10)).setTo(2);
+  return gt;
+}
+
+std::vector<TruthObject> twoTruths(bool chair_in_view = true) {
+  return {{1, "door", true}, {2, "chair", chair_in_view}};
+}
+
+TEST(DetectionScorer, CountsFramesAndObjectsWithThesisDefinitions) {
+  DetectionScorer scorer;
+  const cv::Mat gt = twoObjects();
+  // Frame 1: the door detected exactly, the chair missed.
+  cv::Mat objects(gt.size(), CV_16U, cv::Scalar(0));
+  objects.setTo(1, gt == 1);
+  scorer.addFrame(twoTruths(), gt, objects, {"door"});
+  // Frame 2: a "door" on the chair (false) and the chair as chair (true).
+  objects.setTo(0);
+  objects(cv::Rect(20, 5, 10, 5)).setTo(1);
+  objects(cv::Rect(20, 10, 10, 5)).setTo(2);
+  scorer.addFrame(twoTruths(), gt, objects, {"door", "chair"});
+  // Frame 3: the door detected with 60 % of the mask on it (true) plus a false door on empty
+  // floor; the chair is out of view and not detected (not a miss).
+  objects.setTo(0);
+  objects(cv::Rect(2, 2, 8, 15)).setTo(1);   // 120 px on the door
+  objects(cv::Rect(10, 2, 8, 10)).setTo(1);  // 80 px beside it: 60 % inside → true
+  objects(cv::Rect(32, 0, 4, 4)).setTo(2);   // a second door on nothing: false
+  scorer.addFrame(twoTruths(false), gt, objects, {"door", "door"});
+  // Frame 4: a door with only 40 % of its mask inside the door: false, and the door is missed.
+  objects.setTo(0);
+  objects(cv::Rect(2, 2, 4, 10)).setTo(1);   // 40 px inside
+  objects(cv::Rect(10, 2, 6, 10)).setTo(1);  // 60 px outside
+  scorer.addFrame(twoTruths(false), gt, objects, {"door"});
+
+  ASSERT_EQ(scorer.frames(), 4);
+  const CategoryCounts& door = scorer.counts().at("door");
+  EXPECT_EQ(door.frames_with_detection, 4);
+  EXPECT_EQ(door.frames_with_false_detection, 3);  // frames 2, 3, 4
+  EXPECT_EQ(door.objects_in_view, 4);
+  EXPECT_EQ(door.objects_missed, 2);  // frames 2 and 4
+  EXPECT_EQ(door.true_detections, 2);
+  EXPECT_EQ(door.false_detections, 3);
+  EXPECT_DOUBLE_EQ(door.fpRate(), 0.75);
+  EXPECT_DOUBLE_EQ(door.fnRate(), 0.5);
+  const CategoryCounts& chair = scorer.counts().at("chair");
+  EXPECT_EQ(chair.frames_with_detection, 1);
+  EXPECT_EQ(chair.frames_with_false_detection, 0);
+  EXPECT_EQ(chair.objects_in_view, 2);
+  EXPECT_EQ(chair.objects_missed, 1);  // frame 1
+  EXPECT_DOUBLE_EQ(chair.fpRate(), 0.0);
+  EXPECT_DOUBLE_EQ(chair.fnRate(), 0.5);
+}
+
+TEST(DetectionScorer, RatesAreNanWithoutDenominatorAndJsonSaysNull) {
+  DetectionScorer scorer;
+  scorer.addFrame({{1, "paper", false}}, std::vector<ScoredDetection>{});
+  const CategoryCounts& paper = scorer.counts().at("paper");
+  EXPECT_TRUE(std::isnan(paper.fpRate()));
+  EXPECT_TRUE(std::isnan(paper.fnRate()));
+  const nlohmann::json j = countsToJson(scorer.counts());
+  EXPECT_TRUE(j["paper"]["fp"].is_null());
+  EXPECT_TRUE(j["paper"]["fn"].is_null());
+}
+
+TEST(DetectionScorer, TwoInstancesOfOneCategoryAreMissedSeparately) {
+  // Two chairs in view, one detected: 1 of 2 object-frames missed; a detection spread half and
+  // half over both is true on neither (no single instance holds most of it).
+  DetectionScorer scorer;
+  const std::vector<TruthObject> truth = {{1, "chair", true}, {2, "chair", true}};
+  scorer.addFrame(truth, {{"chair", 100, {{1, 90}}}});
+  scorer.addFrame(truth, {{"chair", 100, {{1, 50}, {2, 50}}}});
+  const CategoryCounts& c = scorer.counts().at("chair");
+  EXPECT_EQ(c.objects_in_view, 4);
+  EXPECT_EQ(c.objects_missed, 3);
+  EXPECT_EQ(c.frames_with_false_detection, 1);
+  EXPECT_EQ(c.frames_with_detection, 2);
+}
+
+TEST(DetectionScorer, MaskValueWithoutDetectionIsAnError) {
+  DetectionScorer scorer;
+  const cv::Mat gt = twoObjects();
+  cv::Mat objects(gt.size(), CV_16U, cv::Scalar(3));
+  EXPECT_THROW(scorer.addFrame(twoTruths(), gt, objects, {"door"}), Error);
+  EXPECT_THROW(scorer.addFrame(twoTruths(), gt, cv::Mat(5, 5, CV_16U, cv::Scalar(0)), {}), Error);
+}
+
+TEST(BoxTruth, InViewOnlyWhenTheBoxIsInsideAndOffTheBorder) {
+  const cv::Size image(640, 480);
+  const FrameGroundTruth inside = boxTruth(cv::Rect(174, 23, 385, 373), image, "cabinet");
+  ASSERT_EQ(inside.objects.size(), 1u);
+  EXPECT_TRUE(inside.objects[0].in_view);
+  EXPECT_EQ(cv::countNonZero(inside.instances), 385 * 373);
+  EXPECT_FALSE(boxTruth(cv::Rect(0, 23, 100, 100), image, "cabinet").objects[0].in_view);
+  EXPECT_FALSE(boxTruth(cv::Rect(600, 23, 40, 100), image, "cabinet").objects[0].in_view);
+  const FrameGroundTruth cut = boxTruth(cv::Rect(600, 400, 100, 100), image, "cabinet");
+  EXPECT_FALSE(cut.objects[0].in_view);
+  EXPECT_EQ(cv::countNonZero(cut.instances), 40 * 80);
+  EXPECT_FALSE(boxTruth(cv::Rect(), image, "cabinet").objects[0].in_view);
+}
+
+TEST(ReadCubeSlamBoxes, OneBasedCornersBecomeZeroBased) {
+  test::TempDir dir;
+  std::ofstream(dir / "0000.txt") << "175\t24\t385\t373\t0.42\n";
+  std::ofstream(dir / "0002.txt") << "\n";
+  std::ofstream(dir / "0003.txt") << "12 x\n";
+  const std::string pattern = (dir.path() / "%04d.txt").string();
+  const auto boxes = readCubeSlamBoxes(pattern, 3);
+  ASSERT_EQ(boxes.size(), 3u);
+  EXPECT_EQ(boxes[0], cv::Rect(174, 23, 385, 373));
+  EXPECT_EQ(boxes[1], cv::Rect());  // missing file
+  EXPECT_EQ(boxes[2], cv::Rect());  // empty file
+  EXPECT_THROW(readCubeSlamBoxes(pattern, 4), Error);
+}
+
+TEST(SynthTruthObjects, InViewNeedsFovPixelsDepthAndNoBorder) {
+  // A camera at the origin looking along +x (world z up); a 1 m cube 3 m ahead, one at 6 m,
+  // one half out of the image.
+  const Intrinsics k{100, 100, 49.5, 39.5, 100, 80};
+  const Eigen::Isometry3d world_from_camera =
+      synth::lookAt(Eigen::Vector3d(0, 0, 1), Eigen::Vector3d(1, 0, 1));
+  std::vector<synth::SceneObject> objects(4);
+  const int categories[4] = {synth::kDoor, synth::kChair, synth::kPaper, synth::kBackground};
+  const double ahead[4] = {3.0, 6.0, 3.0, 8.0};
+  const double side[4] = {0.0, 0.0, 1.5, 0.0};
+  for (int i = 0; i < 4; ++i) {
+    objects[i].category = categories[i];
+    objects[i].instance_id = i + 1;
+    objects[i].world_from_object = Eigen::Translation3d(ahead[i], side[i], 0.5);
+    objects[i].bbox_min = Eigen::Vector3d(-0.25, -0.25, 0.0);
+    objects[i].bbox_max = Eigen::Vector3d(0.25, 0.25, 0.5);
+  }
+  cv::Mat gt(80, 100, CV_16U, cv::Scalar(4));
+  cv::Mat depth(80, 100, CV_32F, cv::Scalar(8.0f));
+  gt(cv::Rect(40, 30, 20, 20)).setTo(1);  // the near cube, seen whole
+  depth(cv::Rect(40, 30, 20, 20)).setTo(3.0f);
+  gt(cv::Rect(70, 30, 6, 6)).setTo(2);  // the far cube: out of range, few pixels
+  depth(cv::Rect(70, 30, 6, 6)).setTo(6.0f);
+  gt(cv::Rect(0, 30, 10, 20)).setTo(3);  // cut by the left border
+  depth(cv::Rect(0, 30, 10, 20)).setTo(3.0f);
+  DetectionEvalParams p;
+  p.min_pixels = 30;
+  auto truth = synthTruthObjects(gt, depth, objects, world_from_camera, k, p);
+  ASSERT_EQ(truth.size(), 3u);  // structure left out
+  EXPECT_EQ(truth[0].category, "door");
+  EXPECT_TRUE(truth[0].in_view);
+  EXPECT_FALSE(truth[1].in_view);  // 36 px, and 6 m > max_range
+  EXPECT_FALSE(truth[2].in_view);  // on the border (and its box leaves the image)
+  // Half the near cube's pixels without depth: still ≥ 50 %; 60 % missing: out.
+  depth(cv::Rect(40, 30, 10, 20)).setTo(0.0f);
+  EXPECT_TRUE(synthTruthObjects(gt, depth, objects, world_from_camera, k, p)[0].in_view);
+  depth(cv::Rect(40, 30, 12, 20)).setTo(0.0f);
+  EXPECT_FALSE(synthTruthObjects(gt, depth, objects, world_from_camera, k, p)[0].in_view);
+  // The far cube comes in range but has too few pixels.
+  depth.setTo(3.0f);
+  p.max_range = 7.0;
+  p.min_pixels = 40;
+  truth = synthTruthObjects(gt, depth, objects, world_from_camera, k, p);
+  EXPECT_FALSE(truth[1].in_view);  // 36 px
+  gt(cv::Rect(70, 30, 6, 6)).setTo(4);
+  gt(cv::Rect(70, 25, 7, 7)).setTo(2);  // 49 px
+  EXPECT_TRUE(synthTruthObjects(gt, depth, objects, world_from_camera, k, p)[1].in_view);
+}
+
+}  // namespace
+}  // namespace segcat
