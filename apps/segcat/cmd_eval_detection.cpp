@@ -13,6 +13,7 @@
 #include "segcat/output.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -38,9 +39,19 @@ struct EvalDetectionOptions {
   std::string cabinet;    // tum-fr3-cabinet-cubeslam folder
   int learn_frames = 12;  // cabinet: frames learning may use
   std::string detections, truth;
+  double sigma_scale = 0;   // > 0: overrides the config's matcher sigma_scale
+  double floor_factor = 0;  // > 0: multiplies the config's σ floors
+  bool waive_consistency = false;  // treat every segment as consistent (tracker ablation)
   DetectionEvalParams eval;
   TruthLearnParams learn;
 };
+
+// The ablation of --waive-consistency: every segment counts as consistent for learning and
+// matching, so the table measures templates and Matcher apart from the tracker's consistency.
+void waiveConsistency(std::vector<RecordedFrame>& frames) {
+  for (RecordedFrame& f : frames)
+    for (MatchCandidate& c : f.candidates) c.consistent = true;
+}
 
 std::string rate(double r) {
   if (std::isnan(r)) return "  -  ";
@@ -53,16 +64,17 @@ void printTable(const std::string& title, const std::map<std::string, CategoryCo
                 const std::vector<std::string>& categories) {
   std::printf("\n%s\n", title.c_str());
   std::printf("| category | FP | FN | frames with detection | false | object-frames in view | "
-              "missed |\n|---|---|---|---|---|---|---|\n");
+              "missed | trackable |\n|---|---|---|---|---|---|---|---|\n");
   for (const std::string& name : categories) {
     const auto it = counts.find(name);
     const CategoryCounts c = it == counts.end() ? CategoryCounts{} : it->second;
-    std::printf("| %s | %s | %s | %lld | %lld | %lld | %lld |\n", name.c_str(),
+    std::printf("| %s | %s | %s | %lld | %lld | %lld | %lld | %lld |\n", name.c_str(),
                 rate(c.fpRate()).c_str(), rate(c.fnRate()).c_str(),
                 static_cast<long long>(c.frames_with_detection),
                 static_cast<long long>(c.frames_with_false_detection),
                 static_cast<long long>(c.objects_in_view),
-                static_cast<long long>(c.objects_missed));
+                static_cast<long long>(c.objects_missed),
+                static_cast<long long>(c.objects_trackable));
   }
   std::fflush(stdout);
 }
@@ -107,6 +119,7 @@ Recorded recordSeed(const Config& config, const EvalDetectionOptions& o, unsigne
   r.frames =
       recordSequence(source, pipeline, synthSourceTruth(source, o.eval), [&bar] { bar.tick(); });
   bar.finish();
+  if (o.waive_consistency) waiveConsistency(r.frames);
   return r;
 }
 
@@ -120,6 +133,7 @@ Recorded recordFolder(const Config& config, const EvalDetectionOptions& o, const
   r.frames =
       recordSequence(*source, pipeline, synthFolderTruth(reader, o.eval), [&bar] { bar.tick(); });
   bar.finish();
+  if (o.waive_consistency) waiveConsistency(r.frames);
   return r;
 }
 
@@ -161,8 +175,8 @@ MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOption
   for (const Recorded& s : train) runs_of.push_back(learnFromTruth(s.frames, kCategories, o.learn, s.name));
   MatcherParams best = base;
   double best_score = 1e300;
-  for (double scale : {1.0, 1.5, 2.0, 3.0}) {
-    for (double floors : {0.5, 1.0, 1.5, 2.0, 3.0}) {
+  for (double scale : {1.0, 2.0, 3.0, 5.0, 8.0}) {
+    for (double floors : {1.0, 2.0, 3.0, 5.0, 8.0}) {
       for (bool use_val : {true, false}) {
         MatcherParams m = base;
         m.sigma = scaledFloors(base.sigma, floors);
@@ -183,6 +197,16 @@ MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOption
                        {"use_val", use_val},
                        {"objective", score},
                        {"table", countsToJson(counts)}});
+        if (!std::getenv("SEGCAT_QUIET_TUNE")) {
+          std::fprintf(stderr, "tune scale %.1f floors %.1f val %d: %.2f |", scale, floors, use_val, score);
+          for (const std::string& name : kCategories) {
+            const auto it = counts.find(name);
+            if (it != counts.end())
+              std::fprintf(stderr, " %s %s/%s", name.c_str(), rate(it->second.fpRate()).c_str(),
+                           rate(it->second.fnRate()).c_str());
+          }
+          std::fprintf(stderr, "\n");
+        }
         if (score < best_score) {
           best_score = score;
           best = m;
@@ -193,11 +217,21 @@ MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOption
   return best;
 }
 
+// The config with --sigma-scale / --floor-factor applied.
+Config evalConfig(const EvalDetectionOptions& o, const GlobalOptions& global) {
+  Config config = loadConfig(global.config_file);
+  if (o.floor_factor > 0) config.matcher.sigma = scaledFloors(config.matcher.sigma, o.floor_factor);
+  if (o.sigma_scale > 0) config.matcher.sigma.sigma_scale = o.sigma_scale;
+  return config;
+}
+
 void runSynthetic(const EvalDetectionOptions& o, const GlobalOptions& global) {
-  const Config config = loadConfig(global.config_file);
+  const Config config = evalConfig(o, global);
   const auto train = recordAll(config, o, o.train_seeds, o.train_dirs, global);
   const auto test = recordAll(config, o, o.test_seeds, o.test_dirs, global);
-  nlohmann::json report = {{"scene", o.scene}, {"frames_per_sequence", o.frames}};
+  nlohmann::json report = {{"scene", o.scene},
+                           {"frames_per_sequence", o.frames},
+                           {"consistency_waived", o.waive_consistency}};
   for (const Recorded& r : train) report["train"].push_back(r.name);
   for (const Recorded& r : test) report["test"].push_back(r.name);
   const std::vector<LearnedRun> runs = learnAll(train, o.learn);
@@ -224,6 +258,7 @@ void runSynthetic(const EvalDetectionOptions& o, const GlobalOptions& global) {
       title += " tested on";
       for (const Recorded& r : test) title += " " + r.name + ";";
       if (o.tune) title += " σ tuned on the training sequences";
+      if (o.waive_consistency) title += " [consistency waived]";
       printTable(title, counts, kCategories);
     }
   }
@@ -231,14 +266,14 @@ void runSynthetic(const EvalDetectionOptions& o, const GlobalOptions& global) {
 }
 
 void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
-  const Config config = loadConfig(global.config_file);
+  const Config config = evalConfig(o, global);
   const fs::path dir(o.cabinet);
   SourceOptions so;
   so.format = "pattern";
-  so.color_pattern = (dir / "raw_imgs/%04d_rgb_raw.jpg").string();
-  so.depth_pattern = (dir / "depth_imgs/%04d_depth_raw.png").string();
+  so.color_pattern = "raw_imgs/%04d_rgb_raw.jpg";  // relative to the folder
+  so.depth_pattern = "depth_imgs/%04d_depth_raw.png";
   so.depth_scale = 5000;
-  so.poses_file = (dir / "truth_cam_poses.txt").string();
+  so.poses_file = "truth_cam_poses.txt";
   so.intrinsics = std::array<double, 4>{535.4, 539.2, 320.1, 247.6};
   auto source = openSource(dir.string(), so);
   const int n = static_cast<int>(source->size().value_or(0));
@@ -248,7 +283,7 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
   if (boxes[0].empty()) throw Error(dir.string(), "frame 0 has no 2-D box to learn from");
   Pipeline pipeline(config);
   ProgressBar bar("record cabinet", source->size(), global.quiet);
-  const auto frames = recordSequence(
+  auto frames = recordSequence(
       *source, pipeline,
       [&boxes](const RgbdFrame& f) {
         const std::size_t i = static_cast<std::size_t>(f.index);
@@ -256,6 +291,7 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
       },
       [&bar] { bar.tick(); });
   bar.finish();
+  if (o.waive_consistency) waiveConsistency(frames);
   // Learning: the segments inside the first box (the thesis's single selection), followed until
   // one is lost or learn_frames have passed; detection on every later frame.
   TruthLearnParams lp = o.learn;
@@ -263,7 +299,8 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
   lp.max_frames = o.learn_frames;
   const auto runs = learnFromTruth(frames, {"file_cabinet"}, lp, "tum-fr3-cabinet", 0,
                                    o.learn_frames - 1);
-  nlohmann::json report = {{"input", dir.string()}, {"frames", n}};
+  nlohmann::json report = {
+      {"input", dir.string()}, {"frames", n}, {"consistency_waived", o.waive_consistency}};
   if (runs.empty()) {
     report["error"] = "learning gave no template (fewer than min_samples samples)";
     if (global.json) std::cout << report.dump(2) << '\n';
@@ -288,7 +325,8 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
                  std::to_string(run.first_frame) + "-" + std::to_string(run.last_frame) + " (" +
                  std::to_string(run.object.segmentCount()) + " segments, " +
                  std::to_string(run.object.samples()) + " samples), tested on frames " +
-                 std::to_string(first_test) + "-" + std::to_string(n - 1),
+                 std::to_string(first_test) + "-" + std::to_string(n - 1) +
+                 (o.waive_consistency ? " [consistency waived]" : ""),
              counts, {"file_cabinet"});
 }
 
@@ -371,11 +409,16 @@ void addEvalDetectionCommand(CLI::App& eval, GlobalOptions& global) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--detections", o->detections, "score this `segcat detect` output folder");
   cmd->add_option("--truth", o->truth, "synthetic folder with the ground truth of --detections");
+  cmd->add_flag("--waive-consistency", o->waive_consistency,
+                "ablation: every segment counts as consistent (learning and matching)");
+  cmd->add_option("--sigma-scale", o->sigma_scale, "override the matcher's sigma_scale");
+  cmd->add_option("--floor-factor", o->floor_factor, "multiply the matcher's σ floors");
   cmd->add_option("--min-pixels", o->eval.min_pixels, "in view: visible GT pixels at least");
   cmd->add_option("--max-range", o->eval.max_range, "in range: depth at most (m)");
   cmd->add_option("--min-segment-pixels", o->learn.min_segment_pixels,
                   "learning: smallest segment selected");
   cmd->add_option("--max-segments", o->learn.max_segments, "learning: STs per template");
+  cmd->add_option("--min-samples", o->learn.min_samples, "learning: fewest samples of a template");
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file");
   cmd->add_flag("--quiet", global.quiet, "no progress bar");
   cmd->add_flag("--json", global.json, "print the report as JSON");

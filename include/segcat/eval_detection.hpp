@@ -55,6 +55,9 @@ struct CategoryCounts {
   std::int64_t objects_missed = 0;               // FN numerator: of those, not detected
   std::int64_t true_detections = 0;
   std::int64_t false_detections = 0;
+  // Of objects_in_view, those with at least one consistent, border-free segment lying mostly on
+  // them (the most the Matcher could find; counted by scoreRecorded only).
+  std::int64_t objects_trackable = 0;
   double fpRate() const;  // NaN when there was no detection
   double fnRate() const;  // NaN when the category was never in view
   CategoryCounts& operator+=(const CategoryCounts& other);

@@ -37,6 +37,7 @@ CategoryCounts& CategoryCounts::operator+=(const CategoryCounts& o) {
   objects_missed += o.objects_missed;
   true_detections += o.true_detections;
   false_detections += o.false_detections;
+  objects_trackable += o.objects_trackable;
   return *this;
 }
 
@@ -221,7 +222,8 @@ nlohmann::json countsToJson(const std::map<std::string, CategoryCounts>& counts)
                {"objects_in_view", c.objects_in_view},
                {"objects_missed", c.objects_missed},
                {"true_detections", c.true_detections},
-               {"false_detections", c.false_detections}};
+               {"false_detections", c.false_detections},
+               {"objects_trackable", c.objects_trackable}};
   }
   return j;
 }

@@ -3,6 +3,8 @@
 #include "segcat/eval_detection.hpp"
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <set>
 
@@ -122,6 +124,11 @@ std::vector<LearnedRun> learnFromTruth(const std::vector<RecordedFrame>& frames,
   std::vector<LearnedRun> out;
   auto finish = [&](Active& a, int frame) {
     a.run.last_frame = frame;
+    if (std::getenv("SEGCAT_DEBUG_LEARN"))
+      std::fprintf(stderr, "run %s #%d frames %d-%d segs %d samples %lld: %s\n",
+                   a.run.category.c_str(), a.run.instance, a.run.first_frame, frame,
+                   a.learner.objectTemplate().segmentCount(),
+                   static_cast<long long>(a.learner.samples()), a.learner.stopReason().c_str());
     if (a.learner.samples() >= params.min_samples) {
       a.run.object = a.learner.objectTemplate();
       a.run.object.source = source_name + " frames " + std::to_string(a.run.first_frame) + "-" +
@@ -149,6 +156,21 @@ std::vector<LearnedRun> learnFromTruth(const std::vector<RecordedFrame>& frames,
       if (!t.in_view || active.count(t.instance)) continue;
       if (std::find(categories.begin(), categories.end(), t.category) == categories.end()) continue;
       const std::vector<int> labels = selectObject(f, t.instance, params);
+      if (std::getenv("SEGCAT_DEBUG_LEARN"))
+        std::fprintf(stderr, "frame %d %s #%d in view: %zu selected\n", fi, t.category.c_str(),
+                     t.instance, labels.size());
+      if (labels.empty() && std::getenv("SEGCAT_DEBUG_LEARN")) {
+        std::int64_t total = 0;
+        for (std::size_t i = 0; i < f.candidates.size(); ++i) total += overlapOf(f, i, t.instance);
+        for (std::size_t i = 0; i < f.candidates.size(); ++i) {
+          const auto n = overlapOf(f, i, t.instance);
+          if (n * 10 < total) continue;
+          std::fprintf(stderr, "   seg %d: %lld of %d px on it (object %lld), consistent %d border %d\n",
+                       f.candidates[i].label, static_cast<long long>(n), f.candidates[i].pixels,
+                       static_cast<long long>(total), f.candidates[i].consistent,
+                       f.candidates[i].touches_border);
+        }
+      }
       if (labels.empty()) continue;
       LearnedRun run;
       run.category = t.category;
@@ -195,6 +217,7 @@ std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFr
   DetectionScorer scorer(eval);
   std::vector<ScoredDetection> scored;
   std::map<int, std::int64_t> overlap;
+  std::map<std::string, std::int64_t> trackable;
   const int end = last < 0 ? static_cast<int>(frames.size()) - 1
                            : std::min(last, static_cast<int>(frames.size()) - 1);
   for (int fi = std::max(first, 0); fi <= end; ++fi) {
@@ -213,8 +236,20 @@ std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFr
       scored.push_back(std::move(s));
     }
     scorer.addFrame(f.truth, scored);
+    for (const TruthObject& t : f.truth) {
+      if (!t.in_view) continue;
+      for (std::size_t i = 0; i < f.candidates.size(); ++i) {
+        const MatchCandidate& c = f.candidates[i];
+        if (c.consistent && !c.touches_border && 2 * overlapOf(f, i, t.instance) > c.pixels) {
+          ++trackable[t.category];
+          break;
+        }
+      }
+    }
   }
-  return scorer.counts();
+  std::map<std::string, CategoryCounts> counts = scorer.counts();
+  for (const auto& [name, n] : trackable) counts[name].objects_trackable = n;
+  return counts;
 }
 
 TemplateParams scaledFloors(const TemplateParams& base, double factor) {
