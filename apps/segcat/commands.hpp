@@ -30,5 +30,8 @@ void addEvalTrackingCommands(CLI::App& eval, GlobalOptions& global);  // consist
 void addEvalDetectionCommand(CLI::App& eval, GlobalOptions& global);
 void addTemplatesCommand(CLI::App& app, GlobalOptions& global);
 void addSegmentCommand(CLI::App& app, GlobalOptions& global);
+void addDetectCommand(CLI::App& app, GlobalOptions& global);
+void addMapCommand(CLI::App& app, GlobalOptions& global);
+void addLearnCommand(CLI::App& app, GlobalOptions& global);
 
 }  // namespace segcat::cli
