@@ -8,3 +8,4 @@ for b in "$build"/bench/bench_*; do
   "$b" --benchmark_counters_tabular=true
 done
 bash "$(dirname "$0")/eval_tracking.sh" "$build"
+bash "$(dirname "$0")/eval_detection.sh" "$build"

@@ -13,7 +13,6 @@
 #include "segcat/output.hpp"
 
 #include <cmath>
-#include <cstdlib>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -39,8 +38,8 @@ struct EvalDetectionOptions {
   std::string cabinet;    // tum-fr3-cabinet-cubeslam folder
   int learn_frames = 12;  // cabinet: frames learning may use
   std::string detections, truth;
-  double sigma_scale = 0;   // > 0: overrides the config's matcher sigma_scale
-  double floor_factor = 0;  // > 0: multiplies the config's σ floors
+  double sigma_scale = 0;          // > 0: overrides the config's matcher sigma_scale
+  double floor_factor = 0;         // > 0: multiplies the config's σ floors
   bool waive_consistency = false;  // treat every segment as consistent (tracker ablation)
   DetectionEvalParams eval;
   TruthLearnParams learn;
@@ -63,8 +62,9 @@ std::string rate(double r) {
 void printTable(const std::string& title, const std::map<std::string, CategoryCounts>& counts,
                 const std::vector<std::string>& categories) {
   std::printf("\n%s\n", title.c_str());
-  std::printf("| category | FP | FN | frames with detection | false | object-frames in view | "
-              "missed | trackable |\n|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "| category | FP | FN | frames with detection | false | object-frames in view | "
+      "missed | trackable |\n|---|---|---|---|---|---|---|---|\n");
   for (const std::string& name : categories) {
     const auto it = counts.find(name);
     const CategoryCounts c = it == counts.end() ? CategoryCounts{} : it->second;
@@ -72,8 +72,7 @@ void printTable(const std::string& title, const std::map<std::string, CategoryCo
                 rate(c.fpRate()).c_str(), rate(c.fnRate()).c_str(),
                 static_cast<long long>(c.frames_with_detection),
                 static_cast<long long>(c.frames_with_false_detection),
-                static_cast<long long>(c.objects_in_view),
-                static_cast<long long>(c.objects_missed),
+                static_cast<long long>(c.objects_in_view), static_cast<long long>(c.objects_missed),
                 static_cast<long long>(c.objects_trackable));
   }
   std::fflush(stdout);
@@ -170,13 +169,16 @@ std::map<std::string, CategoryCounts> scoreAll(const std::vector<Recorded>& seqs
 // Grid search on the training sequences only: templates learned on each training sequence are
 // scored on the others (cross-fitting), summed; with one training sequence, on itself.
 MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOptions& o,
-                   const MatcherParams& base, int per_category, nlohmann::json& log) {
+                   const MatcherParams& base, int per_category, bool global_quiet,
+                   nlohmann::json& log) {
   std::vector<std::vector<LearnedRun>> runs_of;
-  for (const Recorded& s : train) runs_of.push_back(learnFromTruth(s.frames, kCategories, o.learn, s.name));
+  for (const Recorded& s : train)
+    runs_of.push_back(learnFromTruth(s.frames, kCategories, o.learn, s.name));
   MatcherParams best = base;
   double best_score = 1e300;
   for (double scale : {1.0, 2.0, 3.0, 5.0, 8.0}) {
-    for (double floors : {1.0, 2.0, 3.0, 5.0, 8.0}) {
+    // Relative to the defaults (×5 of our first floors): first floors ×1, 2, 3, 5, 8.
+    for (double floors : {0.2, 0.4, 0.6, 1.0, 1.6}) {
       for (bool use_val : {true, false}) {
         MatcherParams m = base;
         m.sigma = scaledFloors(base.sigma, floors);
@@ -197,8 +199,9 @@ MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOption
                        {"use_val", use_val},
                        {"objective", score},
                        {"table", countsToJson(counts)}});
-        if (!std::getenv("SEGCAT_QUIET_TUNE")) {
-          std::fprintf(stderr, "tune scale %.1f floors %.1f val %d: %.2f |", scale, floors, use_val, score);
+        if (!global_quiet) {  // the grid, for docs/detection.md
+          std::fprintf(stderr, "tune sigma_scale %.1f floors x%.1f use_val %d: objective %.2f |",
+                       scale, floors, use_val, score);
           for (const std::string& name : kCategories) {
             const auto it = counts.find(name);
             if (it != counts.end())
@@ -243,7 +246,7 @@ void runSynthetic(const EvalDetectionOptions& o, const GlobalOptions& global) {
     MatcherParams matcher = config.matcher;
     if (o.tune) {
       nlohmann::json log = nlohmann::json::array();
-      matcher = tune(train, o, config.matcher, per_category, log);
+      matcher = tune(train, o, config.matcher, per_category, global.json, log);
       report["tuning"][label] = {{"chosen", matcher.sigma}, {"grid", log}};
     }
     const TemplateStore store = storeFromRuns(runs, per_category);
@@ -297,14 +300,16 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
   TruthLearnParams lp = o.learn;
   lp.require_consistent = false;  // frame 0: nothing is consistent yet, the learner warms up
   lp.max_frames = o.learn_frames;
-  const auto runs = learnFromTruth(frames, {"file_cabinet"}, lp, "tum-fr3-cabinet", 0,
-                                   o.learn_frames - 1);
+  const auto runs =
+      learnFromTruth(frames, {"file_cabinet"}, lp, "tum-fr3-cabinet", 0, o.learn_frames - 1);
   nlohmann::json report = {
       {"input", dir.string()}, {"frames", n}, {"consistency_waived", o.waive_consistency}};
   if (runs.empty()) {
     report["error"] = "learning gave no template (fewer than min_samples samples)";
-    if (global.json) std::cout << report.dump(2) << '\n';
-    else std::printf("cabinet: learning from the first box gave no template\n");
+    if (global.json)
+      std::cout << report.dump(2) << '\n';
+    else
+      std::printf("cabinet: learning from the first box gave no template\n");
     return;
   }
   const LearnedRun& run = runs.front();
@@ -394,13 +399,16 @@ void runScore(const EvalDetectionOptions& o, const GlobalOptions& global) {
 void addEvalDetectionCommand(CLI::App& eval, GlobalOptions& global) {
   auto o = std::make_shared<EvalDetectionOptions>();
   auto* cmd = eval.add_subcommand(
-      "detection", "thesis Table 6.3: FP/FN rates per category (synthetic, real cabinet, or a "
-                   "detect output folder)");
+      "detection",
+      "thesis Table 6.3: FP/FN rates per category (synthetic, real cabinet, or a "
+      "detect output folder)");
   cmd->add_option("--train-seeds", o->train_seeds, "synthetic training seeds")->delimiter(',');
   cmd->add_option("--test-seeds", o->test_seeds, "synthetic test seeds")->delimiter(',');
-  cmd->add_option("--train", o->train_dirs, "written synthetic training folders (instead of seeds)");
+  cmd->add_option("--train", o->train_dirs,
+                  "written synthetic training folders (instead of seeds)");
   cmd->add_option("--test", o->test_dirs, "written synthetic test folders (instead of seeds)");
-  cmd->add_option("--frames", o->frames, "frames per rendered sequence")->check(CLI::PositiveNumber);
+  cmd->add_option("--frames", o->frames, "frames per rendered sequence")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--scene", o->scene, "synthetic preset");
   cmd->add_flag("--tune", o->tune, "choose σ scale and floors on the training sequences");
   cmd->add_option("--store-out", o->store_out, "write the learned store (several templates)");

@@ -25,9 +25,9 @@ struct DetectionEvalParams {
   double true_min_fraction = 0.5;  // a detection is true when more than this share of its mask
                                    // lies inside one GT instance of its category ("most of")
   // "In view and range" (thesis: "in the camera's FOV and range"; our precise reading):
-  int min_pixels = 400;           // px at 640×480: fewer visible GT pixels is not "in view"
-  double min_depth_share = 0.5;   // share of its GT pixels with a depth reading ≤ max_range
-  double max_range = 4.0;         // m: the Kinect's useful range (thesis 6.2; synth max 4.5)
+  int min_pixels = 400;          // px at 640×480: fewer visible GT pixels is not "in view"
+  double min_depth_share = 0.5;  // share of its GT pixels with a depth reading ≤ max_range
+  double max_range = 4.0;        // m: the Kinect's useful range (thesis 6.2; synth max 4.5)
 };
 void to_json(nlohmann::json& j, const DetectionEvalParams& p);
 void from_json(const nlohmann::json& j, DetectionEvalParams& p);
@@ -150,9 +150,9 @@ TruthFunction synthFolderTruth(const synth::GroundTruthReader& reader, Detection
 // Learning choices for templates taken from ground truth (selection = the segments with more than
 // select_min_fraction of their pixels on the object: selectInMask's rule).
 struct TruthLearnParams {
-  int min_segment_pixels = 300;  // px: smaller segments of the object are left out (handles,
-                                 // label cards: unstable, lost early) — our choice
-  int max_segments = 4;          // STs per template: the largest segments of the object
+  int min_segment_pixels = 300;    // px: smaller segments of the object are left out (handles,
+                                   // label cards: unstable, lost early) — our choice
+  int max_segments = 4;            // STs per template: the largest segments of the object
   bool require_consistent = true;  // select only segments already consistent and off the border
   int min_samples = 5;             // a learning run with fewer samples gives no template
   int max_frames = 0;              // a run stops after this many frames; 0 = when a segment is lost

@@ -12,12 +12,16 @@
 namespace segcat {
 
 namespace json_detail {
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(DetectionEvalParams, true_min_fraction,
-                                                min_pixels, min_depth_share, max_range)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(DetectionEvalParams, true_min_fraction, min_pixels,
+                                                min_depth_share, max_range)
 }  // namespace json_detail
 
-void to_json(nlohmann::json& j, const DetectionEvalParams& p) { json_detail::to_json(j, p); }
-void from_json(const nlohmann::json& j, DetectionEvalParams& p) { json_detail::from_json(j, p); }
+void to_json(nlohmann::json& j, const DetectionEvalParams& p) {
+  json_detail::to_json(j, p);
+}
+void from_json(const nlohmann::json& j, DetectionEvalParams& p) {
+  json_detail::from_json(j, p);
+}
 
 double CategoryCounts::fpRate() const {
   return frames_with_detection > 0
@@ -53,9 +57,8 @@ void DetectionScorer::addFrame(const std::vector<TruthObject>& truth,
     int best_instance = 0;
     std::int64_t best = 0;
     for (const auto& [instance, pixels] : d.overlap) {
-      const auto object = std::find_if(truth.begin(), truth.end(), [&](const TruthObject& t) {
-        return t.instance == instance;
-      });
+      const auto object = std::find_if(
+          truth.begin(), truth.end(), [&](const TruthObject& t) { return t.instance == instance; });
       if (object == truth.end() || object->category != d.category) continue;
       if (pixels > best) {
         best = pixels;

@@ -3,21 +3,23 @@
 #include "segcat/eval_detection.hpp"
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 #include <map>
 #include <set>
 
 namespace segcat {
 
 namespace json_detail {
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TruthLearnParams, min_segment_pixels,
-                                                max_segments, require_consistent, min_samples,
-                                                max_frames, learner)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TruthLearnParams, min_segment_pixels, max_segments,
+                                                require_consistent, min_samples, max_frames,
+                                                learner)
 }  // namespace json_detail
 
-void to_json(nlohmann::json& j, const TruthLearnParams& p) { json_detail::to_json(j, p); }
-void from_json(const nlohmann::json& j, TruthLearnParams& p) { json_detail::from_json(j, p); }
+void to_json(nlohmann::json& j, const TruthLearnParams& p) {
+  json_detail::to_json(j, p);
+}
+void from_json(const nlohmann::json& j, TruthLearnParams& p) {
+  json_detail::from_json(j, p);
+}
 
 std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipeline,
                                           const TruthFunction& truth,
@@ -94,8 +96,7 @@ std::vector<int> selectObject(const RecordedFrame& f, int instance, const TruthL
   for (std::size_t i = 0; i < f.candidates.size(); ++i) {
     const MatchCandidate& c = f.candidates[i];
     if (c.pixels < std::max(p.min_segment_pixels, 1)) continue;
-    if (static_cast<double>(overlapOf(f, i, instance)) <=
-        p.learner.select_min_fraction * c.pixels)
+    if (static_cast<double>(overlapOf(f, i, instance)) <= p.learner.select_min_fraction * c.pixels)
       continue;
     if (p.require_consistent && (!c.consistent || c.touches_border)) continue;
     if (c.track_id < 0) continue;
@@ -124,11 +125,6 @@ std::vector<LearnedRun> learnFromTruth(const std::vector<RecordedFrame>& frames,
   std::vector<LearnedRun> out;
   auto finish = [&](Active& a, int frame) {
     a.run.last_frame = frame;
-    if (std::getenv("SEGCAT_DEBUG_LEARN"))
-      std::fprintf(stderr, "run %s #%d frames %d-%d segs %d samples %lld: %s\n",
-                   a.run.category.c_str(), a.run.instance, a.run.first_frame, frame,
-                   a.learner.objectTemplate().segmentCount(),
-                   static_cast<long long>(a.learner.samples()), a.learner.stopReason().c_str());
     if (a.learner.samples() >= params.min_samples) {
       a.run.object = a.learner.objectTemplate();
       a.run.object.source = source_name + " frames " + std::to_string(a.run.first_frame) + "-" +
@@ -156,21 +152,6 @@ std::vector<LearnedRun> learnFromTruth(const std::vector<RecordedFrame>& frames,
       if (!t.in_view || active.count(t.instance)) continue;
       if (std::find(categories.begin(), categories.end(), t.category) == categories.end()) continue;
       const std::vector<int> labels = selectObject(f, t.instance, params);
-      if (std::getenv("SEGCAT_DEBUG_LEARN"))
-        std::fprintf(stderr, "frame %d %s #%d in view: %zu selected\n", fi, t.category.c_str(),
-                     t.instance, labels.size());
-      if (labels.empty() && std::getenv("SEGCAT_DEBUG_LEARN")) {
-        std::int64_t total = 0;
-        for (std::size_t i = 0; i < f.candidates.size(); ++i) total += overlapOf(f, i, t.instance);
-        for (std::size_t i = 0; i < f.candidates.size(); ++i) {
-          const auto n = overlapOf(f, i, t.instance);
-          if (n * 10 < total) continue;
-          std::fprintf(stderr, "   seg %d: %lld of %d px on it (object %lld), consistent %d border %d\n",
-                       f.candidates[i].label, static_cast<long long>(n), f.candidates[i].pixels,
-                       static_cast<long long>(total), f.candidates[i].consistent,
-                       f.candidates[i].touches_border);
-        }
-      }
       if (labels.empty()) continue;
       LearnedRun run;
       run.category = t.category;

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Thesis Table 6.3 (FP/FN per category, docs/detection.md), run by `make bench`: synthetic
+# office-tour (learn on seeds 1, 2; detect on seeds 3, 4) and the real TUM fr3/cabinet keyframes.
+# Usage: scripts/eval_detection.sh [BUILD]   (SEGCAT_SHARED_DATA overrides ../shared/data)
+set -euo pipefail
+build=${1:-build}
+segcat="$build/bin/segcat"
+echo "== Table 6.3, synthetic office-tour: train seeds 1,2, test seeds 3,4 (300 frames each)"
+"$segcat" eval detection --train-seeds 1,2 --test-seeds 3,4 --frames 300 --quiet
+data=${SEGCAT_SHARED_DATA:-$(cd "$(dirname "$0")/.." && pwd)/../shared/data}
+if [ ! -d "$data/tum-fr3-cabinet-cubeslam" ]; then
+  echo "eval_detection: shared data absent ($data), real cabinet skipped"
+  exit 0
+fi
+echo "== Table 6.3, real: tum-fr3-cabinet-cubeslam (58 keyframes, YOLO 2-D boxes)"
+"$segcat" eval detection --cabinet "$data/tum-fr3-cabinet-cubeslam" --quiet
+"$segcat" eval detection --cabinet "$data/tum-fr3-cabinet-cubeslam" --quiet --waive-consistency \
+  --min-samples 1
