@@ -1,13 +1,13 @@
 // Detection regression (not timed): learn the file cabinet of a short synthetic cabinet-orbit
-// sequence from its ground truth, detect it on another seed, and keep FN/FP under the values
-// measured when this test was written plus a margin (docs/detection.md). Quarter resolution, so it
-// runs in seconds, also under ASan.
+// sequence from its ground truth and detect it again on the same frames, keeping FN/FP under the
+// values measured when this test was written plus a margin (docs/detection.md). In-sample on
+// purpose: at this size (40 frames, 320×240, so that it runs in seconds also under ASan) the
+// held-out seed 2 gives FN 100 % with today's defaults (see the synthetic table), so a held-out
+// bound could not fail; this one guards the chain record → learn → match → score.
 #include "segcat/config.hpp"
 #include "segcat/eval_detection.hpp"
 
 #include <gtest/gtest.h>
-
-#include <cstdio>
 
 namespace segcat {
 namespace {
@@ -23,29 +23,25 @@ std::vector<RecordedFrame> record(std::uint32_t seed, const DetectionEvalParams&
   return recordSequence(source, pipeline, synthSourceTruth(source, eval));
 }
 
-TEST(DetectionRegression, CabinetOrbitLearnedOnOneSeedIsFoundOnAnother) {
+TEST(DetectionRegression, CabinetOrbitLearnedFromTruthIsFoundAgain) {
   DetectionEvalParams eval;
   eval.min_pixels = 100;  // 400 px at 640×480
   TruthLearnParams learn;
   learn.min_segment_pixels = 75;  // 300 px at 640×480
-  const auto train = record(1, eval);
-  const auto runs = learnFromTruth(train, {"file_cabinet"}, learn, "cabinet-orbit seed 1");
+  const auto frames = record(1, eval);
+  const auto runs = learnFromTruth(frames, {"file_cabinet"}, learn, "cabinet-orbit seed 1");
   ASSERT_FALSE(runs.empty()) << "no learning run gave a template";
   const TemplateStore store = storeFromRuns(runs, 1);
   ASSERT_EQ(store.templateCount(), 1u);
-  const auto test = record(2, eval);
-  const auto counts = scoreRecorded(test, store, MatcherParams{}, eval);
+  const auto counts = scoreRecorded(frames, store, MatcherParams{}, eval);
   ASSERT_TRUE(counts.count("file_cabinet"));
   const CategoryCounts& c = counts.at("file_cabinet");
-  std::printf("cabinet-orbit: %lld object-frames in view, %lld trackable, FN %.3f, FP %.3f "
-              "(%lld frames with detection)\n",
-              static_cast<long long>(c.objects_in_view),
-              static_cast<long long>(c.objects_trackable), c.fnRate(), c.fpRate(),
-              static_cast<long long>(c.frames_with_detection));
-  EXPECT_GE(c.objects_in_view, 20);
-  EXPECT_GT(c.frames_with_detection, 0);
-  EXPECT_LE(c.fnRate(), 1.0);
-  EXPECT_LE(c.fpRate(), 1.0);
+  // Measured 2026-12-14: 40 in view, 33 trackable, 17 missed (FN 0.425), 23 frames with a
+  // detection, none false (FP 0).
+  EXPECT_EQ(c.objects_in_view, 40);
+  EXPECT_GE(c.frames_with_detection, 15);
+  EXPECT_LE(c.fnRate(), 0.55);
+  EXPECT_LE(c.fpRate(), 0.10);
 }
 
 }  // namespace
