@@ -1,0 +1,76 @@
+// `segcat eval detection --detections OUT --truth SYNTH` end to end on a hand-made detect output.
+#include "segcat/output.hpp"
+#include "segcat/synth.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <fstream>
+
+namespace segcat::test {
+namespace {
+
+namespace fs = std::filesystem;
+
+TEST(CliEvalDetection, ScoresADetectOutputFolderAgainstSyntheticTruth) {
+  const TempDir tmp;
+  const fs::path truth = tmp / "truth";
+  CommandResult r = runSegcat(
+      "synth --scene cabinet-orbit --path orbit --frames 2 --seed 1 "
+      "--width 160 --height 120 --quiet -o '" +
+      truth.string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const synth::GroundTruthReader reader(truth);
+  int cabinet = 0;
+  for (const auto& o : reader.scene().objects)
+    if (o.category == synth::kFileCabinet) cabinet = o.instance_id;
+  ASSERT_GT(cabinet, 0);
+  // Frame 0: the cabinet's exact mask as a file_cabinet (true). Frame 1: the same pixels called
+  // a door (false door; the cabinet missed if in view).
+  const fs::path out = tmp / "detect";
+  fs::create_directories(out / "objects");
+  std::ofstream jsonl(out / "frames.jsonl");
+  for (int f = 0; f < 2; ++f) {
+    const cv::Mat gt = reader.read(static_cast<std::size_t>(f)).instances;
+    ASSERT_GT(cv::countNonZero(gt == cabinet), 0) << "cabinet not in frame " << f;
+    cv::Mat mask(gt.size(), CV_16U, cv::Scalar(0));
+    mask.setTo(1, gt == cabinet);
+    cv::imwrite((out / "objects" / frameFileName(f)).string(), mask);
+    jsonl << nlohmann::json{{"frame", f},
+                            {"detections",
+                             {{{"category", f == 0 ? "file_cabinet" : "door"}, {"instance", 1}}}}}
+                 .dump()
+          << '\n';
+  }
+  jsonl.close();
+  r = runSegcat("eval detection --json --min-pixels 20 --detections '" + out.string() +
+                "' --truth '" + truth.string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto report = nlohmann::json::parse(r.out);
+  EXPECT_EQ(report["frames"], 2);
+  const auto& table = report["table"];
+  EXPECT_EQ(table["file_cabinet"]["frames_with_detection"], 1);
+  EXPECT_EQ(table["file_cabinet"]["true_detections"], 1);
+  EXPECT_EQ(table["file_cabinet"]["fp"], 0.0);
+  EXPECT_EQ(table["door"]["frames_with_detection"], 1);
+  EXPECT_EQ(table["door"]["fp"], 1.0);
+  const int in_view = table["file_cabinet"]["objects_in_view"];
+  const int missed = table["file_cabinet"]["objects_missed"];
+  EXPECT_EQ(in_view, 2);  // the orbit keeps the cabinet whole in view
+  EXPECT_EQ(missed, 1);   // frame 1
+
+  // Bad input: no frames.jsonl is an error naming the file, exit 1.
+  fs::remove(out / "frames.jsonl");
+  r = runSegcat("eval detection --detections '" + out.string() + "' --truth '" + truth.string() +
+                "'");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("frames.jsonl"), std::string::npos) << r.err;
+  // --detections without --truth.
+  r = runSegcat("eval detection --detections '" + out.string() + "'");
+  EXPECT_EQ(r.exit_code, 1);
+}
+
+}  // namespace
+}  // namespace segcat::test
