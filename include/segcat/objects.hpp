@@ -191,21 +191,19 @@ void saveTemplateStore(const TemplateStore& store, const std::string& path);
 // far a category's members may differ from the one example seen. Effective σ of a feature:
 // max(sigma_scale · learned std, absolute floor, relative floor · |mean|).
 struct TemplateParams {
-  // Floors: 5 × our first choice (in brackets), chosen on the training seeds of the detection
-  // evaluation (our measurement, docs/detection.md: ×1 detects nothing, ×5 is the grid's best).
-  double sigma_scale = 1.0;               // × learned std (1 = the thesis's Gaussian as fitted)
-  double length_floor = 0.20;             // m, absolute σ floor of length [0.04, ~depth noise ×2]
-  double width_floor = 0.20;              // m, of width [0.04]
-  double area_floor = 0.10;               // m², of area [0.02]
-  double size_relative_floor = 0.50;      // × |mean|, relative floor of length, width, area [0.1]
-  double flatness_floor = 0.05;           // of flatness (λ3/Σλ; planar segments ~0.001) [0.01]
-  double elongation_floor = 0.30;         // of elongation (λ2/λ1, 0..1) [0.06]
-  double hue_floor = 50.0;                // hue units (256 = 360°), ≈ 70° [10]
-  double sat_floor = 80.0;                // of saturation, 0..255 [16]
-  double val_floor = 100.0;               // of value (brightness), 0..255 [20]
-  double distance_floor = 0.20;           // m, of an edge's centroid distance [0.04]
-  double distance_relative_floor = 0.50;  // × mean centroid distance [0.1]
-  double normal_dot_floor = 0.40;         // of an edge's |n_a·n_b| (0..1) [0.08]
+  double sigma_scale = 1.0;    // × learned std (1 = the thesis's Gaussian as fitted)
+  double length_floor = 0.04;  // m, absolute σ floor of length (our choice, ~depth noise ×2)
+  double width_floor = 0.04;   // m, of width
+  double area_floor = 0.02;    // m², of area
+  double size_relative_floor = 0.10;      // × |mean|, relative σ floor of length, width and area
+  double flatness_floor = 0.01;           // of flatness (λ3/Σλ; planar segments ~0.001)
+  double elongation_floor = 0.06;         // of elongation (λ2/λ1, 0..1)
+  double hue_floor = 10.0;                // hue units (256 = 360°), ≈ 14°
+  double sat_floor = 16.0;                // of saturation, 0..255
+  double val_floor = 20.0;                // of value (brightness), 0..255: lighting changes
+  double distance_floor = 0.04;           // m, of an edge's centroid distance
+  double distance_relative_floor = 0.10;  // × mean centroid distance
+  double normal_dot_floor = 0.08;         // of an edge's |n_a·n_b| (0..1)
   bool use_hue = true;  // hue takes part in SegmentMatch (false for grey categories)
   bool use_sat = true;  // saturation takes part
   bool use_val = true;  // value takes part
