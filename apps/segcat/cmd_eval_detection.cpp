@@ -177,8 +177,7 @@ MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOption
   MatcherParams best = base;
   double best_score = 1e300;
   for (double scale : {1.0, 2.0, 3.0, 5.0, 8.0}) {
-    // Relative to the defaults (×5 of our first floors): first floors ×1, 2, 3, 5, 8.
-    for (double floors : {0.2, 0.4, 0.6, 1.0, 1.6}) {
+    for (double floors : {1.0, 2.0, 3.0, 5.0, 8.0}) {
       for (bool use_val : {true, false}) {
         MatcherParams m = base;
         m.sigma = scaledFloors(base.sigma, floors);

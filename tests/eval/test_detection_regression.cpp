@@ -33,7 +33,9 @@ TEST(DetectionRegression, CabinetOrbitLearnedFromTruthIsFoundAgain) {
   ASSERT_FALSE(runs.empty()) << "no learning run gave a template";
   const TemplateStore store = storeFromRuns(runs, 1);
   ASSERT_EQ(store.templateCount(), 1u);
-  const auto counts = scoreRecorded(frames, store, MatcherParams{}, eval);
+  MatcherParams matcher;  // the σ floors chosen on the training seeds (docs/detection.md)
+  matcher.sigma = scaledFloors(matcher.sigma, 5.0);
+  const auto counts = scoreRecorded(frames, store, matcher, eval);
   ASSERT_TRUE(counts.count("file_cabinet"));
   const CategoryCounts& c = counts.at("file_cabinet");
   // Measured 2026-12-14: 40 in view, 33 trackable, 17 missed (FN 0.425), 23 frames with a
