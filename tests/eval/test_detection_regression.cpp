@@ -1,0 +1,50 @@
+// Detection regression (not timed): learn the file cabinet of a short synthetic cabinet-orbit
+// sequence from its ground truth and detect it again on the same frames, keeping FN/FP under the
+// values measured when this test was written plus a margin (docs/detection.md). In-sample on
+// purpose: at this size (40 frames, 320×240, so that it runs in seconds also under ASan) the
+// held-out seed 2 gives FN 100 % with today's defaults (see the synthetic table), so a held-out
+// bound could not fail; this one guards the chain record → learn → match → score.
+#include "segcat/config.hpp"
+#include "segcat/eval_detection.hpp"
+
+#include <gtest/gtest.h>
+
+namespace segcat {
+namespace {
+
+std::vector<RecordedFrame> record(std::uint32_t seed, const DetectionEvalParams& eval) {
+  synth::SynthParams params;
+  params.setResolution(320, 240);
+  params.path.orbit_period = 12.0;  // s per turn: 40 frames see the cabinet from ~40° of arc
+  synth::Scene scene = synth::makeScene("cabinet-orbit", seed);
+  auto poses = synth::makeCameraPath(scene, synth::PathKind::orbit, 40, seed, params.path);
+  synth::SynthSource source(std::move(scene), std::move(poses), params, seed);
+  Pipeline pipeline{Config{}};
+  return recordSequence(source, pipeline, synthSourceTruth(source, eval));
+}
+
+TEST(DetectionRegression, CabinetOrbitLearnedFromTruthIsFoundAgain) {
+  DetectionEvalParams eval;
+  eval.min_pixels = 100;  // 400 px at 640×480
+  TruthLearnParams learn;
+  learn.min_segment_pixels = 75;  // 300 px at 640×480
+  const auto frames = record(1, eval);
+  const auto runs = learnFromTruth(frames, {"file_cabinet"}, learn, "cabinet-orbit seed 1");
+  ASSERT_FALSE(runs.empty()) << "no learning run gave a template";
+  const TemplateStore store = storeFromRuns(runs, 1);
+  ASSERT_EQ(store.templateCount(), 1u);
+  MatcherParams matcher;  // the σ floors chosen on the training seeds (docs/detection.md)
+  matcher.sigma = scaledFloors(matcher.sigma, 5.0);
+  const auto counts = scoreRecorded(frames, store, matcher, eval);
+  ASSERT_TRUE(counts.count("file_cabinet"));
+  const CategoryCounts& c = counts.at("file_cabinet");
+  // Measured 2026-12-14: 40 in view, 33 trackable, 17 missed (FN 0.425), 23 frames with a
+  // detection, none false (FP 0).
+  EXPECT_EQ(c.objects_in_view, 40);
+  EXPECT_GE(c.frames_with_detection, 15);
+  EXPECT_LE(c.fnRate(), 0.55);
+  EXPECT_LE(c.fpRate(), 0.10);
+}
+
+}  // namespace
+}  // namespace segcat
