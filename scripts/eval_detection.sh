@@ -6,13 +6,13 @@ set -euo pipefail
 build=${1:-build}
 segcat="$build/bin/segcat"
 echo "== Table 6.3, synthetic office-tour: train seeds 1,2, test seeds 3,4 (300 frames each)"
-"$segcat" eval detection --train-seeds 1,2 --test-seeds 3,4 --frames 300 --floor-factor 5 --quiet
+"$segcat" eval detection --train-seeds 1,2 --test-seeds 3,4 --frames 300 --quiet
 data=${SEGCAT_SHARED_DATA:-$(cd "$(dirname "$0")/.." && pwd)/../shared/data}
 if [ ! -d "$data/tum-fr3-cabinet-cubeslam" ]; then
   echo "eval_detection: shared data absent ($data), real cabinet skipped"
   exit 0
 fi
 echo "== Table 6.3, real: tum-fr3-cabinet-cubeslam (58 keyframes, YOLO 2-D boxes)"
-"$segcat" eval detection --cabinet "$data/tum-fr3-cabinet-cubeslam" --floor-factor 5 --quiet
+"$segcat" eval detection --cabinet "$data/tum-fr3-cabinet-cubeslam" --quiet
 "$segcat" eval detection --cabinet "$data/tum-fr3-cabinet-cubeslam" --quiet --waive-consistency \
-  --min-samples 1 --floor-factor 5
+  --min-samples 1

@@ -191,19 +191,22 @@ void saveTemplateStore(const TemplateStore& store, const std::string& path);
 // far a category's members may differ from the one example seen. Effective σ of a feature:
 // max(sigma_scale · learned std, absolute floor, relative floor · |mean|).
 struct TemplateParams {
-  double sigma_scale = 1.0;    // × learned std (1 = the thesis's Gaussian as fitted)
-  double length_floor = 0.04;  // m, absolute σ floor of length (our choice, ~depth noise ×2)
-  double width_floor = 0.04;   // m, of width
-  double area_floor = 0.02;    // m², of area
-  double size_relative_floor = 0.10;      // × |mean|, relative σ floor of length, width and area
-  double flatness_floor = 0.01;           // of flatness (λ3/Σλ; planar segments ~0.001)
-  double elongation_floor = 0.06;         // of elongation (λ2/λ1, 0..1)
-  double hue_floor = 10.0;                // hue units (256 = 360°), ≈ 14°
-  double sat_floor = 16.0;                // of saturation, 0..255
-  double val_floor = 20.0;                // of value (brightness), 0..255: lighting changes
-  double distance_floor = 0.04;           // m, of an edge's centroid distance
-  double distance_relative_floor = 0.10;  // × mean centroid distance
-  double normal_dot_floor = 0.08;         // of an edge's |n_a·n_b| (0..1)
+  // Floors: 5× our first choice (length 0.04 m, ..., |n·n| 0.08), the factor chosen on the training
+  // seeds of the synthetic office tour (docs/detection.md, Tuning); the learned spreads are far
+  // below them, so the floors decide.
+  double sigma_scale = 1.0;              // × learned std (1 = the thesis's Gaussian as fitted)
+  double length_floor = 0.2;             // m, absolute σ floor of length
+  double width_floor = 0.2;              // m, of width
+  double area_floor = 0.1;               // m², of area
+  double size_relative_floor = 0.5;      // × |mean|, relative σ floor of length, width and area
+  double flatness_floor = 0.05;          // of flatness (λ3/Σλ; planar segments ~0.001)
+  double elongation_floor = 0.3;         // of elongation (λ2/λ1, 0..1)
+  double hue_floor = 50.0;               // hue units (256 = 360°), ≈ 70°
+  double sat_floor = 80.0;               // of saturation, 0..255
+  double val_floor = 100.0;              // of value (brightness), 0..255: lighting changes
+  double distance_floor = 0.2;           // m, of an edge's centroid distance
+  double distance_relative_floor = 0.5;  // × mean centroid distance
+  double normal_dot_floor = 0.4;         // of an edge's |n_a·n_b| (0..1)
   bool use_hue = true;  // hue takes part in SegmentMatch (false for grey categories)
   bool use_sat = true;  // saturation takes part
   bool use_val = true;  // value takes part

@@ -2,6 +2,7 @@
 #pragma once
 
 #include "segcat/features.hpp"
+#include "segcat/objects.hpp"
 
 #include <cstdint>
 
@@ -22,6 +23,31 @@ inline SegmentFeatureVector panelSfv(float length, float width, Eigen::Vector3f 
   s.normal = normal.normalized();
   s.centroid = centroid;
   return s;
+}
+
+// The σ floors the hand-built matcher and learner cases were written for (our first choice, before
+// the 5× tuned on the synthetic tours): the tests pin the algorithm, not the tuned defaults.
+inline TemplateParams unitFloors() {
+  TemplateParams p;
+  p.length_floor = 0.04;
+  p.width_floor = 0.04;
+  p.area_floor = 0.02;
+  p.size_relative_floor = 0.10;
+  p.flatness_floor = 0.01;
+  p.elongation_floor = 0.06;
+  p.hue_floor = 10.0;
+  p.sat_floor = 16.0;
+  p.val_floor = 20.0;
+  p.distance_floor = 0.04;
+  p.distance_relative_floor = 0.10;
+  p.normal_dot_floor = 0.08;
+  return p;
+}
+
+inline MatcherParams unitMatcherParams() {
+  MatcherParams p;
+  p.sigma = unitFloors();
+  return p;
 }
 
 }  // namespace segcat::test

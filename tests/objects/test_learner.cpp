@@ -8,6 +8,8 @@
 namespace segcat {
 namespace {
 
+using test::unitFloors;
+
 SegmentFeatureVector panel(float length, float width, Eigen::Vector3f centroid) {
   return test::panelSfv(length, width, centroid, 30, 50, 200);
 }
@@ -34,7 +36,8 @@ std::vector<MatchCandidate> cabinetFrame(float z, float l, bool consistent, bool
 
 TEST(TemplateLearner, WarmsUpThenSamplesUntilASegmentIsLost) {
   const int selected[] = {1, 2};
-  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, false), selected, std::nullopt);
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, false), selected, std::nullopt, {},
+                          unitFloors());
   EXPECT_EQ(learner.status(), TemplateLearner::Status::kWarmingUp);
   EXPECT_EQ(learner.trackIds(), (std::vector<std::int64_t>{7, 8}));
   learner.addFrame(cabinetFrame(2.0f, 0.5f, false), std::nullopt);
@@ -64,7 +67,7 @@ TEST(TemplateLearner, WarmsUpThenSamplesUntilASegmentIsLost) {
 
 TEST(TemplateLearner, ANewTrackIdOfTheSameSurfaceIsFollowed) {
   const int selected[] = {1, 2};
-  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt);
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, {}, unitFloors());
   EXPECT_EQ(learner.samples(), 1);
   // Sparse keyframe: the tracker re-labelled drawer 0 (track 7 → 40), which moved 0.2 m.
   learner.addFrame(cabinetFrame(2.2f, 0.5f, true, false, 40, 8), std::nullopt);
@@ -75,7 +78,8 @@ TEST(TemplateLearner, ANewTrackIdOfTheSameSurfaceIsFollowed) {
 
   LearnerParams strict;
   strict.reassociate = false;
-  TemplateLearner plain(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, strict);
+  TemplateLearner plain(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, strict,
+                        unitFloors());
   EXPECT_EQ(plain.addFrame(cabinetFrame(2.2f, 0.5f, true, false, 40, 8), std::nullopt),
             TemplateLearner::Status::kStopped);
 }
@@ -83,12 +87,12 @@ TEST(TemplateLearner, ANewTrackIdOfTheSameSurfaceIsFollowed) {
 TEST(TemplateLearner, ReassociationNeedsSimilarShapeAndPlausibleMotion) {
   const int selected[] = {1, 2};
   // The re-labelled segment is twice as long: not the same drawer.
-  TemplateLearner a(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt);
+  TemplateLearner a(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, {}, unitFloors());
   std::vector<MatchCandidate> frame = cabinetFrame(2.0f, 0.5f, true, false, 40, 8);
   frame[0].sfv = panel(1.0f, 0.3f, {0, 0, 2.0f});
   EXPECT_EQ(a.addFrame(frame, std::nullopt), TemplateLearner::Status::kStopped);
   // Same shape but 2 m away, without poses: too far.
-  TemplateLearner b(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt);
+  TemplateLearner b(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, {}, unitFloors());
   frame = cabinetFrame(2.0f, 0.5f, true, false, 40, 8);
   frame[0].sfv.centroid = {2, 0, 2};
   EXPECT_EQ(b.addFrame(frame, std::nullopt), TemplateLearner::Status::kStopped);
@@ -97,7 +101,7 @@ TEST(TemplateLearner, ReassociationNeedsSimilarShapeAndPlausibleMotion) {
   Eigen::Isometry3d start = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d moved = Eigen::Isometry3d::Identity();
   moved.translation() = Eigen::Vector3d(-2, 0, 0);
-  TemplateLearner c(cabinetFrame(2.0f, 0.5f, true), selected, start);
+  TemplateLearner c(cabinetFrame(2.0f, 0.5f, true), selected, start, {}, unitFloors());
   frame = cabinetFrame(2.0f, 0.5f, true, false, 40, 81);
   for (auto& s : frame) s.sfv.centroid.x() += 2.0f;
   EXPECT_EQ(c.addFrame(frame, moved), TemplateLearner::Status::kSampling);
@@ -108,7 +112,7 @@ TEST(TemplateLearner, StopsWhenTheSelectionNeverBecomesConsistent) {
   const int selected[] = {1};
   LearnerParams p;
   p.max_warmup_frames = 3;
-  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, false), selected, std::nullopt, p);
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, false), selected, std::nullopt, p, unitFloors());
   for (int i = 0; i < 2; ++i) learner.addFrame(cabinetFrame(2.0f, 0.5f, false), std::nullopt);
   EXPECT_EQ(learner.status(), TemplateLearner::Status::kWarmingUp);
   learner.addFrame(cabinetFrame(2.0f, 0.5f, false), std::nullopt);
@@ -120,7 +124,7 @@ TEST(TemplateLearner, MaxSamplesAndBadSelections) {
   const int selected[] = {3};
   LearnerParams p;
   p.max_samples = 2;
-  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, p);
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, p, unitFloors());
   learner.addFrame(cabinetFrame(2.0f, 0.5f, true), std::nullopt);
   EXPECT_EQ(learner.status(), TemplateLearner::Status::kStopped);
   EXPECT_EQ(learner.samples(), 2);

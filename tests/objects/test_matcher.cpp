@@ -8,6 +8,9 @@
 namespace segcat {
 namespace {
 
+using test::unitFloors;
+using test::unitMatcherParams;
+
 SegmentFeatureVector makeSfv(float length, float width, std::uint8_t hue, Eigen::Vector3f normal,
                              Eigen::Vector3f centroid) {
   return test::panelSfv(length, width, centroid, hue, 80, 160, normal);
@@ -58,7 +61,7 @@ TemplateStore paperAndChair() {
 
 TEST(SegmentMatchScore, IsTheProductOfErfcTerms) {
   ObjectTemplate t = learnFrom({paper({0, 0, 1})});
-  TemplateParams p;
+  TemplateParams p = unitFloors();
   SegmentFeatureVector s = paper({0, 0, 1});
   EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], s, p), 1.0);
   // Length off by exactly one effective σ (floor: max(0.04, 0.1·0.28) = 0.04 m).
@@ -76,7 +79,7 @@ TEST(SegmentMatchScore, IsTheProductOfErfcTerms) {
 }
 
 TEST(Matcher, SingleSegmentObject) {
-  Matcher matcher(paperAndChair());
+  Matcher matcher(paperAndChair(), unitMatcherParams());
   const std::vector<MatchCandidate> frame = {
       candidate(1, door({1, 0, 4})), candidate(2, paper({0.2f, 0.1f, 1.2f})),
       candidate(3, makeSfv(0.1f, 0.05f, 100, kFacing, {0, 0, 1}))};
@@ -93,7 +96,7 @@ TEST(Matcher, SingleSegmentObject) {
 }
 
 TEST(Matcher, BorderAndInconsistentSegmentsAreNotCandidates) {
-  Matcher matcher(paperAndChair());
+  Matcher matcher(paperAndChair(), unitMatcherParams());
   std::vector<MatchCandidate> frame = {candidate(4, paper({0, 0, 1.2f}))};
   frame[0].touches_border = true;
   EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
@@ -105,7 +108,7 @@ TEST(Matcher, BorderAndInconsistentSegmentsAreNotCandidates) {
 }
 
 TEST(Matcher, TwoSegmentObjectNeedsItsMatchingEdge) {
-  Matcher matcher(paperAndChair());
+  Matcher matcher(paperAndChair(), unitMatcherParams());
   // Chair A: seat and back at the learned distance. Chair B's parts are 1.5 m apart.
   const std::vector<MatchCandidate> frame = {
       candidate(10, seat({-1, 0.3f, 2.5f})), candidate(11, back({-1, 0.0f, 2.7f})),
@@ -135,7 +138,7 @@ TemplateStore cabinetStore() {
 }
 
 TEST(Matcher, ThreeSegmentObjectIsFoundWithTwoOfThreeEdges) {
-  Matcher matcher(cabinetStore());
+  Matcher matcher(cabinetStore(), unitMatcherParams());
   // Drawer 2 moved sideways: 0.3 m from drawer 1 (matches), 0.42 m from drawer 0 (does not).
   const std::vector<MatchCandidate> frame = {
       candidate(1, makeSfv(0.40f, 0.25f, 90, kFacing, {0, 0.0f, 2})),
@@ -148,7 +151,7 @@ TEST(Matcher, ThreeSegmentObjectIsFoundWithTwoOfThreeEdges) {
 }
 
 TEST(Matcher, ThreeSegmentObjectWithOneEdgeIsNotFound) {
-  Matcher matcher(cabinetStore());
+  Matcher matcher(cabinetStore(), unitMatcherParams());
   // Only (0,1) matches: counter 1 < |O| − 1 = 2.
   const std::vector<MatchCandidate> frame = {
       candidate(1, makeSfv(0.40f, 0.25f, 90, kFacing, {0, 0.0f, 2})),
@@ -161,7 +164,7 @@ TEST(Matcher, ThreeSegmentObjectWithOneEdgeIsNotFound) {
 }
 
 TEST(Matcher, TwoInstancesGiveTwoDetections) {
-  Matcher matcher(paperAndChair());
+  Matcher matcher(paperAndChair(), unitMatcherParams());
   const std::vector<MatchCandidate> frame = {
       candidate(1, seat({-1, 0.3f, 2.5f})),   candidate(2, back({-1, 0.0f, 2.7f})),
       candidate(3, seat({1.2f, 0.3f, 2.5f})), candidate(4, back({1.2f, 0.0f, 2.7f})),
@@ -177,7 +180,7 @@ TEST(Matcher, TwoInstancesGiveTwoDetections) {
 }
 
 TEST(Matcher, CentroidIsPixelWeightedAndWorldUsesThePose) {
-  Matcher matcher(paperAndChair());
+  Matcher matcher(paperAndChair(), unitMatcherParams());
   const std::vector<MatchCandidate> frame = {candidate(1, seat({0, 0.3f, 2.0f}), 3000),
                                              candidate(2, back({0, 0.0f, 2.2f}), 1000)};
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
@@ -198,7 +201,7 @@ TEST(Matcher, ASegmentClaimedByTwoCategoriesGoesToTheHigherScore) {
   store.category("poster").templates.push_back(
       learnFrom({makeSfv(0.30f, 0.23f, 40, kFacing, {0, 0, 1})}));
   store.category("paper").templates.push_back(learnFrom({paper({0, 0, 1})}));
-  Matcher matcher(store);
+  Matcher matcher(store, unitMatcherParams());
   const std::vector<MatchCandidate> frame = {candidate(7, paper({0, 0, 1.4f}))};
   const auto found = matcher.match(frame, std::nullopt);
   ASSERT_EQ(found.size(), 1u);
@@ -213,19 +216,19 @@ TEST(Matcher, ASegmentClaimedByTwoCategoriesGoesToTheHigherScore) {
 }
 
 TEST(Matcher, ThresholdsComeFromTheParams) {
-  MatcherParams strict;
+  MatcherParams strict = unitMatcherParams();
   strict.segment_match_threshold = 0.9;
   Matcher matcher(paperAndChair(), strict);
   SegmentFeatureVector s = paper({0, 0, 1});
   s.length += 0.02f;  // half a σ: erfc(0.5/√2) ≈ 0.617 < 0.9
   const std::vector<MatchCandidate> frame = {candidate(1, s)};
   EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
-  Matcher lenient(paperAndChair());
+  Matcher lenient(paperAndChair(), unitMatcherParams());
   EXPECT_EQ(lenient.match(frame, std::nullopt).size(), 1u);
 }
 
 TEST(Matcher, ResultsDoNotDependOnPreviousFrames) {
-  Matcher matcher(paperAndChair());
+  Matcher matcher(paperAndChair(), unitMatcherParams());
   const std::vector<MatchCandidate> big = {
       candidate(1, seat({-1, 0.3f, 2.5f})), candidate(2, back({-1, 0.0f, 2.7f})),
       candidate(3, paper({0, -0.5f, 3.0f})), candidate(4, paper({0.5f, -0.5f, 3.0f}))};
@@ -258,7 +261,7 @@ namespace segcat {
 namespace {
 
 TEST(Matcher, ObjectMaskHoldsInstanceNumbers) {
-  Matcher matcher(paperAndChair());
+  Matcher matcher(paperAndChair(), unitMatcherParams());
   const std::vector<MatchCandidate> frame = {
       candidate(1, seat({-1, 0.3f, 2.5f})), candidate(2, back({-1, 0.0f, 2.7f})),
       candidate(3, door({1, 0, 4})), candidate(4, paper({0, -0.5f, 3.0f}))};
