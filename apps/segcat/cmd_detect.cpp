@@ -12,7 +12,12 @@
 #include <opencv2/highgui.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <memory>
@@ -61,6 +66,23 @@ nlohmann::json poseJson(const Eigen::Isometry3d& pose) {
   return {{"t", {t.x(), t.y(), t.z()}}, {"q", {q.x(), q.y(), q.z(), q.w()}}};
 }
 
+// Whether a local X display (":N" or ":N.S") accepts connections on its socket. OpenCV's Qt backend
+// aborts the process when it cannot connect, so this is checked first; other forms (host:N) are
+// left to the backend.
+bool localDisplayReachable(const std::string& display) {
+  if (display.empty() || display[0] != ':') return true;
+  const std::string number = display.substr(1, display.find('.') - 1);
+  const std::string path = "/tmp/.X11-unix/X" + number;
+  const int fd = ::socket(AF_UNIX, SOCK_STREAM, 0);
+  if (fd < 0) return true;
+  sockaddr_un address{};
+  address.sun_family = AF_UNIX;
+  std::snprintf(address.sun_path, sizeof address.sun_path, "%s", path.c_str());
+  const bool ok = ::connect(fd, reinterpret_cast<const sockaddr*>(&address), sizeof address) == 0;
+  ::close(fd);
+  return ok;
+}
+
 // The live window: image | segments / consistency | objects, with the frame rate.
 class LiveView {
  public:
@@ -68,6 +90,9 @@ class LiveView {
     const char* display = std::getenv("DISPLAY");
     if (display == nullptr || *display == '\0') {
       throw Error("--view", "no display (DISPLAY is not set); run without --view or under X");
+    }
+    if (!localDisplayReachable(display)) {
+      throw Error("--view", std::string("cannot connect to display ") + display);
     }
     cv::namedWindow(kWindow, cv::WINDOW_AUTOSIZE);
   }

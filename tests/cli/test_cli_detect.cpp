@@ -8,6 +8,7 @@
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -44,8 +45,14 @@ std::vector<nlohmann::json> readLines(const fs::path& p) {
   return out;
 }
 
+// Shell-quoted path (appended piecewise: GCC 12 warns falsely on "'" + string + "'").
 std::string q(const fs::path& p) {
-  return "'" + p.string() + "'";
+  std::string quoted;
+  quoted.reserve(p.native().size() + 2);
+  quoted.push_back('\'');
+  quoted.append(p.native());
+  quoted.push_back('\'');
+  return quoted;
 }
 
 // One rendered sequence and a store learned from its first frames, shared by the tests.
@@ -222,13 +229,16 @@ TEST_F(CliDetect, LiveViewRunsUnderXvfb) {
                           " --view --count 6 --quiet </dev/null >/dev/null 2>" + q(err);
   ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(err);
   EXPECT_EQ(countFiles(out / "objects"), 6);
-  // Without a display --view is a one-line error, not a crash.
-  const CommandResult r = runSegcat("detect " + q(seq()) + " -t " + q(store_path()) + " -o " +
-                                    q(tmp / "x") + " --view --count 2 --quiet");
-  if (std::getenv("DISPLAY") == nullptr) {
-    EXPECT_EQ(r.exit_code, 1);
-    EXPECT_NE(r.err.find("DISPLAY"), std::string::npos) << r.err;
-    EXPECT_FALSE(fs::exists(tmp / "x"));
+  // Without a display, or with one nobody serves, --view is a one-line error, not a crash.
+  for (const std::string env : {"env -u DISPLAY", "env DISPLAY=:4242"}) {
+    const fs::path x = tmp / "x";
+    const std::string run = env + " '" + SEGCAT_BINARY + "' detect " + q(seq()) + " -t " +
+                            q(store_path()) + " -o " + q(x) + " --view --count 2 --quiet" +
+                            " </dev/null >/dev/null 2>" + q(err);
+    const int status = std::system(run.c_str());
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << env << ": " << slurp(err);
+    EXPECT_EQ(slurp(err).rfind("segcat: --view: ", 0), 0u) << slurp(err);
+    EXPECT_FALSE(fs::exists(x));
   }
 }
 
