@@ -1,10 +1,7 @@
 // `segcat detect` and `segcat map` end to end: a rendered cabinet orbit, a store learned from its
 // ground truth, every SPEC §7 output checked; bad stores and categories leave old output alone.
-#include "learn_from_truth.hpp"
-#include "segcat/io.hpp"
 #include "segcat/objects.hpp"
 #include "segcat/output.hpp"
-#include "segcat/synth.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -55,7 +52,8 @@ std::string q(const fs::path& p) {
   return quoted;
 }
 
-// One rendered sequence and a store learned from its first frames, shared by the tests.
+// One rendered sequence and a store learned from its first frames (`segcat learn --from-labels`),
+// shared by the tests.
 class CliDetect : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -64,25 +62,13 @@ class CliDetect : public ::testing::Test {
         runSegcat("synth --scene cabinet-orbit --path orbit --frames " + std::to_string(kFrames) +
                   " --seed 3 --width 320 --height 240 --no-noise --quiet -o " + q(seq()));
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    const synth::GroundTruthReader truth(seq());
-    int cabinet = 0;
-    for (const auto& o : truth.scene().objects) {
-      if (o.category == synth::kFileCabinet) cabinet = o.instance_id;
-    }
-    ASSERT_GT(cabinet, 0);
-    auto source = openSource(seq().string(), {});
-    std::size_t i = 0;
-    const ObjectTemplate learned = learnFromTruth(
-        [&](RgbdFrame& frame, cv::Mat& instances) {
-          if (!source->next(frame)) return false;
-          instances = truth.read(i++).instances;
-          return true;
-        },
-        cabinet, kLearnFrames);
-    ASSERT_GE(learned.samples(), 3);
-    TemplateStore store;
-    store.category("file_cabinet").templates.push_back(learned);
-    saveTemplateStore(store, store_path().string());
+    const CommandResult learn = runSegcat("learn " + q(seq()) + " --from-labels " + q(seq()) +
+                                          " --category file_cabinet -t " + q(store_path()) +
+                                          " --count " + std::to_string(kLearnFrames) + " --quiet");
+    ASSERT_EQ(learn.exit_code, 0) << learn.err;
+    const TemplateStore store = loadTemplateStore(store_path().string());
+    ASSERT_NE(store.find("file_cabinet"), nullptr);
+    ASSERT_GE(store.templateCount(), 1u);
   }
   static void TearDownTestSuite() {
     delete dir_;

@@ -1,6 +1,6 @@
 // The match stage of the Pipeline: learn a file cabinet from a rendered orbit with TemplateLearner,
 // then detect it in later frames of the same orbit.
-#include "learn_from_truth.hpp"
+#include "segcat/learning.hpp"
 #include "segcat/pipeline.hpp"
 #include "segcat/synth.hpp"
 
@@ -57,23 +57,44 @@ class PipelineMatch : public ::testing::Test {
 std::vector<Rendered>* PipelineMatch::frames_ = nullptr;
 int PipelineMatch::cabinet_ = 0;
 
-// Learns the cabinet's large segments selected on frame 0 over the first `learn_frames` frames.
-ObjectTemplate learnCabinet(const std::vector<Rendered>& frames, int cabinet, int learn_frames) {
-  std::size_t i = 0;
-  return test::learnFromTruth(
-      [&](RgbdFrame& frame, cv::Mat& instances) {
-        if (i >= frames.size()) return false;
-        frame = frames[i].frame;
-        instances = frames[i++].instances;
-        return true;
+// The first `count` pre-rendered frames as a stream.
+class RenderedSource : public FrameSource {
+ public:
+  RenderedSource(const std::vector<Rendered>& frames, std::size_t count)
+      : frames_(frames), count_(std::min(count, frames.size())) {}
+  bool next(RgbdFrame& frame) override {
+    if (next_ >= count_) return false;
+    frame = frames_[next_++].frame;
+    return true;
+  }
+  std::optional<std::size_t> size() const override { return count_ - next_; }
+  std::string name() const override { return "cabinet orbit"; }
+  std::string format() const override { return "synth"; }
+
+ private:
+  const std::vector<Rendered>& frames_;
+  std::size_t count_;
+  std::size_t next_ = 0;
+};
+
+// Learns the cabinet from the ground truth of the first `learn_frames` frames (learnFromLabels,
+// as `segcat learn --from-labels`).
+ObjectTemplate learnCabinet(const std::vector<Rendered>& frames, int learn_frames) {
+  RenderedSource source(frames, static_cast<std::size_t>(learn_frames));
+  const LabelLearningResult learned = learnFromLabels(
+      source,
+      [&](const RgbdFrame& frame) {
+        return frames[static_cast<std::size_t>(frame.index)].instances;
       },
-      cabinet, learn_frames);
+      synth::makeScene("cabinet-orbit", 3).objects, {"file_cabinet"}, Config{}, "orbit");
+  if (learned.categories.empty() || learned.categories[0].templates.empty()) return {};
+  return learned.categories[0].templates[0];
 }
 
 TEST_F(PipelineMatch, DetectsTheLearnedCabinetInsideItsGroundTruth) {
   ASSERT_GT(cabinet_, 0);
   const int learn_frames = 16;
-  const ObjectTemplate learned = learnCabinet(*frames_, cabinet_, learn_frames);
+  const ObjectTemplate learned = learnCabinet(*frames_, learn_frames);
   ASSERT_GE(learned.segmentCount(), 1);
   ASSERT_GE(learned.samples(), 3) << "the cabinet was not followed long enough to learn";
   TemplateStore store;
@@ -135,7 +156,7 @@ TEST_F(PipelineMatch, AnEmptyStoreOrNoStoreDetectsNothing) {
 }
 
 TEST_F(PipelineMatch, DetectionJsonAndOverlay) {
-  const ObjectTemplate learned = learnCabinet(*frames_, cabinet_, 16);
+  const ObjectTemplate learned = learnCabinet(*frames_, 16);
   TemplateStore store;
   store.category("file_cabinet").templates.push_back(learned);
   Pipeline pipeline;
