@@ -76,6 +76,7 @@ void saveLearnedTemplate(const TemplateLearner& learner, const std::string& cate
       category.c_str(), learner.objectTemplate().segmentCount(), selection_frame,
       static_cast<long long>(learner.samples()), selection_frame, last_frame,
       learner.reassociations(), reason.c_str());
+  std::fflush(stdout);  // before the error line, in order on a terminal
   if (learner.samples() == 0) {
     throw Error(input,
                 "no sample learned (" + reason + "); store " + store_path + " left unchanged");
@@ -90,7 +91,7 @@ std::string learnWindowHelp() {
   return "Interactive selection (no --select*/--from-labels flag; needs a display): the window '" +
          std::string(kLearnWindowName) +
          "' shows the segmentation of the current frame (inconsistent segments hatched red).\n"
-         "  left click    select / deselect the segment under the pointer (yellow)\n"
+         "  left click   select / deselect the segment under the pointer (yellow)\n"
          "  n or space   next frame (the selection follows its track IDs)\n"
          "  f            10 frames forward\n"
          "  c            clear the selection\n"

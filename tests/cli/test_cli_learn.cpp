@@ -24,8 +24,11 @@ std::string slurp(const fs::path& p) {
   return ss.str();
 }
 
+// The path in single quotes for the shell (appended: GCC 12 warns falsely on "'" + s + "'").
 std::string q(const fs::path& p) {
-  return "'" + p.string() + "'";
+  std::string out(1, '\'');
+  out.append(p.string()).push_back('\'');
+  return out;
 }
 
 // cabinet-orbit seed 1, 20 frames at 320 × 240: the file cabinet in view the whole time.
@@ -193,6 +196,108 @@ TEST_F(CliLearn, GroundTruthErrors) {
                 q(store) + " --quiet");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("no ground truth here"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(store));
+}
+
+// Real keyframes (TUM fr3/cabinet via CubeSLAM): the cabinet selected by its first 2-D box. The
+// measured outcome today (docs/objects.md, "Measured"): the cabinet's faces split differently on
+// every keyframe, none becomes consistent, so learning stops with 0 samples within the first
+// keyframes and the store is not written. Update the expectation when segmentation or tracking
+// keep the faces stable on this sequence.
+TEST(CliLearnReal, TumCabinetByItsFirstBox) {
+  SEGCAT_SHARED_DATA(dir, "tum-fr3-cabinet-cubeslam");
+  std::ifstream box_file(dir / "filter_2d_obj_txts" / "0000_yolo2_0.15.txt");
+  double x1 = 0, y1 = 0, w = 0, h = 0;
+  ASSERT_TRUE(box_file >> x1 >> y1 >> w >> h);
+  // MATLAB 1-based → 0-based pixels.
+  const std::string box =
+      std::to_string(static_cast<int>(x1) - 1) + "," + std::to_string(static_cast<int>(y1) - 1) +
+      "," + std::to_string(static_cast<int>(w)) + "," + std::to_string(static_cast<int>(h));
+  EXPECT_EQ(box, "174,23,385,373");
+  const TempDir tmp;
+  const fs::path store = tmp / "t.json";
+  const CommandResult r = runSegcat(
+      "learn " + q(dir) +
+      " --color 'raw_imgs/%04d_rgb_raw.jpg' --depth 'depth_imgs/%04d_depth_raw.png' "
+      "--depth-scale 5000 --poses truth_cam_poses.txt --intrinsics 535.4,539.2,320.1,247.6 "
+      "--category file_cabinet --frame 0 --select-box " +
+      box + " -t " + q(store) + " --quiet");
+  EXPECT_NE(r.out.find("file_cabinet: 8 segment(s) selected on frame 0, 0 samples"),
+            std::string::npos)
+      << r.out;
+  EXPECT_NE(r.out.find("was lost after 1 frame(s)"), std::string::npos) << r.out;
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("no sample learned"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(store));
+}
+
+bool haveProgram(const std::string& name) {
+  return std::system(("command -v " + name + " >/dev/null 2>&1").c_str()) == 0;
+}
+
+// Drives the interactive window: waits for it, clicks at ($X, $Y), presses Return, and waits
+// for learning to end (q after 30 s).
+constexpr const char* kDriver = R"(#!/bin/sh
+"$SEGCAT" learn "$SEQ" --category cabinet -t "$STORE" --quiet > "$OUT" 2>&1 &
+pid=$!
+w=""
+for i in $(seq 200); do
+  w=$(xdotool search --name "segcat learn" 2>/dev/null | head -1)
+  [ -n "$w" ] && break
+  sleep 0.1
+done
+if [ -z "$w" ]; then echo "no window" >> "$OUT"; kill $pid; exit 3; fi
+sleep 0.5
+xdotool windowfocus --sync "$w" 2>/dev/null
+xdotool mousemove --window "$w" "$X" "$Y" click 1
+sleep 0.5
+xdotool key Return
+for i in $(seq 300); do kill -0 $pid 2>/dev/null || break; sleep 0.1; done
+if kill -0 $pid 2>/dev/null; then xdotool key q; sleep 1; fi
+wait $pid
+)";
+
+TEST_F(CliLearn, InteractiveSelectionUnderXvfb) {
+  if (!haveProgram("xvfb-run") || !haveProgram("xdotool")) {
+    GTEST_SKIP() << "xvfb-run or xdotool missing (scripts/install-deps.sh installs them)";
+  }
+  // Click on the most interior pixel of the cabinet in frame 0: one of its segments.
+  cv::Mat inside = cabinetMask(seq(), 0), distance;
+  cv::distanceTransform(inside, distance, cv::DIST_L2, 3);
+  cv::Point click;
+  cv::minMaxLoc(distance, nullptr, nullptr, nullptr, &click);
+  const fs::path driver = tmp_ / "drive.sh";
+  std::ofstream(driver) << kDriver;
+  fs::permissions(driver, fs::perms::owner_all);
+  const fs::path store = tmp_ / "t.json", out = tmp_ / "out.txt";
+  const std::string cmd = "SEGCAT='" SEGCAT_BINARY "' SEQ=" + q(seq()) + " STORE=" + q(store) +
+                          " OUT=" + q(out) + " X=" + std::to_string(click.x) +
+                          " Y=" + std::to_string(click.y) + " xvfb-run -a " + q(driver) +
+                          " >/dev/null 2>&1";
+  const int status = std::system(cmd.c_str());
+  const std::string log = slurp(out);
+  ASSERT_EQ(status, 0) << log;
+  EXPECT_NE(log.find("frame 0: selected segment"), std::string::npos) << log;
+  EXPECT_NE(log.find("cabinet: 1 segment(s) selected on frame 0"), std::string::npos) << log;
+  const TemplateStore s = loadTemplateStore(store.string());
+  ASSERT_NE(s.find("cabinet"), nullptr) << log;
+  ASSERT_EQ(s.find("cabinet")->templates.size(), 1u);
+  const ObjectTemplate& t = s.find("cabinet")->templates[0];
+  EXPECT_EQ(t.segmentCount(), 1);  // one click, one segment
+  EXPECT_GT(t.samples(), 0);
+  EXPECT_LE(t.samples(), 20);
+  EXPECT_NE(t.source.find("(interactive)"), std::string::npos) << t.source;
+}
+
+TEST_F(CliLearn, InteractiveWithoutADisplayIsAnError) {
+  const fs::path store = tmp_ / "t.json", err = tmp_ / "err.txt";
+  const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY '" SEGCAT_BINARY "' learn " +
+                          q(seq()) + " --category cabinet -t " + q(store) +
+                          " --quiet </dev/null >/dev/null 2>" + q(err);
+  const int status = std::system(cmd.c_str());
+  EXPECT_NE(status, 0);
+  EXPECT_NE(slurp(err).find("no display for the interactive selection"), std::string::npos)
+      << slurp(err);
   EXPECT_FALSE(fs::exists(store));
 }
 
