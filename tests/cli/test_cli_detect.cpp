@@ -1,13 +1,11 @@
 // `segcat detect` and `segcat map` end to end: a rendered cabinet orbit, a store learned from its
 // ground truth, every SPEC §7 output checked; bad stores and categories leave old output alone.
-#include "learn_from_truth.hpp"
-#include "segcat/io.hpp"
 #include "segcat/objects.hpp"
 #include "segcat/output.hpp"
-#include "segcat/synth.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <algorithm>
 #include <cstdlib>
@@ -44,11 +42,18 @@ std::vector<nlohmann::json> readLines(const fs::path& p) {
   return out;
 }
 
+// Shell-quoted path (appended piecewise: GCC 12 warns falsely on "'" + string + "'").
 std::string q(const fs::path& p) {
-  return "'" + p.string() + "'";
+  std::string quoted;
+  quoted.reserve(p.native().size() + 2);
+  quoted.push_back('\'');
+  quoted.append(p.native());
+  quoted.push_back('\'');
+  return quoted;
 }
 
-// One rendered sequence and a store learned from its first frames, shared by the tests.
+// One rendered sequence and a store learned from its first frames (`segcat learn --from-labels`),
+// shared by the tests.
 class CliDetect : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
@@ -57,25 +62,13 @@ class CliDetect : public ::testing::Test {
         runSegcat("synth --scene cabinet-orbit --path orbit --frames " + std::to_string(kFrames) +
                   " --seed 3 --width 320 --height 240 --no-noise --quiet -o " + q(seq()));
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    const synth::GroundTruthReader truth(seq());
-    int cabinet = 0;
-    for (const auto& o : truth.scene().objects) {
-      if (o.category == synth::kFileCabinet) cabinet = o.instance_id;
-    }
-    ASSERT_GT(cabinet, 0);
-    auto source = openSource(seq().string(), {});
-    std::size_t i = 0;
-    const ObjectTemplate learned = learnFromTruth(
-        [&](RgbdFrame& frame, cv::Mat& instances) {
-          if (!source->next(frame)) return false;
-          instances = truth.read(i++).instances;
-          return true;
-        },
-        cabinet, kLearnFrames);
-    ASSERT_GE(learned.samples(), 3);
-    TemplateStore store;
-    store.category("file_cabinet").templates.push_back(learned);
-    saveTemplateStore(store, store_path().string());
+    const CommandResult learn = runSegcat("learn " + q(seq()) + " --from-labels " + q(seq()) +
+                                          " --category file_cabinet -t " + q(store_path()) +
+                                          " --count " + std::to_string(kLearnFrames) + " --quiet");
+    ASSERT_EQ(learn.exit_code, 0) << learn.err;
+    const TemplateStore store = loadTemplateStore(store_path().string());
+    ASSERT_NE(store.find("file_cabinet"), nullptr);
+    ASSERT_GE(store.templateCount(), 1u);
   }
   static void TearDownTestSuite() {
     delete dir_;
@@ -222,13 +215,16 @@ TEST_F(CliDetect, LiveViewRunsUnderXvfb) {
                           " --view --count 6 --quiet </dev/null >/dev/null 2>" + q(err);
   ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(err);
   EXPECT_EQ(countFiles(out / "objects"), 6);
-  // Without a display --view is a one-line error, not a crash.
-  const CommandResult r = runSegcat("detect " + q(seq()) + " -t " + q(store_path()) + " -o " +
-                                    q(tmp / "x") + " --view --count 2 --quiet");
-  if (std::getenv("DISPLAY") == nullptr) {
-    EXPECT_EQ(r.exit_code, 1);
-    EXPECT_NE(r.err.find("DISPLAY"), std::string::npos) << r.err;
-    EXPECT_FALSE(fs::exists(tmp / "x"));
+  // Without a display, or with one nobody serves, --view is a one-line error, not a crash.
+  for (const std::string env : {"env -u DISPLAY", "env DISPLAY=:4242"}) {
+    const fs::path x = tmp / "x";
+    const std::string run = env + " '" + SEGCAT_BINARY + "' detect " + q(seq()) + " -t " +
+                            q(store_path()) + " -o " + q(x) + " --view --count 2 --quiet" +
+                            " </dev/null >/dev/null 2>" + q(err);
+    const int status = std::system(run.c_str());
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << env << ": " << slurp(err);
+    EXPECT_EQ(slurp(err).rfind("segcat: --view: ", 0), 0u) << slurp(err);
+    EXPECT_FALSE(fs::exists(x));
   }
 }
 
