@@ -1,8 +1,11 @@
 // Speed of the feature extractor and the particle tracker on real 640x480 frames (7-Scenes
 // redkitchen, segmented by our Segmenter beforehand), one core. Targets (issue 5): features ≤ 1 ms,
-// tracking ≤ 1.5 ms per frame (median). Also counts heap allocations per frame in steady state.
+// tracking ≤ 1.5 ms per frame (median). Also the whole detect pipeline with 5 categories (thesis
+// Table 6.4; issue 6: ≤ 8 ms, matching ≤ 0.5 ms). Counts heap allocations per frame in steady
+// state.
 #include "segcat/features.hpp"
 #include "segcat/io.hpp"
+#include "segcat/pipeline.hpp"
 #include "segcat/segmentation.hpp"
 #include "segcat/tracking.hpp"
 
@@ -16,6 +19,8 @@
 #include <filesystem>
 #include <new>
 #include <vector>
+
+#include "bench_store.hpp"
 
 // Heap allocations of this program, to check "no allocation per frame in steady state". GCC
 // mistakes the replaced operator new/delete pair below for a mismatch.
@@ -162,8 +167,53 @@ void BM_Tracking(benchmark::State& state) {
                                        static_cast<double>(state.iterations());
 }
 
+// Pipeline::process (segment → features → track → match against the 5-category store of
+// bench_store.hpp) on the real frames played forwards and backwards: per-stage median wall ms as
+// the pipeline reports it, and the median thread CPU time of the whole call.
+void BM_DetectPipeline(benchmark::State& state) {
+  const Frames& f = realFrames();
+  if (!f.error.empty()) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  segcat::Pipeline pipeline;
+  pipeline.setTemplates(segcat::bench::fiveCategories());
+  for (const segcat::RgbdFrame& frame : f.frames) pipeline.process(frame);
+  std::vector<double> segment, features, track, match, total, cpu;
+  for (auto* v : {&segment, &features, &track, &match, &total, &cpu}) v->reserve(1 << 14);
+  const std::int64_t allocations = g_allocations.load();
+  const std::size_t n = f.frames.size();
+  std::size_t step = 0;
+  double detections = 0;
+  for (auto _ : state) {
+    const std::size_t phase = step % (2 * n - 2);
+    const std::size_t i = phase < n ? n - 1 - phase : phase - (n - 1);
+    const double cpu_start = threadCpuMs();
+    const segcat::PipelineResult& r = pipeline.process(f.frames[i]);
+    cpu.push_back(threadCpuMs() - cpu_start);
+    segment.push_back(r.timing_ms.segment);
+    features.push_back(r.timing_ms.features);
+    track.push_back(r.timing_ms.track);
+    match.push_back(r.timing_ms.match);
+    total.push_back(r.timing_ms.total);
+    detections += static_cast<double>(r.detections.size());
+    ++step;
+  }
+  const double iterations = static_cast<double>(state.iterations());
+  state.counters["segment_ms"] = median(segment);
+  state.counters["features_ms"] = median(features);
+  state.counters["track_ms"] = median(track);
+  state.counters["match_ms"] = median(match);
+  state.counters["total_ms"] = median(total);
+  state.counters["median_cpu_ms"] = median(cpu);
+  state.counters["allocs_per_frame"] =
+      static_cast<double>(g_allocations.load() - allocations) / iterations;
+  state.counters["detections"] = detections / iterations;
+}
+
 }  // namespace
 
 BENCHMARK(BM_Features)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Tracking)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_DetectPipeline)->Unit(benchmark::kMillisecond)->MinTime(3.0);
 BENCHMARK_MAIN();
