@@ -28,6 +28,10 @@ endif()
 if(SEGCAT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen switches to its own aligned allocator under ASan; PCL (built without it) frees and
+  # allocates Eigen-aligned vectors with malloc, so both sides must agree: glibc's and ASan's malloc
+  # are 16-byte aligned on x86-64, as Eigen needs.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs highgui)

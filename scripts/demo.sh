@@ -21,7 +21,8 @@ echo "demo: rendered $out/train-tour (seed 1) and $out/test-tour (seed 2)"
 # Learning from the training ground truth into a fresh store (docs/objects.md, Learning).
 store="$out/templates.json"
 rm -f "$store"
-"$segcat" learn "$out/train-tour" --from-labels "$out/train-tour" --category all -t "$store" --quiet
+"$segcat" learn "$out/train-tour" --from-labels "$out/train-tour" -t "$store" --quiet \
+  --category door --category file_cabinet --category chair --category refrigerator --category paper
 "$segcat" templates list -t "$store"
 
 # The main job: segment, track, match every frame of the unseen tour; map the detections.

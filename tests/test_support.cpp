@@ -35,11 +35,17 @@ TempDir::~TempDir() {
   std::filesystem::remove_all(path_, ec);
 }
 
-static std::string slurp(const std::filesystem::path& p) {
+std::string readFile(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::stringstream ss;
   ss << in.rdbuf();
   return ss.str();
+}
+
+std::string shellQuote(const std::filesystem::path& p) {
+  std::string quoted(1, '\'');  // appended: GCC 12 warns falsely on "'" + s + "'" (-Wrestrict)
+  quoted.append(p.string()).push_back('\'');
+  return quoted;
 }
 
 CommandResult runSegcat(const std::string& args) {
@@ -51,8 +57,8 @@ CommandResult runSegcat(const std::string& args) {
   const int status = std::system(cmd.c_str());
   CommandResult r;
   r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-  r.out = slurp(out);
-  r.err = slurp(err);
+  r.out = readFile(out);
+  r.err = readFile(err);
   return r;
 }
 

@@ -35,6 +35,11 @@ struct CommandResult {
 // Runs `segcat ARGS` (ARGS is shell-quoted by the caller) with stdin closed.
 CommandResult runSegcat(const std::string& args);
 
+// The whole file as bytes ("" when it cannot be read).
+std::string readFile(const std::filesystem::path& p);
+// The path in single quotes for the shell of runSegcat.
+std::string shellQuote(const std::filesystem::path& p);
+
 }  // namespace segcat::test
 
 // Skips the test (visibly) when ../shared/data/SUB is absent; fails instead when

@@ -21,13 +21,6 @@ namespace fs = std::filesystem;
 constexpr int kFrames = 30;
 constexpr int kLearnFrames = 15;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 int countFiles(const fs::path& dir) {
   int n = 0;
   for (const auto& e : fs::directory_iterator(dir)) n += e.is_regular_file();
@@ -42,16 +35,6 @@ std::vector<nlohmann::json> readLines(const fs::path& p) {
   return out;
 }
 
-// Shell-quoted path (appended piecewise: GCC 12 warns falsely on "'" + string + "'").
-std::string q(const fs::path& p) {
-  std::string quoted;
-  quoted.reserve(p.native().size() + 2);
-  quoted.push_back('\'');
-  quoted.append(p.native());
-  quoted.push_back('\'');
-  return quoted;
-}
-
 // One rendered sequence and a store learned from its first frames (`segcat learn --from-labels`),
 // shared by the tests.
 class CliDetect : public ::testing::Test {
@@ -60,11 +43,12 @@ class CliDetect : public ::testing::Test {
     dir_ = new TempDir;
     const CommandResult r =
         runSegcat("synth --scene cabinet-orbit --path orbit --frames " + std::to_string(kFrames) +
-                  " --seed 3 --width 320 --height 240 --no-noise --quiet -o " + q(seq()));
+                  " --seed 3 --width 320 --height 240 --no-noise --quiet -o " + shellQuote(seq()));
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    const CommandResult learn = runSegcat("learn " + q(seq()) + " --from-labels " + q(seq()) +
-                                          " --category file_cabinet -t " + q(store_path()) +
-                                          " --count " + std::to_string(kLearnFrames) + " --quiet");
+    const CommandResult learn =
+        runSegcat("learn " + shellQuote(seq()) + " --from-labels " + shellQuote(seq()) +
+                  " --category file_cabinet -t " + shellQuote(store_path()) + " --count " +
+                  std::to_string(kLearnFrames) + " --quiet");
     ASSERT_EQ(learn.exit_code, 0) << learn.err;
     const TemplateStore store = loadTemplateStore(store_path().string());
     ASSERT_NE(store.find("file_cabinet"), nullptr);
@@ -83,8 +67,9 @@ TempDir* CliDetect::dir_ = nullptr;
 TEST_F(CliDetect, WritesEveryOutputWithTheKnownDetections) {
   const TempDir tmp;
   const fs::path out = tmp / "out";
-  const CommandResult r = runSegcat("detect " + q(seq()) + " -t " + q(store_path()) + " -o " +
-                                    q(out) + " --map --quiet");
+  const CommandResult r =
+      runSegcat("detect " + shellQuote(seq()) + " -t " + shellQuote(store_path()) + " -o " +
+                shellQuote(out) + " --map --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   for (const char* sub : {"labels", "objects", "overlay"}) {
     EXPECT_EQ(countFiles(out / sub), kFrames) << sub;
@@ -117,21 +102,21 @@ TEST_F(CliDetect, WritesEveryOutputWithTheKnownDetections) {
   // Learned on frames 0–14; the tracker needs a few frames before segments are consistent.
   EXPECT_GE(with_cabinet, kFrames - 8);
 
-  const nlohmann::json summary = nlohmann::json::parse(slurp(out / "summary.json"));
+  const nlohmann::json summary = nlohmann::json::parse(readFile(out / "summary.json"));
   EXPECT_EQ(summary["frames"], kFrames);
   EXPECT_EQ(summary["frames_with_detection"]["file_cabinet"], with_cabinet);
   EXPECT_GE(summary["detections"]["file_cabinet"].get<int>(), with_cabinet);
   EXPECT_TRUE(summary["timing_ms"]["match"].contains("median"));
 
   // One cabinet in the scene: its sightings fuse into one object.
-  const nlohmann::json map = nlohmann::json::parse(slurp(out / "map.json"));
+  const nlohmann::json map = nlohmann::json::parse(readFile(out / "map.json"));
   EXPECT_EQ(map["floor"]["up"], "+z");
   EXPECT_EQ(map["categories"]["file_cabinet"]["objects"], 1);
   EXPECT_EQ(map["categories"]["file_cabinet"]["sightings"], summary["detections"]["file_cabinet"]);
   EXPECT_TRUE(fs::exists(out / "map.png"));
 
   // `segcat map` rebuilds the same map from frames.jsonl, into another folder or in place.
-  const CommandResult m = runSegcat("map " + q(out) + " -o " + q(tmp / "map"));
+  const CommandResult m = runSegcat("map " + shellQuote(out) + " -o " + shellQuote(tmp / "map"));
   ASSERT_EQ(m.exit_code, 0) << m.err;
   EXPECT_NE(m.out.find("1 object from"), std::string::npos) << m.out;
   // frames.jsonl holds positions to 0.1 mm, so the rebuilt mean may differ in the last digit.
@@ -147,20 +132,20 @@ TEST_F(CliDetect, WritesEveryOutputWithTheKnownDetections) {
       }
     }
   };
-  sameObjects(nlohmann::json::parse(slurp(tmp / "map" / "map.json")));
+  sameObjects(nlohmann::json::parse(readFile(tmp / "map" / "map.json")));
   fs::remove(out / "map.json");
-  ASSERT_EQ(runSegcat("map " + q(out) + " --quiet").exit_code, 0);
-  sameObjects(nlohmann::json::parse(slurp(out / "map.json")));
+  ASSERT_EQ(runSegcat("map " + shellQuote(out) + " --quiet").exit_code, 0);
+  sameObjects(nlohmann::json::parse(readFile(out / "map.json")));
 }
 
 TEST_F(CliDetect, BadStoresAndCategoriesLeaveTheOldOutputAlone) {
   const TempDir tmp;
   const fs::path out = tmp / "out";
-  ASSERT_EQ(runSegcat("detect " + q(seq()) + " -t " + q(store_path()) + " -o " + q(out) +
-                      " --count 3 --quiet")
+  ASSERT_EQ(runSegcat("detect " + shellQuote(seq()) + " -t " + shellQuote(store_path()) + " -o " +
+                      shellQuote(out) + " --count 3 --quiet")
                 .exit_code,
             0);
-  const std::string before = slurp(out / "frames.jsonl");
+  const std::string before = readFile(out / "frames.jsonl");
   ASSERT_FALSE(before.empty());
 
   const fs::path empty = tmp / "empty.json";
@@ -177,28 +162,28 @@ TEST_F(CliDetect, BadStoresAndCategoriesLeaveTheOldOutputAlone) {
     std::string reason;
   };
   const std::vector<Case> cases = {
-      {"-t " + q(empty), empty.string(), "no templates"},
-      {"-t " + q(broken), broken.string(), ""},
-      {"-t " + q(missing), missing.string(), ""},
-      {"-t " + q(store_path()) + " --category door", store_path().string(), "'door'"},
+      {"-t " + shellQuote(empty), empty.string(), "no templates"},
+      {"-t " + shellQuote(broken), broken.string(), ""},
+      {"-t " + shellQuote(missing), missing.string(), ""},
+      {"-t " + shellQuote(store_path()) + " --category door", store_path().string(), "'door'"},
   };
   for (const Case& c : cases) {
-    const CommandResult r =
-        runSegcat("detect " + q(seq()) + " " + c.args + " -o " + q(out) + " --overwrite --quiet");
+    const CommandResult r = runSegcat("detect " + shellQuote(seq()) + " " + c.args + " -o " +
+                                      shellQuote(out) + " --overwrite --quiet");
     EXPECT_EQ(r.exit_code, 1) << c.args;
     EXPECT_EQ(r.err.rfind("segcat: " + c.file + ": ", 0), 0u) << r.err;
     EXPECT_NE(r.err.find(c.reason), std::string::npos) << r.err;
     EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
-    EXPECT_EQ(slurp(out / "frames.jsonl"), before) << c.args;
+    EXPECT_EQ(readFile(out / "frames.jsonl"), before) << c.args;
   }
   // Without --overwrite an existing output is refused.
-  EXPECT_NE(runSegcat("detect " + q(seq()) + " -t " + q(store_path()) + " -o " + q(out) +
-                      " --count 2 --quiet")
+  EXPECT_NE(runSegcat("detect " + shellQuote(seq()) + " -t " + shellQuote(store_path()) + " -o " +
+                      shellQuote(out) + " --count 2 --quiet")
                 .exit_code,
             0);
-  EXPECT_EQ(slurp(out / "frames.jsonl"), before);
+  EXPECT_EQ(readFile(out / "frames.jsonl"), before);
   // map: not a detect folder, no poses.
-  const CommandResult not_detect = runSegcat("map " + q(tmp / "nothing"));
+  const CommandResult not_detect = runSegcat("map " + shellQuote(tmp / "nothing"));
   EXPECT_EQ(not_detect.exit_code, 1);
   EXPECT_NE(not_detect.err.find("nothing"), std::string::npos);
 }
@@ -210,20 +195,22 @@ TEST_F(CliDetect, LiveViewRunsUnderXvfb) {
   const TempDir tmp;
   const fs::path out = tmp / "out";
   const fs::path err = tmp / "stderr";
-  const std::string cmd = std::string("xvfb-run -a '") + SEGCAT_BINARY + "' detect " + q(seq()) +
-                          " -t " + q(store_path()) + " -o " + q(out) +
-                          " --view --count 6 --quiet </dev/null >/dev/null 2>" + q(err);
-  ASSERT_EQ(std::system(cmd.c_str()), 0) << slurp(err);
+  const std::string cmd = std::string("xvfb-run -a '") + SEGCAT_BINARY + "' detect " +
+                          shellQuote(seq()) + " -t " + shellQuote(store_path()) + " -o " +
+                          shellQuote(out) + " --view --count 6 --quiet </dev/null >/dev/null 2>" +
+                          shellQuote(err);
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << readFile(err);
   EXPECT_EQ(countFiles(out / "objects"), 6);
   // Without a display, or with one nobody serves, --view is a one-line error, not a crash.
   for (const std::string env : {"env -u DISPLAY", "env DISPLAY=:4242"}) {
     const fs::path x = tmp / "x";
-    const std::string run = env + " '" + SEGCAT_BINARY + "' detect " + q(seq()) + " -t " +
-                            q(store_path()) + " -o " + q(x) + " --view --count 2 --quiet" +
-                            " </dev/null >/dev/null 2>" + q(err);
+    const std::string run = env + " '" + SEGCAT_BINARY + "' detect " + shellQuote(seq()) + " -t " +
+                            shellQuote(store_path()) + " -o " + shellQuote(x) +
+                            " --view --count 2 --quiet" + " </dev/null >/dev/null 2>" +
+                            shellQuote(err);
     const int status = std::system(run.c_str());
-    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << env << ": " << slurp(err);
-    EXPECT_EQ(slurp(err).rfind("segcat: --view: ", 0), 0u) << slurp(err);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 1) << env << ": " << readFile(err);
+    EXPECT_EQ(readFile(err).rfind("segcat: --view: ", 0), 0u) << readFile(err);
     EXPECT_FALSE(fs::exists(x));
   }
 }

@@ -14,13 +14,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string quote(const fs::path& p) {
-  std::string quoted = "'";  // (not "'" + ...: GCC 12 warns falsely with -Wrestrict)
-  quoted += p.string();
-  quoted += '\'';
-  return quoted;
-}
-
 nlohmann::json infoJson(const std::string& args) {
   const test::CommandResult r = test::runSegcat("info " + args + " --json");
   EXPECT_EQ(r.exit_code, 0) << r.err;
@@ -29,7 +22,7 @@ nlohmann::json infoJson(const std::string& args) {
 
 TEST(CliInfo, SevenScenes) {
   SEGCAT_SHARED_DATA(dir, "7scenes-redkitchen-tsdf");
-  const auto j = infoJson(quote(dir));
+  const auto j = infoJson(test::shellQuote(dir));
   EXPECT_EQ(j["format"], "7scenes");
   EXPECT_EQ(j["frames"], 300);
   EXPECT_EQ(j["width"], 640);
@@ -45,7 +38,7 @@ TEST(CliInfo, SevenScenes) {
 TEST(CliInfo, TumCabinetByPatternAndTextReport) {
   SEGCAT_SHARED_DATA(dir, "tum-fr3-cabinet-cubeslam");
   const std::string flags =
-      quote(dir) +
+      test::shellQuote(dir) +
       " --color 'raw_imgs/%04d_rgb_raw.jpg' --depth 'depth_imgs/%04d_depth_raw.png' --depth-scale "
       "5000 --poses truth_cam_poses.txt --intrinsics 535.4,539.2,320.1,247.6";
   const test::CommandResult r = test::runSegcat("info " + flags);
@@ -63,19 +56,19 @@ TEST(CliInfo, TumCabinetByPatternAndTextReport) {
 TEST(CliInfo, PcdFoldersAndFiles) {
   SEGCAT_SHARED_DATA(mosd, "pcl-mosd-labeled");
   SEGCAT_SHARED_DATA(organized, "pcl-organized");
-  auto j = infoJson(quote(mosd));
+  auto j = infoJson(test::shellQuote(mosd));
   EXPECT_EQ(j["format"], "pcd");
   EXPECT_EQ(j["frames"], 13);
   EXPECT_NEAR(j["intrinsics"]["fx"].get<double>(), 525.0, 0.01);
   EXPECT_EQ(j["intrinsics_origin"], "estimated from the organized XYZ (per cloud)");
   EXPECT_EQ(j["frames_with_pose"], 0);
-  j = infoJson(quote(organized));
+  j = infoJson(test::shellQuote(organized));
   EXPECT_EQ(j["frames"], 8);  // 5 single clouds + the 3-frame grabber sequence
-  j = infoJson(quote(organized / "grabber_sequences" / "pcd"));
+  j = infoJson(test::shellQuote(organized / "grabber_sequences" / "pcd"));
   EXPECT_EQ(j["frames"], 3);
   EXPECT_DOUBLE_EQ(j["time"]["first"].get<double>(), 1355494975.814212);
   j = infoJson(
-      quote(organized / "grabber_sequences") +
+      test::shellQuote(organized / "grabber_sequences") +
       " --color 'tiff/*_rgb.tiff' --depth 'tiff/*_depth.tiff' --intrinsics 525,525,320,240");
   EXPECT_EQ(j["format"], "pattern");
   EXPECT_EQ(j["frames"], 3);
@@ -84,7 +77,7 @@ TEST(CliInfo, PcdFoldersAndFiles) {
 
 TEST(CliInfo, Open3dEncodingsMatchSourceMedians) {
   SEGCAT_SHARED_DATA(dir, "open3d-rgbd-formats");
-  const std::string k = " --intrinsics-file " + quote(dir / "camera_primesense.json");
+  const std::string k = " --intrinsics-file " + test::shellQuote(dir / "camera_primesense.json");
   struct Case {
     const char* flags;
     double median;  // SOURCE.md
@@ -94,7 +87,7 @@ TEST(CliInfo, Open3dEncodingsMatchSourceMedians) {
         Case{"--color NYU_color.ppm --depth NYU_depth.pgm --depth-encoding nyu-raw", 3.3},
         Case{"--color SUN_color.jpg --depth SUN_depth.png --depth-encoding sun", 2.7}}) {
     SCOPED_TRACE(c.flags);
-    const auto j = infoJson(quote(dir) + " " + c.flags + k);
+    const auto j = infoJson(test::shellQuote(dir) + " " + c.flags + k);
     EXPECT_EQ(j["frames"], 1);
     EXPECT_NEAR(j["depth"]["median"].get<double>(), c.median, 0.05);
     EXPECT_DOUBLE_EQ(j["intrinsics"]["cx"].get<double>(), 319.5);
@@ -136,20 +129,21 @@ TEST(CliInfo, BadInputExitsWithOneLine) {
   std::ofstream(d / "empty_lists" / "rgb.txt") << "";
   std::ofstream(d / "empty_lists" / "depth.txt") << "";
   const std::string k = " --intrinsics 525,525,319.5,239.5";
-  expectOneLineError(quote(d / "nope"), (d / "nope").string(), "no such file or folder");
-  expectOneLineError(quote(d / "empty_lists") + k, (d / "empty_lists" / "rgb.txt").string(),
-                     "empty list file");
-  expectOneLineError(quote(d) + " --color c.png --depth cut.png" + k, (d / "cut.png").string(),
-                     "truncated PNG");
-  expectOneLineError(quote(d) + " --color c.png --depth d8.png" + k, (d / "d8.png").string(),
-                     "8-bit depth image");
-  expectOneLineError(quote(d) + " --color c.png --depth small.png" + k, (d / "small.png").string(),
-                     "does not match colour");
-  expectOneLineError(
-      quote(d) + " --color c.png --depth d.png --intrinsics-file " + quote(d / "k.txt"),
-      (d / "k.txt").string(), "'cx' is not a number");
-  expectOneLineError(quote(d / "bad.pcd"), (d / "bad.pcd").string(), "corrupted header");
-  expectOneLineError(quote(d / "flat.pcd"), (d / "flat.pcd").string(), "not organized (height 1)");
+  expectOneLineError(test::shellQuote(d / "nope"), (d / "nope").string(), "no such file or folder");
+  expectOneLineError(test::shellQuote(d / "empty_lists") + k,
+                     (d / "empty_lists" / "rgb.txt").string(), "empty list file");
+  expectOneLineError(test::shellQuote(d) + " --color c.png --depth cut.png" + k,
+                     (d / "cut.png").string(), "truncated PNG");
+  expectOneLineError(test::shellQuote(d) + " --color c.png --depth d8.png" + k,
+                     (d / "d8.png").string(), "8-bit depth image");
+  expectOneLineError(test::shellQuote(d) + " --color c.png --depth small.png" + k,
+                     (d / "small.png").string(), "does not match colour");
+  expectOneLineError(test::shellQuote(d) + " --color c.png --depth d.png --intrinsics-file " +
+                         test::shellQuote(d / "k.txt"),
+                     (d / "k.txt").string(), "'cx' is not a number");
+  expectOneLineError(test::shellQuote(d / "bad.pcd"), (d / "bad.pcd").string(), "corrupted header");
+  expectOneLineError(test::shellQuote(d / "flat.pcd"), (d / "flat.pcd").string(),
+                     "not organized (height 1)");
   expectOneLineError("openni2://", "openni2://", "no OpenNI2 device found");
 }
 

@@ -17,20 +17,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-// The path in single quotes for the shell (appended: GCC 12 warns falsely on "'" + s + "'").
-std::string q(const fs::path& p) {
-  std::string out(1, '\'');
-  out.append(p.string()).push_back('\'');
-  return out;
-}
-
 // cabinet-orbit seed 1, 20 frames at 320 × 240: the file cabinet in view the whole time.
 class CliLearn : public ::testing::Test {
  protected:
@@ -39,7 +25,7 @@ class CliLearn : public ::testing::Test {
     const CommandResult r = runSegcat(
         "synth --scene cabinet-orbit --frames 20 --seed 1 --width 320 "
         "--height 240 --quiet -o " +
-        q(seq()));
+        shellQuote(seq()));
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
   static void TearDownTestSuite() { dir_.reset(); }
@@ -51,8 +37,9 @@ std::unique_ptr<TempDir> CliLearn::dir_;
 
 TEST_F(CliLearn, FromLabelsLearnsTheCabinetAndAddsToTheStore) {
   const fs::path store = tmp_ / "t.json";
-  CommandResult r = runSegcat("learn " + q(seq()) + " --from-labels --category file_cabinet -t " +
-                              q(store) + " --quiet");
+  CommandResult r =
+      runSegcat("learn " + shellQuote(seq()) + " --from-labels --category file_cabinet -t " +
+                shellQuote(store) + " --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("20 frames"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("file_cabinet: 1 template(s)"), std::string::npos) << r.out;
@@ -65,8 +52,9 @@ TEST_F(CliLearn, FromLabelsLearnsTheCabinetAndAddsToTheStore) {
   EXPECT_NE(t.source.find("ground-truth instance"), std::string::npos) << t.source;
 
   // A second run (explicit DIR, JSON report) adds to the same category.
-  r = runSegcat("learn " + q(seq()) + " --from-labels " + q(seq()) +
-                " --category file_cabinet --category paper -t " + q(store) + " --quiet --json");
+  r = runSegcat("learn " + shellQuote(seq()) + " --from-labels " + shellQuote(seq()) +
+                " --category file_cabinet --category paper -t " + shellQuote(store) +
+                " --quiet --json");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json report = nlohmann::json::parse(r.out);
   EXPECT_EQ(report.at("frames"), 20);
@@ -81,18 +69,19 @@ TEST_F(CliLearn, FromLabelsLearnsTheCabinetAndAddsToTheStore) {
 TEST_F(CliLearn, BrokenStoreIsReportedAndNeverOverwritten) {
   const fs::path store = tmp_ / "broken.json";
   { std::ofstream(store) << "{\"format\": \"segcat-templates\", \"version\": 1, \"categ"; }
-  const std::string before = slurp(store);
+  const std::string before = readFile(store);
   const CommandResult r =
-      runSegcat("learn " + q(seq()) + " --from-labels --category all -t " + q(store) + " --quiet");
+      runSegcat("learn " + shellQuote(seq()) + " --from-labels --category all -t " +
+                shellQuote(store) + " --quiet");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find(store.string()), std::string::npos) << r.err;
   EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << r.err;  // one line
-  EXPECT_EQ(slurp(store), before);
+  EXPECT_EQ(readFile(store), before);
 }
 
 // The ground-truth mask of the file cabinet in frame `frame`, as 0/255.
 cv::Mat cabinetMask(const fs::path& seq, int frame) {
-  const nlohmann::json scene = nlohmann::json::parse(slurp(seq / "scene.json"));
+  const nlohmann::json scene = nlohmann::json::parse(readFile(seq / "scene.json"));
   int id = -1;
   for (const auto& o : scene.at("objects")) {
     if (o.at("category") == "file_cabinet") id = o.at("instance").get<int>();
@@ -108,17 +97,17 @@ TEST_F(CliLearn, ScriptedBoxAndMaskSelections) {
   // The box around the cabinet on the first frame: the tracker warms up before samples count.
   const cv::Rect box = cv::boundingRect(cabinetMask(seq(), 0));
   ASSERT_GT(box.area(), 2000);
-  CommandResult r = runSegcat("learn " + q(seq()) + " --category cabinet --frame 0 --select-box " +
-                              std::to_string(box.x) + "," + std::to_string(box.y) + "," +
-                              std::to_string(box.width) + "," + std::to_string(box.height) +
-                              " -t " + q(store) + " --quiet");
+  CommandResult r = runSegcat(
+      "learn " + shellQuote(seq()) + " --category cabinet --frame 0 --select-box " +
+      std::to_string(box.x) + "," + std::to_string(box.y) + "," + std::to_string(box.width) + "," +
+      std::to_string(box.height) + " -t " + shellQuote(store) + " --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("selected on frame 0"), std::string::npos) << r.out;
   // Its mask on frame 5.
   const fs::path mask = tmp_ / "cabinet.png";
   cv::imwrite(mask.string(), cabinetMask(seq(), 5));
-  r = runSegcat("learn " + q(seq()) + " --category cabinet --frame 5 --select-mask " + q(mask) +
-                " -t " + q(store) + " --quiet");
+  r = runSegcat("learn " + shellQuote(seq()) + " --category cabinet --frame 5 --select-mask " +
+                shellQuote(mask) + " -t " + shellQuote(store) + " --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("selected on frame 5"), std::string::npos) << r.out;
   const TemplateStore s = loadTemplateStore(store.string());
@@ -138,7 +127,7 @@ TEST_F(CliLearn, BadSelectionsLeaveTheStoreUntouched) {
   TemplateStore existing;
   existing.category("door").templates.emplace_back(1);
   saveTemplateStore(existing, store.string());
-  const std::string before = slurp(store);
+  const std::string before = readFile(store);
 
   // A pixel without depth in frame 0.
   const cv::Mat depth =
@@ -168,32 +157,32 @@ TEST_F(CliLearn, BadSelectionsLeaveTheStoreUntouched) {
       {"--select 400,10", "outside the 320x240 image"},
       {"--select-box 1000,1000,20,20", "lies outside the 320x240 image"},
       {"--frame 500 --select-box 0,0,320,240", "frame 500 is beyond the sequence (20 frame(s))"},
-      {"--select-mask " + q(tmp_ / "missing.png"), "cannot read the selection mask"},
-      {"--select-mask " + q(garbage), "cannot read the selection mask"},
-      {"--select-mask " + q(small_mask), "the selection mask is 10x10, the frame 320x240"},
+      {"--select-mask " + shellQuote(tmp_ / "missing.png"), "cannot read the selection mask"},
+      {"--select-mask " + shellQuote(garbage), "cannot read the selection mask"},
+      {"--select-mask " + shellQuote(small_mask), "the selection mask is 10x10, the frame 320x240"},
       {"--select 1,1 --select-box 0,0,5,5", "give one of --select"},
       {"--from-labels --select 1,1", "cannot be combined"},
       {"--category chair --select 1,1", "learns one category"},
   };
   for (const Case& c : cases) {
-    const CommandResult r = runSegcat("learn " + q(seq()) + " --category file_cabinet " + c.args +
-                                      " -t " + q(store) + " --quiet");
+    const CommandResult r = runSegcat("learn " + shellQuote(seq()) + " --category file_cabinet " +
+                                      c.args + " -t " + shellQuote(store) + " --quiet");
     EXPECT_EQ(r.exit_code, 1) << c.args;
     EXPECT_EQ(r.err.rfind("segcat: ", 0), 0u) << c.args << ": " << r.err;
     EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.args << ": " << r.err;
     EXPECT_EQ(r.err.find('\n'), r.err.size() - 1) << c.args << ": " << r.err;
-    EXPECT_EQ(slurp(store), before) << c.args;
+    EXPECT_EQ(readFile(store), before) << c.args;
   }
 }
 
 TEST_F(CliLearn, GroundTruthErrors) {
   const fs::path store = tmp_ / "t.json";
-  CommandResult r =
-      runSegcat("learn " + q(seq()) + " --from-labels --category sofa -t " + q(store) + " --quiet");
+  CommandResult r = runSegcat("learn " + shellQuote(seq()) + " --from-labels --category sofa -t " +
+                              shellQuote(store) + " --quiet");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("unknown category 'sofa'"), std::string::npos) << r.err;
-  r = runSegcat("learn " + q(seq()) + " --from-labels " + q(tmp_.path()) + " --category door -t " +
-                q(store) + " --quiet");
+  r = runSegcat("learn " + shellQuote(seq()) + " --from-labels " + shellQuote(tmp_.path()) +
+                " --category door -t " + shellQuote(store) + " --quiet");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("no ground truth here"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(store));
@@ -217,11 +206,11 @@ TEST(CliLearnReal, TumCabinetByItsFirstBox) {
   const TempDir tmp;
   const fs::path store = tmp / "t.json";
   const CommandResult r = runSegcat(
-      "learn " + q(dir) +
+      "learn " + shellQuote(dir) +
       " --color 'raw_imgs/%04d_rgb_raw.jpg' --depth 'depth_imgs/%04d_depth_raw.png' "
       "--depth-scale 5000 --poses truth_cam_poses.txt --intrinsics 535.4,539.2,320.1,247.6 "
       "--category file_cabinet --frame 0 --select-box " +
-      box + " -t " + q(store) + " --quiet");
+      box + " -t " + shellQuote(store) + " --quiet");
   EXPECT_NE(r.out.find("file_cabinet: 8 segment(s) selected on frame 0, 0 samples"),
             std::string::npos)
       << r.out;
@@ -270,12 +259,12 @@ TEST_F(CliLearn, InteractiveSelectionUnderXvfb) {
   std::ofstream(driver) << kDriver;
   fs::permissions(driver, fs::perms::owner_all);
   const fs::path store = tmp_ / "t.json", out = tmp_ / "out.txt";
-  const std::string cmd = "SEGCAT='" SEGCAT_BINARY "' SEQ=" + q(seq()) + " STORE=" + q(store) +
-                          " OUT=" + q(out) + " X=" + std::to_string(click.x) +
-                          " Y=" + std::to_string(click.y) + " xvfb-run -a " + q(driver) +
-                          " >/dev/null 2>&1";
+  const std::string cmd = "SEGCAT='" SEGCAT_BINARY "' SEQ=" + shellQuote(seq()) +
+                          " STORE=" + shellQuote(store) + " OUT=" + shellQuote(out) +
+                          " X=" + std::to_string(click.x) + " Y=" + std::to_string(click.y) +
+                          " xvfb-run -a " + shellQuote(driver) + " >/dev/null 2>&1";
   const int status = std::system(cmd.c_str());
-  const std::string log = slurp(out);
+  const std::string log = readFile(out);
   ASSERT_EQ(status, 0) << log;
   EXPECT_NE(log.find("frame 0: selected segment"), std::string::npos) << log;
   EXPECT_NE(log.find("cabinet: 1 segment(s) selected on frame 0"), std::string::npos) << log;
@@ -292,12 +281,12 @@ TEST_F(CliLearn, InteractiveSelectionUnderXvfb) {
 TEST_F(CliLearn, InteractiveWithoutADisplayIsAnError) {
   const fs::path store = tmp_ / "t.json", err = tmp_ / "err.txt";
   const std::string cmd = "env -u DISPLAY -u WAYLAND_DISPLAY '" SEGCAT_BINARY "' learn " +
-                          q(seq()) + " --category cabinet -t " + q(store) +
-                          " --quiet </dev/null >/dev/null 2>" + q(err);
+                          shellQuote(seq()) + " --category cabinet -t " + shellQuote(store) +
+                          " --quiet </dev/null >/dev/null 2>" + shellQuote(err);
   const int status = std::system(cmd.c_str());
   EXPECT_NE(status, 0);
-  EXPECT_NE(slurp(err).find("no display for the interactive selection"), std::string::npos)
-      << slurp(err);
+  EXPECT_NE(readFile(err).find("no display for the interactive selection"), std::string::npos)
+      << readFile(err);
   EXPECT_FALSE(fs::exists(store));
 }
 

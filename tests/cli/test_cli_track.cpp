@@ -17,13 +17,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string quote(const fs::path& p) {
-  std::string quoted = "'";
-  quoted += p.string();
-  quoted += '\'';
-  return quoted;
-}
-
 int countFiles(const fs::path& dir) {
   int n = 0;
   for (const auto& e : fs::directory_iterator(dir)) n += e.is_regular_file();
@@ -48,7 +41,7 @@ class CliTrack : public testing::Test {
     dir_ = new TempDir();
     const CommandResult r = runSegcat(
         "synth --scene tabletop-static --path static --frames " + std::to_string(kFrames) +
-        " --seed 3 --width 160 --height 120 --quiet -o " + quote(*dir_ / "seq"));
+        " --seed 3 --width 160 --height 120 --quiet -o " + shellQuote(*dir_ / "seq"));
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
   static void TearDownTestSuite() {
@@ -64,8 +57,8 @@ TEST_F(CliTrack, WritesTheSpecOutputFolder) {
   const TempDir tmp;
   const fs::path out = tmp / "out";
   const fs::path stream = tmp / "sfv.bin";
-  const CommandResult r = runSegcat("track " + quote(sequence()) + " -o " + quote(out) +
-                                    " --sfv-stream " + quote(stream) + " --quiet");
+  const CommandResult r = runSegcat("track " + shellQuote(sequence()) + " -o " + shellQuote(out) +
+                                    " --sfv-stream " + shellQuote(stream) + " --quiet");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(countFiles(out / "labels"), kFrames);
   EXPECT_EQ(countFiles(out / "overlay"), kFrames);
@@ -147,8 +140,8 @@ TEST_F(CliTrack, WritesTheSpecOutputFolder) {
 TEST_F(CliTrack, SameInputGivesTheSameIds) {
   const TempDir tmp;
   for (const char* name : {"a", "b"}) {
-    const CommandResult r = runSegcat("track " + quote(sequence()) + " -o " + quote(tmp / name) +
-                                      " --no-overlay --quiet");
+    const CommandResult r = runSegcat("track " + shellQuote(sequence()) + " -o " +
+                                      shellQuote(tmp / name) + " --no-overlay --quiet");
     ASSERT_EQ(r.exit_code, 0) << r.err;
   }
   EXPECT_FALSE(fs::exists(tmp / "a" / "overlay"));
@@ -161,18 +154,18 @@ TEST_F(CliTrack, SameInputGivesTheSameIds) {
 TEST_F(CliTrack, BadInputGivesOneLineErrorsAndKeepsEarlierOutput) {
   const TempDir tmp;
   // Missing input.
-  CommandResult r =
-      runSegcat("track " + quote(tmp / "nowhere") + " -o " + quote(tmp / "o1") + " --quiet");
+  CommandResult r = runSegcat("track " + shellQuote(tmp / "nowhere") + " -o " +
+                              shellQuote(tmp / "o1") + " --quiet");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find((tmp / "nowhere").string()), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(tmp / "o1"));
   // No -o.
-  r = runSegcat("track " + quote(sequence()) + " --quiet");
+  r = runSegcat("track " + shellQuote(sequence()) + " --quiet");
   EXPECT_NE(r.exit_code, 0);
   // An existing output folder is refused without --overwrite and left as it was.
   fs::create_directories(tmp / "kept");
   std::ofstream(tmp / "kept" / "mine.txt") << "do not touch";
-  r = runSegcat("track " + quote(sequence()) + " -o " + quote(tmp / "kept") + " --quiet");
+  r = runSegcat("track " + shellQuote(sequence()) + " -o " + shellQuote(tmp / "kept") + " --quiet");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find((tmp / "kept").string()), std::string::npos) << r.err;
   EXPECT_TRUE(fs::exists(tmp / "kept" / "mine.txt"));
@@ -183,14 +176,14 @@ TEST_F(CliTrack, BadInputGivesOneLineErrorsAndKeepsEarlierOutput) {
   fs::path depth;
   for (const auto& e : fs::directory_iterator(broken / "depth")) depth = e.path();
   fs::resize_file(depth, 20);
-  r = runSegcat("track " + quote(broken) + " -o " + quote(tmp / "o2") + " --quiet");
+  r = runSegcat("track " + shellQuote(broken) + " -o " + shellQuote(tmp / "o2") + " --quiet");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find(depth.filename().string()), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(tmp / "o2"));
   // A broken config file.
   std::ofstream(tmp / "bad.json") << "{\"tracker\": {\"cell_size\": \"eight\"}}";
-  r = runSegcat("track " + quote(sequence()) + " -o " + quote(tmp / "o3") + " --config " +
-                quote(tmp / "bad.json") + " --quiet");
+  r = runSegcat("track " + shellQuote(sequence()) + " -o " + shellQuote(tmp / "o3") + " --config " +
+                shellQuote(tmp / "bad.json") + " --quiet");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("bad.json"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(tmp / "o3"));

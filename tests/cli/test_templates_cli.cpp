@@ -9,13 +9,6 @@
 namespace segcat {
 namespace {
 
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 std::string makeStore(const test::TempDir& dir) {
   TemplateStore store;
   SegmentFeatureVector s;
@@ -83,11 +76,11 @@ TEST(TemplatesCli, BadInputIsAOneLineErrorAndTheFileStays) {
     std::ofstream out(broken);
     out << "{\"format\": \"segcat-templates\", \"version\": 1, \"categories\": [";
   }
-  const std::string before = slurp(broken);
+  const std::string before = test::readFile(broken);
   r = test::runSegcat("templates remove -t '" + broken.string() + "' door");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find(broken.string() + ": not valid JSON"), std::string::npos) << r.err;
-  EXPECT_EQ(slurp(broken), before);
+  EXPECT_EQ(test::readFile(broken), before);
   r = test::runSegcat("templates list -t '" + (dir / "missing.json").string() + "'");
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("no such template store"), std::string::npos) << r.err;

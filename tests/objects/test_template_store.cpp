@@ -16,13 +16,6 @@
 namespace segcat {
 namespace {
 
-std::string slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 void spit(const std::filesystem::path& p, const std::string& text) {
   std::ofstream out(p, std::ios::binary);
   out << text;
@@ -92,7 +85,7 @@ TEST(TemplateStore, RoundTripThroughAFile) {
   expectSameStore(store, loaded);
   EXPECT_EQ(loaded.templateCount(), 3u);
   // Human-readable, with the format header.
-  const std::string text = slurp(path);
+  const std::string text = test::readFile(path);
   EXPECT_NE(text.find("\"format\": \"segcat-templates\""), std::string::npos);
   EXPECT_NE(text.find("\"version\": 1"), std::string::npos);
   EXPECT_NE(text.find("\"length\""), std::string::npos);
@@ -148,7 +141,7 @@ TEST_P(BrokenStore, IsAnErrorAndTheFileIsUntouched) {
   test::TempDir dir;
   const auto path = dir / "t.json";
   spit(path, GetParam().text);
-  const std::string before = slurp(path);
+  const std::string before = test::readFile(path);
   try {
     loadTemplateStore(path.string());
     FAIL() << "no error";
@@ -158,7 +151,7 @@ TEST_P(BrokenStore, IsAnErrorAndTheFileIsUntouched) {
   }
   // loadTemplateStoreOrEmpty (what `learn` uses) must not treat it as empty either.
   EXPECT_THROW(loadTemplateStoreOrEmpty(path.string()), Error);
-  EXPECT_EQ(slurp(path), before);
+  EXPECT_EQ(test::readFile(path), before);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -224,7 +217,7 @@ TEST(TemplateStore, UnwritableFolderIsAnErrorAndTheOldFileStays) {
   std::filesystem::create_directory(folder);
   const auto path = folder / "t.json";
   saveTemplateStore(sampleStore(), path.string());
-  const std::string before = slurp(path);
+  const std::string before = test::readFile(path);
   chmod(dir.path().c_str(), 0755);
   chmod(folder.c_str(), 0555);
   const int code = inChild(true, [&] {
@@ -242,14 +235,14 @@ TEST(TemplateStore, UnwritableFolderIsAnErrorAndTheOldFileStays) {
   });
   chmod(folder.c_str(), 0755);
   EXPECT_EQ(code, 0);
-  EXPECT_EQ(slurp(path), before);
+  EXPECT_EQ(test::readFile(path), before);
 }
 
 TEST(TemplateStore, FailedWriteLeavesTheOldFileAndNoTemporary) {
   test::TempDir dir;
   const auto path = dir / "t.json";
   saveTemplateStore(sampleStore(), path.string());
-  const std::string before = slurp(path);
+  const std::string before = test::readFile(path);
   // A file-size limit makes write() fail half-way, like a full disk.
   const int code = inChild(false, [&] {
     std::signal(SIGXFSZ, SIG_IGN);
@@ -263,7 +256,7 @@ TEST(TemplateStore, FailedWriteLeavesTheOldFileAndNoTemporary) {
     }
   });
   EXPECT_EQ(code, 0);
-  EXPECT_EQ(slurp(path), before);
+  EXPECT_EQ(test::readFile(path), before);
   int files = 0;
   for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir.path())) ++files;
   EXPECT_EQ(files, 1);

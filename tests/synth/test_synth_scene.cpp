@@ -17,13 +17,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 // Non-comment lines of a TUM list file, split into fields.
 std::vector<std::vector<std::string>> tumLines(const fs::path& p) {
   std::ifstream in(p);
@@ -291,7 +284,8 @@ TEST(SynthSequence, WrittenFolderIsTumWithGroundTruth) {
        {"rgb.txt", "depth.txt", "groundtruth.txt", "scene.json", "intrinsics.txt"}) {
     EXPECT_TRUE(fs::exists(out / f)) << f;
   }
-  EXPECT_EQ(slurp(out / "intrinsics.txt"), "78.750000 78.750000 47.500000 35.500000 96 72\n");
+  EXPECT_EQ(test::readFile(out / "intrinsics.txt"),
+            "78.750000 78.750000 47.500000 35.500000 96 72\n");
   const auto rgb = tumLines(out / "rgb.txt"), depth = tumLines(out / "depth.txt"),
              gt = tumLines(out / "groundtruth.txt");
   ASSERT_EQ(rgb.size(), 4u);
@@ -355,12 +349,12 @@ TEST(SynthSequence, SameSeedSameBytesDifferentSeedDifferentFiles) {
   for (const auto& entry : fs::recursive_directory_iterator(a)) {
     if (!entry.is_regular_file()) continue;
     const fs::path rel = fs::relative(entry.path(), a);
-    EXPECT_EQ(slurp(entry.path()), slurp(b / rel)) << rel;
+    EXPECT_EQ(test::readFile(entry.path()), test::readFile(b / rel)) << rel;
     ++compared;
   }
   EXPECT_EQ(compared, 5 + 5 * 3);
-  EXPECT_NE(slurp(a / "scene.json"), slurp(c / "scene.json"));
-  EXPECT_NE(slurp(a / "rgb" / "000001.png"), slurp(c / "rgb" / "000001.png"));
+  EXPECT_NE(test::readFile(a / "scene.json"), test::readFile(c / "scene.json"));
+  EXPECT_NE(test::readFile(a / "rgb" / "000001.png"), test::readFile(c / "rgb" / "000001.png"));
 }
 
 TEST(SynthSequence, RefusesNonEmptyFolderAndFailedRunsLeaveNothing) {
@@ -373,17 +367,17 @@ TEST(SynthSequence, RefusesNonEmptyFolderAndFailedRunsLeaveNothing) {
   options.frames = 2;
   options.path = PathKind::still;
   EXPECT_THROW(writeSequence(scene, small(), options, out), Error);
-  EXPECT_EQ(slurp(out / "keep.txt"), "precious");
+  EXPECT_EQ(test::readFile(out / "keep.txt"), "precious");
   // A run that fails (no route for a robot path) does not touch the folder either.
   options.overwrite = true;
   options.path = PathKind::robot;
   Scene no_route = scene;
   no_route.rig.route.clear();
   EXPECT_THROW(writeSequence(no_route, small(), options, out), Error);
-  EXPECT_EQ(slurp(out / "keep.txt"), "precious");
+  EXPECT_EQ(test::readFile(out / "keep.txt"), "precious");
   options.frames = 0;
   EXPECT_THROW(writeSequence(scene, small(), options, out), Error);
-  EXPECT_EQ(slurp(out / "keep.txt"), "precious");
+  EXPECT_EQ(test::readFile(out / "keep.txt"), "precious");
   // --overwrite replaces it; nothing of the staging is left beside it.
   options.frames = 2;
   options.path = PathKind::still;
