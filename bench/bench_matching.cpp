@@ -3,6 +3,7 @@
 // frame in steady state (must be 0).
 #include "segcat/objects.hpp"
 
+#include "allocation_counter.hpp"
 #include "bench_store.hpp"
 
 #include <benchmark/benchmark.h>
@@ -12,24 +13,6 @@
 #include <cstdlib>
 #include <new>
 #include <random>
-
-namespace {
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-// Replacing global new/delete to count allocations; malloc/free pair correctly here.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
 
 namespace {
 
@@ -83,15 +66,15 @@ void BM_Match5Categories(benchmark::State& state) {
     }
   }
   std::size_t i = 0, detections = 0;
-  const long allocations_before = g_allocations.load();
+  const std::int64_t allocations_before = segcat::bench::g_allocations.load();
   for (auto _ : state) {
     const auto found = matcher.match(frames[i++ % frames.size()], std::nullopt);
     detections += found.size();
     benchmark::DoNotOptimize(found.data());
   }
-  state.counters["allocs_per_frame"] =
-      benchmark::Counter(static_cast<double>(g_allocations.load() - allocations_before) /
-                         static_cast<double>(state.iterations()));
+  state.counters["allocs_per_frame"] = benchmark::Counter(
+      static_cast<double>(segcat::bench::g_allocations.load() - allocations_before) /
+      static_cast<double>(state.iterations()));
   state.counters["detections_per_frame"] =
       static_cast<double>(detections) / static_cast<double>(state.iterations());
 }

@@ -20,25 +20,8 @@
 #include <new>
 #include <vector>
 
+#include "allocation_counter.hpp"
 #include "bench_store.hpp"
-
-// Heap allocations of this program, to check "no allocation per frame in steady state". GCC
-// mistakes the replaced operator new/delete pair below for a mismatch.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-namespace {
-std::atomic<std::int64_t> g_allocations{0};
-}
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void operator delete(void* p) noexcept {
-  std::free(p);
-}
-void operator delete(void* p, std::size_t) noexcept {
-  std::free(p);
-}
 
 namespace {
 
@@ -111,7 +94,7 @@ void BM_Features(benchmark::State& state) {
   ms.reserve(1 << 16);
   cpu.reserve(1 << 16);
   std::size_t i = 0;
-  const std::int64_t allocations = g_allocations.load();
+  const std::int64_t allocations = segcat::bench::g_allocations.load();
   double segments = 0;
   for (auto _ : state) {
     const double cpu_start = threadCpuMs();
@@ -127,7 +110,8 @@ void BM_Features(benchmark::State& state) {
   const double n = static_cast<double>(state.iterations());
   state.counters["median_ms"] = median(ms);
   state.counters["median_cpu_ms"] = median(cpu);
-  state.counters["allocs_per_frame"] = static_cast<double>(g_allocations.load() - allocations) / n;
+  state.counters["allocs_per_frame"] =
+      static_cast<double>(segcat::bench::g_allocations.load() - allocations) / n;
   state.counters["segments"] = segments / n;
 }
 
@@ -146,7 +130,7 @@ void BM_Tracking(benchmark::State& state) {
   std::vector<double> ms, cpu;
   ms.reserve(1 << 16);
   cpu.reserve(1 << 16);
-  const std::int64_t allocations = g_allocations.load();
+  const std::int64_t allocations = segcat::bench::g_allocations.load();
   const std::size_t n = f.frames.size();
   std::size_t step = 0;
   for (auto _ : state) {
@@ -163,8 +147,9 @@ void BM_Tracking(benchmark::State& state) {
   }
   state.counters["median_ms"] = median(ms);
   state.counters["median_cpu_ms"] = median(cpu);
-  state.counters["allocs_per_frame"] = static_cast<double>(g_allocations.load() - allocations) /
-                                       static_cast<double>(state.iterations());
+  state.counters["allocs_per_frame"] =
+      static_cast<double>(segcat::bench::g_allocations.load() - allocations) /
+      static_cast<double>(state.iterations());
 }
 
 // Pipeline::process (segment → features → track → match against the 5-category store of
@@ -181,7 +166,7 @@ void BM_DetectPipeline(benchmark::State& state) {
   for (const segcat::RgbdFrame& frame : f.frames) pipeline.process(frame);
   std::vector<double> segment, features, track, match, total, cpu;
   for (auto* v : {&segment, &features, &track, &match, &total, &cpu}) v->reserve(1 << 14);
-  const std::int64_t allocations = g_allocations.load();
+  const std::int64_t allocations = segcat::bench::g_allocations.load();
   const std::size_t n = f.frames.size();
   std::size_t step = 0;
   double detections = 0;
@@ -207,7 +192,7 @@ void BM_DetectPipeline(benchmark::State& state) {
   state.counters["total_ms"] = median(total);
   state.counters["median_cpu_ms"] = median(cpu);
   state.counters["allocs_per_frame"] =
-      static_cast<double>(g_allocations.load() - allocations) / iterations;
+      static_cast<double>(segcat::bench::g_allocations.load() - allocations) / iterations;
   state.counters["detections"] = detections / iterations;
 }
 

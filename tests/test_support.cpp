@@ -42,6 +42,12 @@ std::string readFile(const std::filesystem::path& p) {
   return ss.str();
 }
 
+int countFiles(const std::filesystem::path& dir) {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) n += e.is_regular_file();
+  return n;
+}
+
 std::string shellQuote(const std::filesystem::path& p) {
   std::string quoted(1, '\'');  // appended: GCC 12 warns falsely on "'" + s + "'" (-Wrestrict)
   quoted.append(p.string()).push_back('\'');

@@ -37,6 +37,8 @@ CommandResult runSegcat(const std::string& args);
 
 // The whole file as bytes ("" when it cannot be read).
 std::string readFile(const std::filesystem::path& p);
+// Regular files directly inside `dir`.
+int countFiles(const std::filesystem::path& dir);
 // The path in single quotes for the shell of runSegcat.
 std::string shellQuote(const std::filesystem::path& p);
 

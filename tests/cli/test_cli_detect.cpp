@@ -21,12 +21,6 @@ namespace fs = std::filesystem;
 constexpr int kFrames = 30;
 constexpr int kLearnFrames = 15;
 
-int countFiles(const fs::path& dir) {
-  int n = 0;
-  for (const auto& e : fs::directory_iterator(dir)) n += e.is_regular_file();
-  return n;
-}
-
 std::vector<nlohmann::json> readLines(const fs::path& p) {
   std::vector<nlohmann::json> out;
   std::ifstream in(p);

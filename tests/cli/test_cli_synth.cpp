@@ -10,12 +10,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int countFiles(const fs::path& dir) {
-  int n = 0;
-  for (const auto& e : fs::directory_iterator(dir)) n += e.is_regular_file();
-  return n;
-}
-
 TEST(CliSynth, WritesATumFolderWithGroundTruth) {
   const TempDir tmp;
   const fs::path out = tmp / "seq";

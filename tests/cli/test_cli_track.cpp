@@ -17,12 +17,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int countFiles(const fs::path& dir) {
-  int n = 0;
-  for (const auto& e : fs::directory_iterator(dir)) n += e.is_regular_file();
-  return n;
-}
-
 std::vector<nlohmann::json> readJsonLines(const fs::path& path) {
   std::vector<nlohmann::json> lines;
   std::ifstream in(path);
