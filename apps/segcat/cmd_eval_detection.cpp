@@ -75,6 +75,28 @@ void printTable(const std::string& title, const std::map<std::string, CategoryCo
                 static_cast<long long>(c.objects_in_view), static_cast<long long>(c.objects_missed),
                 static_cast<long long>(c.objects_trackable));
   }
+  bool any_missed = false;
+  for (const auto& [name, c] : counts) any_missed = any_missed || c.missed_trackable > 0;
+  if (any_missed) {
+    std::printf(
+        "\nMissed although trackable | no segment passes SegmentMatch (lowest factor) | a "
+        "segment passed (edges, |O| - 1, conflicts)\n|---|---|---|\n");
+    for (const std::string& name : categories) {
+      const auto it = counts.find(name);
+      if (it == counts.end() || it->second.missed_trackable == 0) continue;
+      const CategoryCounts& c = it->second;
+      std::string limited;
+      for (int f = 0; f < kSegmentFeatureCount; ++f) {
+        if (c.missed_limited_by[f] == 0) continue;
+        limited += (limited.empty() ? "" : ", ") + std::string(segmentFeatureName(f)) + " " +
+                   std::to_string(c.missed_limited_by[f]);
+      }
+      std::printf("| %s: %lld | %lld (%s) | %lld |\n", name.c_str(),
+                  static_cast<long long>(c.missed_trackable),
+                  static_cast<long long>(c.missed_no_segment_match), limited.c_str(),
+                  static_cast<long long>(c.missed_segment_matched));
+    }
+  }
   std::fflush(stdout);
 }
 

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
@@ -58,6 +59,15 @@ struct CategoryCounts {
   // Of objects_in_view, those with at least one consistent, border-free segment lying mostly on
   // them (the most the Matcher could find; counted by scoreRecorded only).
   std::int64_t objects_trackable = 0;
+  // Why trackable objects were missed (scoreRecorded only). Of the missed object-frames with a
+  // trackable segment: those where no trackable segment passes SegmentMatch of any ST of the
+  // category, with the feature whose factor 1 − A_i is lowest in the best such score counted
+  // per feature; and those where a segment passed but no detection followed (edges, |O| − 1 or
+  // a segment claimed by a better detection of another category).
+  std::int64_t missed_trackable = 0;
+  std::int64_t missed_no_segment_match = 0;
+  std::array<std::int64_t, kSegmentFeatureCount> missed_limited_by{};
+  std::int64_t missed_segment_matched = 0;
   double fpRate() const;  // NaN when there was no detection
   double fnRate() const;  // NaN when the category was never in view
   CategoryCounts& operator+=(const CategoryCounts& other);
@@ -72,7 +82,9 @@ struct CategoryCounts {
 class DetectionScorer {
  public:
   explicit DetectionScorer(DetectionEvalParams params = {}) : params_(params) {}
-  void addFrame(const std::vector<TruthObject>& truth, const std::vector<ScoredDetection>& found);
+  // Returns the GT instances detected in this frame.
+  std::set<int> addFrame(const std::vector<TruthObject>& truth,
+                         const std::vector<ScoredDetection>& found);
   // Mask form: `objects` is the detections' instance image (CV_16U/CV_32S, 0 = none, value =
   // index into `categories` + 1 — the SPEC §7 objects/ mask with `categories[m-1]` the category of
   // instance m); `instances` the GT instance image of the same size.

@@ -226,6 +226,11 @@ void from_json(const nlohmann::json& j, MatcherParams& p);
 // erfc(δ_i / (σ_i √2)), δ_i = |μ_i − κ_i| (circular for hue), σ_i the effective σ.
 double segmentMatchScore(const SegmentTemplate& st, const SegmentFeatureVector& sfv,
                          const TemplateParams& params);
+// The factors 1 − A_i of that product, one per feature (1 for a feature that takes no part):
+// which feature keeps a segment from matching (`segcat eval detection` reports it).
+std::array<double, kSegmentFeatureCount> segmentMatchFactors(const SegmentTemplate& st,
+                                                             const SegmentFeatureVector& sfv,
+                                                             const TemplateParams& params);
 // EdgeMatch: the same product over the two edge features of SFVs a, b against the ET.
 double edgeMatchScore(const EdgeTemplate& et, const SegmentFeatureVector& a,
                       const SegmentFeatureVector& b, const TemplateParams& params);

@@ -42,11 +42,15 @@ CategoryCounts& CategoryCounts::operator+=(const CategoryCounts& o) {
   true_detections += o.true_detections;
   false_detections += o.false_detections;
   objects_trackable += o.objects_trackable;
+  missed_trackable += o.missed_trackable;
+  missed_no_segment_match += o.missed_no_segment_match;
+  for (int f = 0; f < kSegmentFeatureCount; ++f) missed_limited_by[f] += o.missed_limited_by[f];
+  missed_segment_matched += o.missed_segment_matched;
   return *this;
 }
 
-void DetectionScorer::addFrame(const std::vector<TruthObject>& truth,
-                               const std::vector<ScoredDetection>& found) {
+std::set<int> DetectionScorer::addFrame(const std::vector<TruthObject>& truth,
+                                        const std::vector<ScoredDetection>& found) {
   ++frames_;
   std::set<std::string> with_detection, with_false;
   std::set<int> detected;  // GT instances hit by a true detection of their own category
@@ -83,6 +87,7 @@ void DetectionScorer::addFrame(const std::vector<TruthObject>& truth,
     ++c.objects_in_view;
     if (!detected.count(t.instance)) ++c.objects_missed;
   }
+  return detected;
 }
 
 std::vector<ScoredDetection> overlapDetections(const cv::Mat& instances, const cv::Mat& objects,
@@ -227,6 +232,14 @@ nlohmann::json countsToJson(const std::map<std::string, CategoryCounts>& counts)
                {"true_detections", c.true_detections},
                {"false_detections", c.false_detections},
                {"objects_trackable", c.objects_trackable}};
+    nlohmann::json limited = nlohmann::json::object();
+    for (int f = 0; f < kSegmentFeatureCount; ++f) {
+      if (c.missed_limited_by[f] > 0) limited[segmentFeatureName(f)] = c.missed_limited_by[f];
+    }
+    j[name]["missed_trackable"] = {{"objects", c.missed_trackable},
+                                   {"no_segment_match", c.missed_no_segment_match},
+                                   {"limited_by", limited},
+                                   {"segment_matched", c.missed_segment_matched}};
   }
   return j;
 }

@@ -198,7 +198,7 @@ std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFr
   DetectionScorer scorer(eval);
   std::vector<ScoredDetection> scored;
   std::map<int, std::int64_t> overlap;
-  std::map<std::string, std::int64_t> trackable;
+  std::map<std::string, CategoryCounts> trackable;  // only the trackable and missed_* fields
   const int end = last < 0 ? static_cast<int>(frames.size()) - 1
                            : std::min(last, static_cast<int>(frames.size()) - 1);
   for (int fi = std::max(first, 0); fi <= end; ++fi) {
@@ -216,20 +216,55 @@ std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFr
       s.overlap.assign(overlap.begin(), overlap.end());
       scored.push_back(std::move(s));
     }
-    scorer.addFrame(f.truth, scored);
+    const std::set<int> detected = scorer.addFrame(f.truth, scored);
     for (const TruthObject& t : f.truth) {
       if (!t.in_view) continue;
+      CategoryCounts& why = trackable[t.category];
+      const Category* category = store.find(t.category);
+      bool any = false, matched = false;
+      double best = -1.0;
+      std::array<double, kSegmentFeatureCount> best_factors{};
       for (std::size_t i = 0; i < f.candidates.size(); ++i) {
         const MatchCandidate& c = f.candidates[i];
-        if (c.consistent && !c.touches_border && 2 * overlapOf(f, i, t.instance) > c.pixels) {
-          ++trackable[t.category];
-          break;
+        if (!c.consistent || c.touches_border || 2 * overlapOf(f, i, t.instance) <= c.pixels)
+          continue;
+        any = true;
+        if (detected.count(t.instance) || !category) continue;
+        for (const ObjectTemplate& o : category->templates) {
+          for (const SegmentTemplate& st : o.segments) {
+            const auto factors = segmentMatchFactors(st, c.sfv, params.sigma);
+            double score = 1.0;
+            for (double factor : factors) score *= factor;
+            matched = matched || score > params.segment_match_threshold;
+            if (score > best) {
+              best = score;
+              best_factors = factors;
+            }
+          }
         }
+      }
+      if (!any) continue;
+      ++why.objects_trackable;
+      if (detected.count(t.instance)) continue;
+      ++why.missed_trackable;
+      if (matched) {
+        ++why.missed_segment_matched;
+      } else if (best >= 0.0) {
+        ++why.missed_no_segment_match;
+        const auto lowest = std::min_element(best_factors.begin(), best_factors.end());
+        ++why.missed_limited_by[lowest - best_factors.begin()];
       }
     }
   }
   std::map<std::string, CategoryCounts> counts = scorer.counts();
-  for (const auto& [name, n] : trackable) counts[name].objects_trackable = n;
+  for (const auto& [name, c] : trackable) {
+    CategoryCounts& to = counts[name];
+    to.objects_trackable = c.objects_trackable;
+    to.missed_trackable = c.missed_trackable;
+    to.missed_no_segment_match = c.missed_no_segment_match;
+    to.missed_limited_by = c.missed_limited_by;
+    to.missed_segment_matched = c.missed_segment_matched;
+  }
   return counts;
 }
 

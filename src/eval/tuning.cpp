@@ -33,7 +33,8 @@ TuningResult tuneSegmenter(const std::vector<LabelledFrame>& frames, const std::
   TuningResult result;
   const std::vector<float> thesis_T = {0.01f, 0.02f, 0.03f, 0.05f, 0.08f, 0.12f};
   const std::vector<float> thesis_k = {0.003f, 0.01f, 0.03f, 0.1f, 0.3f};
-  const std::vector<float> original_k = {0.1f, 0.3f, 1.0f, 2.0f, 4.0f, 8.0f, 16.0f, 32.0f};
+  const std::vector<float> original_k = {0.1f, 0.3f,  1.0f,  2.0f,  4.0f,
+                                         8.0f, 16.0f, 32.0f, 64.0f, 128.0f};
   const std::vector<float> joining_A = {0.0f, 0.02f, 0.04f, 0.06f, 0.09f, 0.13f};
   for (const std::string r : {"thesis", "felzenszwalb"}) {
     if (!rule.empty() && rule != r) continue;

@@ -90,15 +90,22 @@ double erfcInverse(double y) {
 
 }  // namespace
 
+std::array<double, kSegmentFeatureCount> segmentMatchFactors(const SegmentTemplate& st,
+                                                             const SegmentFeatureVector& sfv,
+                                                             const TemplateParams& params) {
+  std::array<double, kSegmentFeatureCount> factors;
+  for (int f = 0; f < kSegmentFeatureCount; ++f) {
+    const double sigma = segmentSigma(st, f, params);
+    const double delta = featureDelta(f, st.mean(f), segmentFeature(sfv, f));
+    factors[f] = sigma > 0.0 ? std::erfc(delta / (sigma * kSqrt2)) : 1.0;
+  }
+  return factors;
+}
+
 double segmentMatchScore(const SegmentTemplate& st, const SegmentFeatureVector& sfv,
                          const TemplateParams& params) {
   double score = 1.0;
-  for (int f = 0; f < kSegmentFeatureCount; ++f) {
-    const double sigma = segmentSigma(st, f, params);
-    if (sigma <= 0.0) continue;
-    const double delta = featureDelta(f, st.mean(f), segmentFeature(sfv, f));
-    score *= std::erfc(delta / (sigma * kSqrt2));
-  }
+  for (double factor : segmentMatchFactors(st, sfv, params)) score *= factor;
   return score;
 }
 

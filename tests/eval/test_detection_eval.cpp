@@ -1,4 +1,5 @@
 // Table 6.3 scoring on hand-made masks and detections with known FP/FN counts.
+#include "objects/sfv_fixtures.hpp"
 #include "segcat/eval_detection.hpp"
 #include "test_support.hpp"
 
@@ -174,6 +175,71 @@ TEST(SynthTruthObjects, InViewNeedsFovPixelsDepthAndNoBorder) {
   gt(cv::Rect(70, 30, 6, 6)).setTo(4);
   gt(cv::Rect(70, 25, 7, 7)).setTo(2);  // 49 px
   EXPECT_TRUE(synthTruthObjects(gt, depth, objects, world_from_camera, k, p)[1].in_view);
+}
+
+}  // namespace
+}  // namespace segcat
+
+namespace segcat {
+namespace {
+
+MatchCandidate onObject(int label, const SegmentFeatureVector& sfv, bool consistent = true) {
+  MatchCandidate c;
+  c.label = label;
+  c.sfv = sfv;
+  c.pixels = 100;
+  c.consistent = consistent;
+  c.track_id = label;
+  return c;
+}
+
+// One frame: the candidates, each lying entirely on GT instance `instance` (in view).
+RecordedFrame frameOn(int instance, const std::string& category,
+                      std::vector<MatchCandidate> candidates) {
+  RecordedFrame f;
+  f.truth = {{instance, category, true}};
+  for (const MatchCandidate& c : candidates) f.label_overlap.push_back({{instance, c.pixels}});
+  f.candidates = std::move(candidates);
+  return f;
+}
+
+// scoreRecorded says why a trackable object was missed: no segment passing SegmentMatch (and
+// which feature kept the best one out), or a segment that passed without a detection following.
+TEST(ScoreRecorded, ExplainsWhyTrackableObjectsWereMissed) {
+  const SegmentFeatureVector door = test::panelSfv(2.0f, 0.9f, {0, 0, 3}, 20, 80, 160);
+  const SegmentFeatureVector seat =
+      test::panelSfv(0.45f, 0.42f, {0, 0.3f, 2}, 170, 80, 160, {0, -1, 0});
+  const SegmentFeatureVector back = test::panelSfv(0.5f, 0.4f, {0, 0, 2.2f}, 170, 80, 160);
+  TemplateStore store;
+  ObjectTemplate d(1), c(2);
+  d.addSample(std::vector<SegmentFeatureVector>{door});
+  c.addSample(std::vector<SegmentFeatureVector>{seat, back});
+  store.category("door").templates.push_back(d);
+  store.category("chair").templates.push_back(c);
+  SegmentFeatureVector other_hue = door;
+  other_hue.hue = 120;  // 100 hue units from the template: far beyond the 10-unit floor
+  const std::vector<RecordedFrame> frames = {
+      frameOn(1, "door", {onObject(1, door)}),         // detected
+      frameOn(1, "door", {onObject(1, other_hue)}),    // missed: hue
+      frameOn(1, "door", {onObject(1, door, false)}),  // missed, not trackable
+      frameOn(2, "chair", {onObject(1, seat)}),        // the seat alone: |O| − 1 = 1 edge
+  };
+  const auto counts = scoreRecorded(frames, store, test::unitMatcherParams());
+  const CategoryCounts& dc = counts.at("door");
+  EXPECT_EQ(dc.objects_in_view, 3);
+  EXPECT_EQ(dc.objects_missed, 2);
+  EXPECT_EQ(dc.objects_trackable, 2);
+  EXPECT_EQ(dc.missed_trackable, 1);
+  EXPECT_EQ(dc.missed_no_segment_match, 1);
+  EXPECT_EQ(dc.missed_limited_by[kHue], 1);
+  EXPECT_EQ(dc.missed_segment_matched, 0);
+  const CategoryCounts& cc = counts.at("chair");
+  EXPECT_EQ(cc.objects_missed, 1);
+  EXPECT_EQ(cc.missed_trackable, 1);
+  EXPECT_EQ(cc.missed_no_segment_match, 0);
+  EXPECT_EQ(cc.missed_segment_matched, 1);
+  const nlohmann::json j = countsToJson(counts);
+  EXPECT_EQ(j["door"]["missed_trackable"]["limited_by"]["hue"], 1);
 }
 
 }  // namespace

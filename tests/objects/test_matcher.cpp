@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 #include "sfv_fixtures.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace segcat {
@@ -76,6 +77,23 @@ TEST(SegmentMatchScore, IsTheProductOfErfcTerms) {
               std::erfc(6.0 / (p.hue_floor * std::sqrt(2.0))), 1e-5);
   p.use_hue = false;
   EXPECT_NEAR(segmentMatchScore(red.segments[0], wrapped, p), 1.0, 1e-12);
+}
+
+TEST(SegmentMatchScore, FactorsNameTheFeatureThatFails) {
+  ObjectTemplate t = learnFrom({paper({0, 0, 1})});
+  TemplateParams p = unitFloors();
+  p.use_sat = false;
+  SegmentFeatureVector s = paper({0, 0, 1});
+  s.length += 0.08f;  // two effective σ (floor 0.04 m)
+  s.sat = 0;          // unused: factor 1 however far off
+  const auto factors = segmentMatchFactors(t.segments[0], s, p);
+  EXPECT_NEAR(factors[kLength], std::erfc(2.0 / std::sqrt(2.0)), 1e-5);
+  EXPECT_DOUBLE_EQ(factors[kSat], 1.0);
+  EXPECT_DOUBLE_EQ(factors[kHue], 1.0);
+  double product = 1.0;
+  for (double f : factors) product *= f;
+  EXPECT_DOUBLE_EQ(product, segmentMatchScore(t.segments[0], s, p));
+  EXPECT_EQ(std::min_element(factors.begin(), factors.end()) - factors.begin(), kLength);
 }
 
 TEST(Matcher, SingleSegmentObject) {
