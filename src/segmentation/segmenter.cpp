@@ -437,29 +437,26 @@ void Segmenter::superpixels() {
       }
       const auto [p, q] = endpoints(edges[i]);
       const int parent_p = parent[p], parent_q = parent[q];
-      if (parent_p == parent_q) continue;  // common case, no find needed
-      const int a = find(parent_p);
-      const int b = find(parent_q);
-      if (a == b) {
-        parent[p] = parent[q] = a;  // point the endpoints at the root: neighbours share it
-        continue;
-      }
-      int root = -1;
+      // No early exits ("same parent", "same root": both unpredictable, 18 % and 27 % of the
+      // edges): two hops without a branch (a root is its own parent), the rare deeper rest by
+      // find(), and one branch for the merge. Branch-free merges were measured slower: their
+      // stored sizes and thresholds then depend on the test, which the next edge's loads wait on.
+      const int a2 = parent[parent_p], b2 = parent[parent_q];
+      const int a = parent[a2] == a2 ? a2 : find(a2);
+      const int b = parent[b2] == b2 ? b2 : find(b2);
+      int root_p = a, root_q = b;
       if constexpr (kThesis) {
-        if (weight < roots[a].threshold && weight < roots[b].threshold) {
-          root = unite(a, b);
-          roots[root].threshold += k / static_cast<float>(roots[root].size);
+        if (a != b && weight < roots[a].threshold && weight < roots[b].threshold) {
+          root_p = root_q = unite(a, b);
+          roots[root_p].threshold += k / static_cast<float>(roots[root_p].size);
         }
-      } else if (weight <= roots[a].threshold && weight <= roots[b].threshold) {
-        root = unite(a, b);
-        roots[root].threshold = weight + k / static_cast<float>(roots[root].size);
+      } else if (a != b && weight <= roots[a].threshold && weight <= roots[b].threshold) {
+        root_p = root_q = unite(a, b);
+        roots[root_p].threshold = weight + k / static_cast<float>(roots[root_p].size);
       }
-      if (root >= 0) {
-        parent[p] = parent[q] = root;
-      } else {
-        parent[p] = a;
-        parent[q] = b;
-      }
+      // Point the endpoints at their roots: neighbours then share them.
+      parent[p] = root_p;
+      parent[q] = root_q;
     }
   }
 }
