@@ -498,20 +498,31 @@ void Segmenter::cleanup(Segmentation& out) {
   const int min_size =
       static_cast<int>(std::lround(static_cast<double>(params_.D) * n / kReferencePixels));
   if (min_size > 1) {
-    for (int p = 0; p < n; ++p) parent[p] = find(p);  // flatten: one hop from here on
+    // Flatten (one hop from here on) row by row just ahead of the scan, which reads rows y and
+    // y + 1; two hops without a branch first (the superpixels leave most pixels within two hops).
+    auto flatten_row = [&](int y) {
+      for (int p = y * w, end = p + w; p < end; ++p) {
+        const int up = parent[parent[p]];
+        parent[p] = parent[up] == up ? up : find(up);
+      }
+    };
     const std::uint16_t* kr = weight_right_.data();
     const std::uint16_t* kd = weight_down_.data();
     candidates_.clear();
     auto small = [roots, min_size](int root) { return roots[root].size < min_size; };
-    for (int p = 0; p < n; ++p) {
-      const int a = parent[p];
-      if (kr[p] != kAbsent) {
-        const int b = parent[p + 1];
-        if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p);
-      }
-      if (kd[p] != kAbsent) {
-        const int b = parent[p + w];
-        if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p + 1u);
+    flatten_row(0);
+    for (int y = 0; y < height_; ++y) {
+      if (y + 1 < height_) flatten_row(y + 1);
+      for (int p = y * w, end = p + w; p < end; ++p) {
+        const int a = parent[p];
+        if (kr[p] != kAbsent) {
+          const int b = parent[p + 1];
+          if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p);
+        }
+        if (kd[p] != kAbsent) {
+          const int b = parent[p + w];
+          if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p + 1u);
+        }
       }
     }
     if (!candidates_.empty()) {
