@@ -192,19 +192,24 @@ std::map<std::string, CategoryCounts> scoreAll(const std::vector<Recorded>& seqs
 // scored on the others (cross-fitting), summed; with one training sequence, on itself.
 MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOptions& o,
                    const MatcherParams& base, int per_category, bool global_quiet,
-                   nlohmann::json& log) {
+                   nlohmann::json& log, nlohmann::json& chosen) {
   std::vector<std::vector<LearnedRun>> runs_of;
   for (const Recorded& s : train)
     runs_of.push_back(learnFromTruth(s.frames, kCategories, o.learn, s.name));
   MatcherParams best = base;
+  best.category_sigma.clear();
   double best_score = 1e300;
+  std::map<std::string, double> best_of;  // per category: the best term of the objective
   for (double scale : {1.0, 2.0, 3.0, 5.0, 8.0}) {
     for (double floors : {1.0, 2.0, 3.0, 5.0, 8.0}) {
-      for (bool use_val : {true, false}) {
+      for (int use = 0b00; use <= 0b11; ++use) {
+        const bool use_val = (use & 1) == 0, use_hue = (use & 2) == 0;
         MatcherParams m = base;
+        m.category_sigma.clear();  // one grid point for every category
         m.sigma = scaledFloors(base.sigma, floors);
         m.sigma.sigma_scale = scale;
         m.sigma.use_val = use_val;
+        m.sigma.use_hue = use_hue;
         std::vector<std::map<std::string, CategoryCounts>> parts;
         for (std::size_t learn = 0; learn < train.size(); ++learn) {
           const TemplateStore store = storeFromRuns(runs_of[learn], per_category);
@@ -218,11 +223,13 @@ MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOption
         log.push_back({{"sigma_scale", scale},
                        {"floor_factor", floors},
                        {"use_val", use_val},
+                       {"use_hue", use_hue},
                        {"objective", score},
                        {"table", countsToJson(counts)}});
         if (!global_quiet) {  // the grid, for docs/detection.md
-          std::fprintf(stderr, "tune sigma_scale %.1f floors x%.1f use_val %d: objective %.2f |",
-                       scale, floors, use_val, score);
+          std::fprintf(stderr,
+                       "tune sigma_scale %.1f floors x%.1f use_val %d use_hue %d: objective %.2f |",
+                       scale, floors, use_val, use_hue, score);
           for (const std::string& name : kCategories) {
             const auto it = counts.find(name);
             if (it != counts.end())
@@ -233,7 +240,22 @@ MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOption
         }
         if (score < best_score) {
           best_score = score;
-          best = m;
+          best.sigma = m.sigma;
+        }
+        for (const std::string& name : kCategories) {  // the same grid, chosen per category
+          const auto it = counts.find(name);
+          const double term =
+              objective({{name, it == counts.end() ? CategoryCounts{} : it->second}});
+          const auto old = best_of.find(name);
+          if (old == best_of.end() || term < old->second) {
+            best_of[name] = term;
+            best.category_sigma[name] = m.sigma;
+            chosen[name] = {{"sigma_scale", scale},
+                            {"floor_factor", floors},
+                            {"use_val", use_val},
+                            {"use_hue", use_hue},
+                            {"objective", term}};
+          }
         }
       }
     }
@@ -244,8 +266,12 @@ MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOption
 // The config with --sigma-scale / --floor-factor applied.
 Config evalConfig(const EvalDetectionOptions& o, const GlobalOptions& global) {
   Config config = loadConfig(global.config_file);
-  if (o.floor_factor > 0) config.matcher.sigma = scaledFloors(config.matcher.sigma, o.floor_factor);
-  if (o.sigma_scale > 0) config.matcher.sigma.sigma_scale = o.sigma_scale;
+  std::vector<TemplateParams*> all = {&config.matcher.sigma};
+  for (auto& [name, sigma] : config.matcher.category_sigma) all.push_back(&sigma);
+  for (TemplateParams* sigma : all) {
+    if (o.floor_factor > 0) *sigma = scaledFloors(*sigma, o.floor_factor);
+    if (o.sigma_scale > 0) sigma->sigma_scale = o.sigma_scale;
+  }
   return config;
 }
 
@@ -266,9 +292,18 @@ void runSynthetic(const EvalDetectionOptions& o, const GlobalOptions& global) {
        std::vector<std::pair<std::string, int>>{{"one", 1}, {"several", 0}}) {
     MatcherParams matcher = config.matcher;
     if (o.tune) {
-      nlohmann::json log = nlohmann::json::array();
-      matcher = tune(train, o, config.matcher, per_category, global.json, log);
-      report["tuning"][label] = {{"chosen", matcher.sigma}, {"grid", log}};
+      nlohmann::json log = nlohmann::json::array(), chosen = nlohmann::json::object();
+      matcher = tune(train, o, config.matcher, per_category, global.json, log, chosen);
+      report["tuning"][label] = {{"chosen", matcher.sigma},
+                                 {"chosen_per_category", chosen},
+                                 {"category_sigma", matcher.category_sigma},
+                                 {"grid", log}};
+      if (!global.json) {
+        std::printf("\nσ chosen per category on the training sequences (%s per category):\n",
+                    label.c_str());
+        for (const auto& [name, point] : chosen.items())
+          std::printf("  %s: %s\n", name.c_str(), point.dump().c_str());
+      }
     }
     const TemplateStore store = storeFromRuns(runs, per_category);
     if (per_category == 0 && !o.store_out.empty()) saveTemplateStore(store, o.store_out);

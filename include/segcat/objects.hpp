@@ -10,6 +10,7 @@
 
 #include <array>
 #include <cstdint>
+#include <map>
 #include <optional>
 #include <span>
 #include <string>
@@ -217,7 +218,14 @@ void from_json(const nlohmann::json& j, TemplateParams& p);
 struct MatcherParams {
   double segment_match_threshold = 0.25;  // SegmentMatch score must exceed this (thesis 5.4.1)
   double edge_match_threshold = 0.75;     // EdgeMatch score must exceed this (thesis 5.4.2)
-  TemplateParams sigma;                   // σ floors and scale
+  TemplateParams sigma;                   // σ floors and scale of every category not named below
+  // Per category name: σ floors, scale and feature use replacing `sigma` for that category (how
+  // far a category's members differ from the examples seen is a property of the category: door
+  // panels come in many colours, refrigerators in few). Chosen per category by `segcat eval
+  // detection --tune` on the training tours; empty = `sigma` for all.
+  std::map<std::string, TemplateParams> category_sigma;
+  // The σ parameters used for `category`.
+  const TemplateParams& sigmaFor(std::string_view category) const;
 };
 void to_json(nlohmann::json& j, const MatcherParams& p);
 void from_json(const nlohmann::json& j, MatcherParams& p);

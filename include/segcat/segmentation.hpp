@@ -28,10 +28,12 @@ struct Segmentation {
 // Parameters of the segmenter. Colour distances are Euclidean distances in the HSV cone
 // (v·s·cos h, v·s·sin h, v) with s, v in [0, 1], so they lie in [0, 2].
 struct SegmenterParams {
-  // Defaults tuned on mOSD learn* (docs/segmentation.md); the original rule won there.
+  // Defaults: grid-tuned on mOSD learn* and the synthetic tours, the candidates then compared by
+  // the detection objective on the training tours (docs/segmentation.md, "Tuning").
   float T = 0.03f;  // thesis rule only: initial per-node threshold, HSV-cone distance (tuned 0.03)
-  // Growth: thesis T_root += k/N_root (tuned 0.01); original T = w + k/N (tuned 16, the default).
-  float k = 16.0f;
+  // Growth: thesis T_root += k/N_root; original T = w + k/N (32: best F&H k of the tuning set up
+  // to 32 and best detection on the training tours; 16 on mOSD learn* alone).
+  float k = 32.0f;
   float A = 0.0f;  // superpixel joining threshold (thesis 4.4), HSV-cone distance (tuned: 0 = off)
   int D = 30;      // minimum segment size at 640×480, px; scales with the pixel count (thesis 4.4)
   float depth_threshold = 0.05f;  // contour filter: cut an edge when |Δz| > this, m (thesis 4.2)
@@ -42,7 +44,7 @@ struct SegmenterParams {
       0.01f;            // m: floor of the adaptive threshold (Kinect step ~3 mm at 1 m)
   int hsv_bins = 1024;  // quantisation bins of the distance range [0, 2] for the counting sort
   // "felzenszwalb" (original: join when w <= T_a, T_b; T = w + k/N) or "thesis" (Algorithm 1:
-  // join when w < T_a and w < T_b, T_root += k/N_root); chosen on mOSD learn*.
+  // join when w < T_a and w < T_b, T_root += k/N_root); chosen by the detection objective.
   std::string rule = "felzenszwalb";
   int threads =
       1;  // threads for the per-pixel stages (HSV cone, weights, contour filter); same output

@@ -232,7 +232,7 @@ std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFr
         if (detected.count(t.instance) || !category) continue;
         for (const ObjectTemplate& o : category->templates) {
           for (const SegmentTemplate& st : o.segments) {
-            const auto factors = segmentMatchFactors(st, c.sfv, params.sigma);
+            const auto factors = segmentMatchFactors(st, c.sfv, params.sigmaFor(t.category));
             double score = 1.0;
             for (double factor : factors) score *= factor;
             matched = matched || score > params.segment_match_threshold;

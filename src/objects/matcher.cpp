@@ -18,7 +18,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TemplateParams, sigma_scale, len
                                                 distance_relative_floor, normal_dot_floor, use_hue,
                                                 use_sat, use_val)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(MatcherParams, segment_match_threshold,
-                                                edge_match_threshold, sigma)
+                                                edge_match_threshold, sigma, category_sigma)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const TemplateParams& p) {
@@ -27,6 +27,11 @@ void to_json(nlohmann::json& j, const TemplateParams& p) {
 void from_json(const nlohmann::json& j, TemplateParams& p) {
   json_detail::from_json(j, p);
 }
+const TemplateParams& MatcherParams::sigmaFor(std::string_view category) const {
+  const auto it = category_sigma.find(std::string(category));
+  return it == category_sigma.end() ? sigma : it->second;
+}
+
 void to_json(nlohmann::json& j, const MatcherParams& p) {
   json_detail::to_json(j, p);
 }
@@ -128,6 +133,7 @@ Matcher::Matcher(const TemplateStore& store, MatcherParams params) : params_(par
   for (std::size_t c = 0; c < store.categories.size(); ++c) {
     const Category& category = store.categories[c];
     category_names_.push_back(category.name);
+    const TemplateParams& sigma_params = params_.sigmaFor(category.name);
     for (std::size_t k = 0; k < category.templates.size(); ++k) {
       const ObjectTemplate& t = category.templates[k];
       CompiledTemplate ct;
@@ -139,7 +145,7 @@ Matcher::Matcher(const TemplateStore& store, MatcherParams params) : params_(par
       for (const SegmentTemplate& st : t.segments) {
         CompiledSegment cs;
         for (int f = 0; f < kSegmentFeatureCount; ++f) {
-          const double sigma = segmentSigma(st, f, params_.sigma);
+          const double sigma = segmentSigma(st, f, sigma_params);
           cs.mean[f] = static_cast<float>(st.mean(f));
           cs.inv_sigma_sqrt2[f] = sigma > 0 ? static_cast<float>(1.0 / (sigma * kSqrt2)) : 0.0f;
           cs.max_delta[f] = sigma > 0 ? static_cast<float>(seg_cut * sigma * kSqrt2) : infinity;
@@ -149,7 +155,7 @@ Matcher::Matcher(const TemplateStore& store, MatcherParams params) : params_(par
       for (const EdgeTemplate& et : t.edges) {
         CompiledEdge ce;
         for (int f = 0; f < kEdgeFeatureCount; ++f) {
-          const double sigma = edgeSigma(et, f, params_.sigma);
+          const double sigma = edgeSigma(et, f, sigma_params);
           ce.mean[f] = static_cast<float>(et.mean(f));
           ce.inv_sigma_sqrt2[f] = static_cast<float>(1.0 / (sigma * kSqrt2));
           ce.max_delta[f] = static_cast<float>(edge_cut * sigma * kSqrt2);

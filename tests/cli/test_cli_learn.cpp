@@ -211,7 +211,8 @@ TEST(CliLearnReal, TumCabinetByItsFirstBox) {
       "--depth-scale 5000 --poses truth_cam_poses.txt --intrinsics 535.4,539.2,320.1,247.6 "
       "--category file_cabinet --frame 0 --select-box " +
       box + " -t " + shellQuote(store) + " --quiet");
-  EXPECT_NE(r.out.find("file_cabinet: 8 segment(s) selected on frame 0, 0 samples"),
+  // 2 segments with the k 32 segmenter default (8 with k 16).
+  EXPECT_NE(r.out.find("file_cabinet: 2 segment(s) selected on frame 0, 0 samples"),
             std::string::npos)
       << r.out;
   EXPECT_NE(r.out.find("was lost after 1 frame(s)"), std::string::npos) << r.out;

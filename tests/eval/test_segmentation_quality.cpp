@@ -48,15 +48,16 @@ TEST(Mosd, LoaderMapsLabelsAndFitsIntrinsics) {
   EXPECT_THROW(loadMosdCloud((dir / "missing.pcd").string()), Error);
 }
 
-// Mean best IoU (objects) of the default SegmenterParams on mOSD test*, measured 2026-12-13.
-constexpr double kMeasuredMeanBestIou = 0.634;
+// Mean best IoU (objects) of the default SegmenterParams (k 32) on mOSD test*, measured
+// 2026-12-14 (0.634 with the earlier k 16).
+constexpr double kMeasuredMeanBestIou = 0.589;
 
 TEST(Mosd, SegmenterQualityRegression) {
   SEGCAT_SHARED_DATA(dir, "pcl-mosd-labeled/test");
   const auto test = loadMosdFolder(dir.string(), "test");
   const MethodQuality q = segmenterQuality(test, SegmenterParams{}, "segcat");
   EXPECT_EQ(q.objects.objects, 66);
-  // Measured with the defaults on 2026-12-13 (docs/segmentation.md): minus a small margin.
+  // Measured with the defaults (docs/segmentation.md): minus a small margin.
   EXPECT_GE(q.objects.mean_best_iou, kMeasuredMeanBestIou - 0.02);
 }
 

@@ -96,6 +96,33 @@ TEST(SegmentMatchScore, FactorsNameTheFeatureThatFails) {
   EXPECT_EQ(std::min_element(factors.begin(), factors.end()) - factors.begin(), kLength);
 }
 
+TEST(Matcher, PerCategorySigmaReplacesTheGlobalOneForThatCategoryOnly) {
+  // A sheet of paper with a hue 30 units off: outside the global 10-unit hue floor, inside a
+  // paper-only σ that ignores hue. The chair keeps the global σ.
+  MatcherParams p = unitMatcherParams();
+  TemplateParams paper_sigma = unitFloors();
+  paper_sigma.use_hue = false;
+  p.category_sigma["paper"] = paper_sigma;
+  EXPECT_FALSE(p.sigmaFor("paper").use_hue);
+  EXPECT_TRUE(p.sigmaFor("chair").use_hue);
+  SegmentFeatureVector off_hue = paper({0, 0, 1.5f});
+  off_hue.hue = 70;
+  SegmentFeatureVector off_seat = seat({0, 0.3f, 2.0f});
+  off_seat.hue = 200;
+  const std::vector<MatchCandidate> frame = {candidate(1, off_hue), candidate(2, off_seat),
+                                             candidate(3, back({0, 0.0f, 2.2f}))};
+  Matcher per_category(paperAndChair(), p);
+  const auto found = per_category.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].category, "paper");
+  Matcher global(paperAndChair(), unitMatcherParams());
+  EXPECT_TRUE(global.match(frame, std::nullopt).empty());
+  // The config round trip keeps the map.
+  const MatcherParams back_again = nlohmann::json(p).get<MatcherParams>();
+  ASSERT_EQ(back_again.category_sigma.count("paper"), 1u);
+  EXPECT_FALSE(back_again.sigmaFor("paper").use_hue);
+}
+
 TEST(Matcher, SingleSegmentObject) {
   Matcher matcher(paperAndChair(), unitMatcherParams());
   const std::vector<MatchCandidate> frame = {

@@ -178,7 +178,7 @@ TEST(Segmenter, RampWhoseRateJumpsSplitsUnderTheOriginalRuleOnly) {
   // Blue 30: while g (left end) or r (right end) is below 30 the minimum channel moves too, so
   // the cone distance per column is 1.5x larger there (bins 3/6 against 2/4). Under the original
   // rule a large segment's threshold tends to its largest internal edge (k/|C| -> 0), so the
-  // 282-column middle (bin 4, τ = 4 bins + 16/16920) rejects the bin-6 steps: exactly 3 segments.
+  // 282-column middle (bin 4, τ = 4 bins + k/16920, k 32) rejects the bin-6 steps: 3 segments.
   // The thesis rule's thresholds only grow (T += k/N): one segment. docs/segmentation.md.
   const RgbdFrame frame = hueRamp(30);
   Segmentation s;
