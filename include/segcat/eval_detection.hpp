@@ -176,6 +176,7 @@ void from_json(const nlohmann::json& j, TruthLearnParams& p);
 // One learning run: a template of one GT object learned over frames [first, last].
 struct LearnedRun {
   std::string category;
+  std::string sequence;  // the record it was learned on (instance ids are per sequence)
   int instance = 0;
   int first_frame = 0, last_frame = 0;
   ObjectTemplate object;

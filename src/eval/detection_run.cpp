@@ -155,6 +155,7 @@ std::vector<LearnedRun> learnFromTruth(const std::vector<RecordedFrame>& frames,
       if (labels.empty()) continue;
       LearnedRun run;
       run.category = t.category;
+      run.sequence = source_name;
       run.instance = t.instance;
       run.first_frame = fi;
       TemplateLearner learner(f.candidates, labels, f.world_from_camera, params.learner);
@@ -167,10 +168,10 @@ std::vector<LearnedRun> learnFromTruth(const std::vector<RecordedFrame>& frames,
 }
 
 TemplateStore storeFromRuns(const std::vector<LearnedRun>& runs, int per_category) {
-  // Best run per (category, instance), then the best instances per category.
-  std::map<std::string, std::map<int, const LearnedRun*>> best;
+  // Best run per (category, sequence, instance), then the best instances per category.
+  std::map<std::string, std::map<std::pair<std::string, int>, const LearnedRun*>> best;
   for (const LearnedRun& r : runs) {
-    const LearnedRun*& b = best[r.category][r.instance];
+    const LearnedRun*& b = best[r.category][{r.sequence, r.instance}];
     if (!b || r.object.samples() > b->object.samples()) b = &r;
   }
   TemplateStore store;

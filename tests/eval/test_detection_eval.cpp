@@ -244,3 +244,34 @@ TEST(ScoreRecorded, ExplainsWhyTrackableObjectsWereMissed) {
 
 }  // namespace
 }  // namespace segcat
+
+namespace segcat {
+namespace {
+
+// Instance ids are per sequence: the same id in two training sequences is two objects, while two
+// runs on one object of one sequence give one template (the run with more samples).
+TEST(StoreFromRuns, KeepsOneTemplatePerObjectOfEverySequence) {
+  const SegmentFeatureVector door = test::panelSfv(2.0f, 0.9f, {0, 0, 3}, 20, 80, 160);
+  auto run = [&](const std::string& sequence, int instance, int samples) {
+    LearnedRun r;
+    r.category = "door";
+    r.sequence = sequence;
+    r.instance = instance;
+    r.object = ObjectTemplate(1);
+    for (int i = 0; i < samples; ++i) r.object.addSample(std::vector<SegmentFeatureVector>{door});
+    return r;
+  };
+  const std::vector<LearnedRun> runs = {run("seed 1", 5, 10), run("seed 1", 5, 30),
+                                        run("seed 2", 5, 20), run("seed 2", 7, 5)};
+  const TemplateStore several = storeFromRuns(runs, 0);
+  ASSERT_EQ(several.categories.size(), 1u);
+  const auto& templates = several.categories[0].templates;
+  ASSERT_EQ(templates.size(), 3u);  // seed 1 #5 (best of two runs), seed 2 #5, seed 2 #7
+  EXPECT_EQ(templates[0].samples(), 30);
+  EXPECT_EQ(templates[1].samples(), 20);
+  EXPECT_EQ(templates[2].samples(), 5);
+  EXPECT_EQ(storeFromRuns(runs, 1).categories[0].templates.front().samples(), 30);
+}
+
+}  // namespace
+}  // namespace segcat
