@@ -188,14 +188,25 @@ std::map<std::string, CategoryCounts> scoreAll(const std::vector<Recorded>& seqs
   return sum(parts);
 }
 
-// Grid search on the training sequences only: templates learned on each training sequence are
-// scored on the others (cross-fitting), summed; with one training sequence, on itself.
+// Grid search on the training sequences only, leave one out: the templates learned on all
+// training sequences but one are scored on that one, summed over the sequences (so each store
+// has nearly as many templates as the final one learned on all); with one training sequence,
+// its templates are scored on itself.
 MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOptions& o,
                    const MatcherParams& base, int per_category, bool global_quiet,
                    nlohmann::json& log, nlohmann::json& chosen) {
   std::vector<std::vector<LearnedRun>> runs_of;
   for (const Recorded& s : train)
     runs_of.push_back(learnFromTruth(s.frames, kCategories, o.learn, s.name));
+  std::vector<TemplateStore> store_without;  // [h]: learned on every training sequence but h
+  for (std::size_t held_out = 0; held_out < train.size(); ++held_out) {
+    std::vector<LearnedRun> runs;
+    for (std::size_t s = 0; s < train.size(); ++s) {
+      if (s != held_out || train.size() == 1)
+        runs.insert(runs.end(), runs_of[s].begin(), runs_of[s].end());
+    }
+    store_without.push_back(storeFromRuns(runs, per_category));
+  }
   MatcherParams best = base;
   best.category_sigma.clear();
   double best_score = 1e300;
@@ -211,12 +222,9 @@ MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOption
         m.sigma.use_val = use_val;
         m.sigma.use_hue = use_hue;
         std::vector<std::map<std::string, CategoryCounts>> parts;
-        for (std::size_t learn = 0; learn < train.size(); ++learn) {
-          const TemplateStore store = storeFromRuns(runs_of[learn], per_category);
-          for (std::size_t test = 0; test < train.size(); ++test) {
-            if (test == learn && train.size() > 1) continue;
-            parts.push_back(scoreRecorded(train[test].frames, store, m, o.eval));
-          }
+        for (std::size_t held_out = 0; held_out < train.size(); ++held_out) {
+          parts.push_back(
+              scoreRecorded(train[held_out].frames, store_without[held_out], m, o.eval));
         }
         const auto counts = sum(parts);
         const double score = objective(counts);

@@ -204,7 +204,4 @@ std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFr
                                                     const DetectionEvalParams& eval = {},
                                                     int first = 0, int last = -1);
 
-// TemplateParams with every absolute and relative σ floor multiplied by `factor`.
-TemplateParams scaledFloors(const TemplateParams& base, double factor);
-
 }  // namespace segcat

@@ -214,6 +214,15 @@ struct TemplateParams {
 };
 void to_json(nlohmann::json& j, const TemplateParams& p);
 void from_json(const nlohmann::json& j, TemplateParams& p);
+// TemplateParams with every absolute and relative σ floor multiplied by `factor`.
+TemplateParams scaledFloors(const TemplateParams& base, double factor);
+
+// Per-category σ for the thesis's five categories, chosen by `segcat eval detection --tune` on ten
+// synthetic training tours (seeds 1, 2, 5–12; leave one out; several templates per category;
+// docs/detection.md): door ×1 without hue and value, file cabinet ×2, chair ×3, refrigerator ×1
+// with 5 × the learned spread and without hue and value (× = the default floors). Paper chose the
+// global `sigma` itself.
+std::map<std::string, TemplateParams> defaultCategorySigma();
 
 struct MatcherParams {
   double segment_match_threshold = 0.25;  // SegmentMatch score must exceed this (thesis 5.4.1)
@@ -222,8 +231,9 @@ struct MatcherParams {
   // Per category name: σ floors, scale and feature use replacing `sigma` for that category (how
   // far a category's members differ from the examples seen is a property of the category: door
   // panels come in many colours, refrigerators in few). Chosen per category by `segcat eval
-  // detection --tune` on the training tours; empty = `sigma` for all.
-  std::map<std::string, TemplateParams> category_sigma;
+  // detection --tune` on the training tours; empty = `sigma` for all. A config file's map
+  // replaces this one whole, and an entry's missing fields take TemplateParams' defaults.
+  std::map<std::string, TemplateParams> category_sigma = defaultCategorySigma();
   // The σ parameters used for `category`.
   const TemplateParams& sigmaFor(std::string_view category) const;
 };

@@ -269,14 +269,4 @@ std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFr
   return counts;
 }
 
-TemplateParams scaledFloors(const TemplateParams& base, double factor) {
-  TemplateParams p = base;
-  for (double* floor :
-       {&p.length_floor, &p.width_floor, &p.area_floor, &p.size_relative_floor, &p.flatness_floor,
-        &p.elongation_floor, &p.hue_floor, &p.sat_floor, &p.val_floor, &p.distance_floor,
-        &p.distance_relative_floor, &p.normal_dot_floor})
-    *floor *= factor;
-  return p;
-}
-
 }  // namespace segcat

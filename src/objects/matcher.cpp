@@ -27,6 +27,30 @@ void to_json(nlohmann::json& j, const TemplateParams& p) {
 void from_json(const nlohmann::json& j, TemplateParams& p) {
   json_detail::from_json(j, p);
 }
+TemplateParams scaledFloors(const TemplateParams& base, double factor) {
+  TemplateParams p = base;
+  for (double* floor :
+       {&p.length_floor, &p.width_floor, &p.area_floor, &p.size_relative_floor, &p.flatness_floor,
+        &p.elongation_floor, &p.hue_floor, &p.sat_floor, &p.val_floor, &p.distance_floor,
+        &p.distance_relative_floor, &p.normal_dot_floor})
+    *floor *= factor;
+  return p;
+}
+
+std::map<std::string, TemplateParams> defaultCategorySigma() {
+  const TemplateParams defaults;
+  auto chosen = [&](double floors, double scale, bool use_colour) {
+    TemplateParams p = scaledFloors(defaults, floors);
+    p.sigma_scale = scale;
+    p.use_hue = p.use_val = use_colour;
+    return p;
+  };
+  return {{"door", chosen(1.0, 1.0, false)},
+          {"file_cabinet", chosen(2.0, 1.0, true)},
+          {"chair", chosen(3.0, 1.0, true)},
+          {"refrigerator", chosen(1.0, 5.0, false)}};
+}
+
 const TemplateParams& MatcherParams::sigmaFor(std::string_view category) const {
   const auto it = category_sigma.find(std::string(category));
   return it == category_sigma.end() ? sigma : it->second;

@@ -2,7 +2,7 @@
 // sequence from its ground truth and detect it again on the same frames, keeping FN/FP under the
 // values measured when this test was written plus a margin (docs/detection.md). In-sample on
 // purpose: at this size (40 frames, 320×240, so that it runs in seconds also under ASan) the
-// held-out seed 2 gives FN 100 % with today's defaults (see the synthetic table), so a held-out
+// held-out seed 2 gave FN 100 % (k 16, global σ floors; docs/detection.md), so a held-out
 // bound could not fail; this one guards the chain record → learn → match → score.
 #include "segcat/config.hpp"
 #include "segcat/eval_detection.hpp"
@@ -33,16 +33,17 @@ TEST(DetectionRegression, CabinetOrbitLearnedFromTruthIsFoundAgain) {
   ASSERT_FALSE(runs.empty()) << "no learning run gave a template";
   const TemplateStore store = storeFromRuns(runs, 1);
   ASSERT_EQ(store.templateCount(), 1u);
-  MatcherParams matcher;  // the σ floors chosen on the training seeds (docs/detection.md)
-  matcher.sigma = scaledFloors(matcher.sigma, 5.0);
+  const MatcherParams matcher;  // the σ chosen on the training tours (docs/detection.md)
   const auto counts = scoreRecorded(frames, store, matcher, eval);
   ASSERT_TRUE(counts.count("file_cabinet"));
   const CategoryCounts& c = counts.at("file_cabinet");
-  // Measured 2026-12-14: 40 in view, 33 trackable, 17 missed (FN 0.425), 23 frames with a
-  // detection, none false (FP 0).
+  // Measured 2026-12-14 with the defaults (segmenter k 32, the file cabinet's own σ): 40 in
+  // view, 33 trackable, 7 missed (FN 0.175), 33 frames with a detection, none false (FP 0).
+  // (With segmenter k 16 and global σ floors: 17 missed, 23 frames with a detection.)
   EXPECT_EQ(c.objects_in_view, 40);
-  EXPECT_GE(c.frames_with_detection, 15);
-  EXPECT_LE(c.fnRate(), 0.55);
+  EXPECT_EQ(c.objects_trackable, 33);
+  EXPECT_GE(c.frames_with_detection, 28);
+  EXPECT_LE(c.fnRate(), 0.25);
   EXPECT_LE(c.fpRate(), 0.10);
 }
 

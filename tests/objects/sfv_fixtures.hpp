@@ -47,6 +47,7 @@ inline TemplateParams unitFloors() {
 inline MatcherParams unitMatcherParams() {
   MatcherParams p;
   p.sigma = unitFloors();
+  p.category_sigma.clear();  // the same floors for every category, whatever its name
   return p;
 }
 
