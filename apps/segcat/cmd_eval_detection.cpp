@@ -28,7 +28,8 @@ const std::vector<std::string> kCategories = {"door", "file_cabinet", "chair", "
                                               "paper"};
 
 struct EvalDetectionOptions {
-  std::vector<unsigned> train_seeds = {1, 2};
+  // Ten training tours: the per-category σ defaults were chosen on these (docs/detection.md).
+  std::vector<unsigned> train_seeds = {1, 2, 5, 6, 7, 8, 9, 10, 11, 12};
   std::vector<unsigned> test_seeds = {3, 4};
   std::vector<std::string> train_dirs, test_dirs;  // written synthetic folders instead of seeds
   int frames = 300;
@@ -466,7 +467,9 @@ void addEvalDetectionCommand(CLI::App& eval, GlobalOptions& global) {
       "detection",
       "thesis Table 6.3: FP/FN rates per category (synthetic, real cabinet, or a "
       "detect output folder)");
-  cmd->add_option("--train-seeds", o->train_seeds, "synthetic training seeds")->delimiter(',');
+  cmd->add_option("--train-seeds", o->train_seeds, "synthetic training seeds")
+      ->delimiter(',')
+      ->capture_default_str();
   cmd->add_option("--test-seeds", o->test_seeds, "synthetic test seeds")->delimiter(',');
   cmd->add_option("--train", o->train_dirs,
                   "written synthetic training folders (instead of seeds)");
