@@ -184,13 +184,7 @@ namespace segcat {
 namespace {
 
 MatchCandidate onObject(int label, const SegmentFeatureVector& sfv, bool consistent = true) {
-  MatchCandidate c;
-  c.label = label;
-  c.sfv = sfv;
-  c.pixels = 100;
-  c.consistent = consistent;
-  c.track_id = label;
-  return c;
+  return test::matchCandidate(label, sfv, 100, consistent);
 }
 
 // One frame: the candidates, each lying entirely on GT instance `instance` (in view).

@@ -25,6 +25,20 @@ inline SegmentFeatureVector panelSfv(float length, float width, Eigen::Vector3f 
   return s;
 }
 
+// A segment of a hand-built frame as the Matcher and learner see it; track_id < 0 = the label.
+inline MatchCandidate matchCandidate(int label, const SegmentFeatureVector& sfv, int pixels,
+                                     bool consistent = true, std::int64_t track_id = -1,
+                                     bool touches_border = false) {
+  MatchCandidate c;
+  c.label = label;
+  c.sfv = sfv;
+  c.pixels = pixels;
+  c.consistent = consistent;
+  c.touches_border = touches_border;
+  c.track_id = track_id < 0 ? label : track_id;
+  return c;
+}
+
 // The σ floors the hand-built matcher and learner cases were written for (our first choice, before
 // the 5× tuned on the synthetic tours): the tests pin the algorithm, not the tuned defaults.
 inline TemplateParams unitFloors() {

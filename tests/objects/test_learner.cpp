@@ -16,14 +16,7 @@ SegmentFeatureVector panel(float length, float width, Eigen::Vector3f centroid) 
 
 MatchCandidate seg(int label, int track, const SegmentFeatureVector& s, bool consistent = true,
                    bool border = false) {
-  MatchCandidate c;
-  c.label = label;
-  c.track_id = track;
-  c.sfv = s;
-  c.pixels = 500;
-  c.consistent = consistent;
-  c.touches_border = border;
-  return c;
+  return test::matchCandidate(label, s, 500, consistent, track, border);
 }
 
 // A two-drawer cabinet (tracks 7 and 8) and a distractor (track 9), at depth z, drawer length l.

@@ -18,14 +18,7 @@ SegmentFeatureVector makeSfv(float length, float width, std::uint8_t hue, Eigen:
 }
 
 MatchCandidate candidate(int label, const SegmentFeatureVector& s, int pixels = 1000) {
-  MatchCandidate c;
-  c.label = label;
-  c.sfv = s;
-  c.pixels = pixels;
-  c.consistent = true;
-  c.touches_border = false;
-  c.track_id = label;
-  return c;
+  return test::matchCandidate(label, s, pixels);
 }
 
 // A template learned from one frame of `parts` (all features at the samples' values).
