@@ -4,6 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <limits>
 
 namespace segcat {
@@ -32,8 +34,13 @@ TemplateParams scaledFloors(const TemplateParams& base, double factor) {
   for (double* floor :
        {&p.length_floor, &p.width_floor, &p.area_floor, &p.size_relative_floor, &p.flatness_floor,
         &p.elongation_floor, &p.hue_floor, &p.sat_floor, &p.val_floor, &p.distance_floor,
-        &p.distance_relative_floor, &p.normal_dot_floor})
-    *floor *= factor;
+        &p.distance_relative_floor, &p.normal_dot_floor}) {
+    // 12 significant digits: the product's last-bit noise (0.2 · 3 = 0.6000000000000001) would
+    // otherwise show in `segcat config` and config files.
+    char text[32];
+    std::snprintf(text, sizeof text, "%.12g", *floor * factor);
+    *floor = std::strtod(text, nullptr);
+  }
   return p;
 }
 

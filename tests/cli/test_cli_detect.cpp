@@ -189,7 +189,9 @@ TEST_F(CliDetect, LiveViewRunsUnderXvfb) {
   const TempDir tmp;
   const fs::path out = tmp / "out";
   const fs::path err = tmp / "stderr";
-  const std::string cmd = std::string("xvfb-run -a '") + SEGCAT_BINARY + "' detect " +
+  // -n: our two Xvfb tests start their display search at different numbers, so that ctest -j
+  // running both at once cannot race for the same display (xvfb-run -a alone starts both at 99).
+  const std::string cmd = std::string("xvfb-run -a -n 181 '") + SEGCAT_BINARY + "' detect " +
                           shellQuote(seq()) + " -t " + shellQuote(store_path()) + " -o " +
                           shellQuote(out) + " --view --count 6 --quiet </dev/null >/dev/null 2>" +
                           shellQuote(err);

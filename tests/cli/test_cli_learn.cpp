@@ -260,10 +260,11 @@ TEST_F(CliLearn, InteractiveSelectionUnderXvfb) {
   std::ofstream(driver) << kDriver;
   fs::permissions(driver, fs::perms::owner_all);
   const fs::path store = tmp_ / "t.json", out = tmp_ / "out.txt";
+  // -n 171: not the display search start of test_cli_detect's Xvfb test (no race under ctest -j).
   const std::string cmd = "SEGCAT='" SEGCAT_BINARY "' SEQ=" + shellQuote(seq()) +
                           " STORE=" + shellQuote(store) + " OUT=" + shellQuote(out) +
                           " X=" + std::to_string(click.x) + " Y=" + std::to_string(click.y) +
-                          " xvfb-run -a " + shellQuote(driver) + " >/dev/null 2>&1";
+                          " xvfb-run -a -n 171 " + shellQuote(driver) + " >/dev/null 2>&1";
   const int status = std::system(cmd.c_str());
   const std::string log = readFile(out);
   ASSERT_EQ(status, 0) << log;
