@@ -60,8 +60,10 @@ std::string rate(double r) {
   return s;
 }
 
+// `with_trackable` = false when the counts come from masks alone (a `detect` output folder): the
+// trackable column, which needs the tracker's consistency, then prints "–".
 void printTable(const std::string& title, const std::map<std::string, CategoryCounts>& counts,
-                const std::vector<std::string>& categories) {
+                const std::vector<std::string>& categories, bool with_trackable = true) {
   std::printf("\n%s\n", title.c_str());
   std::printf(
       "| category | FP | FN | frames with detection | false | object-frames in view | "
@@ -69,12 +71,13 @@ void printTable(const std::string& title, const std::map<std::string, CategoryCo
   for (const std::string& name : categories) {
     const auto it = counts.find(name);
     const CategoryCounts c = it == counts.end() ? CategoryCounts{} : it->second;
-    std::printf("| %s | %s | %s | %lld | %lld | %lld | %lld | %lld |\n", name.c_str(),
+    const std::string trackable = with_trackable ? std::to_string(c.objects_trackable) : "–";
+    std::printf("| %s | %s | %s | %lld | %lld | %lld | %lld | %s |\n", name.c_str(),
                 rate(c.fpRate()).c_str(), rate(c.fnRate()).c_str(),
                 static_cast<long long>(c.frames_with_detection),
                 static_cast<long long>(c.frames_with_false_detection),
                 static_cast<long long>(c.objects_in_view), static_cast<long long>(c.objects_missed),
-                static_cast<long long>(c.objects_trackable));
+                trackable.c_str());
   }
   bool any_missed = false;
   for (const auto& [name, c] : counts) any_missed = any_missed || c.missed_trackable > 0;
@@ -446,17 +449,22 @@ void runScore(const EvalDetectionOptions& o, const GlobalOptions& global) {
     scorer.addFrame(truth, g.instances, objects, categories);
   }
   if (global.json) {
+    nlohmann::json table = countsToJson(scorer.counts());
+    for (auto& [name, row] : table.items()) {  // masks alone do not show consistency
+      row["objects_trackable"] = nullptr;
+      row.erase("missed_trackable");
+    }
     std::cout << nlohmann::json{{"detections", out.string()},
                                 {"truth", o.truth},
                                 {"frames", scorer.frames()},
-                                {"table", countsToJson(scorer.counts())}}
+                                {"table", table}}
                      .dump(2)
               << '\n';
     return;
   }
   printTable("Table 6.3: " + out.string() + " against " + o.truth + " (" +
                  std::to_string(scorer.frames()) + " frames)",
-             scorer.counts(), kCategories);
+             scorer.counts(), kCategories, false);
 }
 
 }  // namespace

@@ -60,6 +60,13 @@ TEST(CliEvalDetection, ScoresADetectOutputFolderAgainstSyntheticTruth) {
   const int missed = table["file_cabinet"]["objects_missed"];
   EXPECT_EQ(in_view, 2);  // the orbit keeps the cabinet whole in view
   EXPECT_EQ(missed, 1);   // frame 1
+  // Masks alone do not show the tracker's consistency: no trackable count, in JSON or as text.
+  EXPECT_TRUE(table["file_cabinet"]["objects_trackable"].is_null());
+  r = runSegcat("eval detection --min-pixels 20 --detections '" + out.string() + "' --truth '" +
+                truth.string() + "'");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("| file_cabinet |   0 % |  50 % | 1 | 0 | 2 | 1 | – |"), std::string::npos)
+      << r.out;
 
   // Bad input: no frames.jsonl is an error naming the file, exit 1.
   fs::remove(out / "frames.jsonl");
