@@ -10,6 +10,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <optional>
 #include <span>
@@ -222,7 +223,7 @@ TemplateParams scaledFloors(const TemplateParams& base, double factor);
 // docs/detection.md): door ×1 without hue and value, file cabinet ×2, chair ×3, refrigerator ×1
 // with 5 × the learned spread and without hue and value (× = the default floors). Paper chose the
 // global `sigma` itself.
-std::map<std::string, TemplateParams> defaultCategorySigma();
+std::map<std::string, TemplateParams, std::less<>> defaultCategorySigma();
 
 struct MatcherParams {
   double segment_match_threshold = 0.25;  // SegmentMatch score must exceed this (thesis 5.4.1)
@@ -233,7 +234,7 @@ struct MatcherParams {
   // panels come in many colours, refrigerators in few). Chosen per category by `segcat eval
   // detection --tune` on the training tours; empty = `sigma` for all. A config file's map
   // replaces this one whole, and an entry's missing fields take TemplateParams' defaults.
-  std::map<std::string, TemplateParams> category_sigma = defaultCategorySigma();
+  std::map<std::string, TemplateParams, std::less<>> category_sigma = defaultCategorySigma();
   // The σ parameters used for `category`.
   const TemplateParams& sigmaFor(std::string_view category) const;
 };

@@ -258,14 +258,7 @@ std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFr
     }
   }
   std::map<std::string, CategoryCounts> counts = scorer.counts();
-  for (const auto& [name, c] : trackable) {
-    CategoryCounts& to = counts[name];
-    to.objects_trackable = c.objects_trackable;
-    to.missed_trackable = c.missed_trackable;
-    to.missed_no_segment_match = c.missed_no_segment_match;
-    to.missed_limited_by = c.missed_limited_by;
-    to.missed_segment_matched = c.missed_segment_matched;
-  }
+  for (const auto& [name, c] : trackable) counts[name] += c;  // the scorer leaves these fields 0
   return counts;
 }
 

@@ -44,7 +44,7 @@ TemplateParams scaledFloors(const TemplateParams& base, double factor) {
   return p;
 }
 
-std::map<std::string, TemplateParams> defaultCategorySigma() {
+std::map<std::string, TemplateParams, std::less<>> defaultCategorySigma() {
   const TemplateParams defaults;
   auto chosen = [&](double floors, double scale, bool use_colour) {
     TemplateParams p = scaledFloors(defaults, floors);
@@ -59,7 +59,7 @@ std::map<std::string, TemplateParams> defaultCategorySigma() {
 }
 
 const TemplateParams& MatcherParams::sigmaFor(std::string_view category) const {
-  const auto it = category_sigma.find(std::string(category));
+  const auto it = category_sigma.find(category);  // transparent: no string built
   return it == category_sigma.end() ? sigma : it->second;
 }
 
