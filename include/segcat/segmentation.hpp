@@ -48,6 +48,33 @@ struct SegmenterParams {
   std::string rule = "felzenszwalb";
   int threads =
       1;  // threads for the per-pixel stages (HSV cone, weights, contour filter); same output
+
+  // Depth gaps and slanted surfaces (docs/segmentation.md, "Geometry"). All off (0 / false)
+  // gives the thesis's contour filter exactly.
+  // px: a run of at most this many pixels without depth along a row or column, between two
+  // readings that the contour filter would not cut apart, is filled by linear interpolation.
+  int fill_gap = 2;
+  // Cut a depth step only when it also differs by more than the threshold from the step that the
+  // neighbouring pixels' slope predicts (a floor at a grazing angle is not a discontinuity).
+  bool depth_slope = true;
+
+  // Region merging (thesis 4.4 and 7.1 "run a new Felzenszwalb algorithm on only the edges of the
+  // super-pixels"): after the cleanup, adjacent segments are visited in order of the HSV-cone
+  // distance w of their mean colours and merged when w ≤ Int + merge_k / thickness on both sides
+  // (thickness = 2·pixels / perimeter, px at 640×480: texture strips and blocks are thin, objects
+  // are not) or their boundary is weak (merge_boundary), and always only when the boundary is
+  // mostly not depth-cut and the union lies on one plane. 0 = off (tuned: docs/segmentation.md).
+  float merge_k = 5.0f;
+  // m: RMS distance of the union's points from its fitted plane allowed at 1 m; grows with z²
+  // (Kinect depth noise ~z²) and is at least merge_plane_min.
+  float merge_plane_coeff = 0.01f;
+  float merge_plane_min = 0.01f;   // m: floor of the plane tolerance
+  float merge_normal_deg = 20.0f;  // degrees: largest angle between two regions' normals
+  // HSV-cone distance: coplanar segments whose boundary's mean pixel-edge weight is at most this
+  // merge whatever their mean colours (a gradient or block boundary, not an object's edge).
+  float merge_boundary = 0.04f;
+  // Share of the pixel edges between two segments that may be depth-cut for them to merge.
+  float merge_max_cut = 0.3f;
 };
 void to_json(nlohmann::json& j, const SegmenterParams& p);
 void from_json(const nlohmann::json& j, SegmenterParams& p);
@@ -60,6 +87,7 @@ struct SegmenterTiming {
   double union_find = 0.0;      // Felzenszwalb superpixels
   double joining = 0.0;         // superpixel joining at A
   double cleanup = 0.0;         // small-segment merging, compact labels, segment info
+  double merging = 0.0;         // region merging (merge_k > 0)
   double total = 0.0;           // the whole call
 };
 
@@ -94,6 +122,8 @@ class Segmenter {
   void superpixels();
   void joinSuperpixels();
   void cleanup(Segmentation& out);
+  const cv::Mat& fillDepth(const cv::Mat& depth);
+  void mergeRegions(const RgbdFrame& frame, Segmentation& out);
   int find(int x);
   int unite(int a, int b);  // roots a != b; returns the new root
 
@@ -129,7 +159,32 @@ class Segmenter {
   // "same parent" test and the finds touch 4 bytes per pixel.
   std::vector<int> parent_;
   std::vector<Root> root_;
-  std::vector<int> bounds_;  // per label x0, y0, x1, y1 while building the output
+  std::vector<int> bounds_;       // per label x0, y0, x1, y1 while building the output
+  cv::Mat filled_depth_;          // depth with small gaps filled (fill_gap > 0)
+  std::vector<int> column_last_;  // gap filling: last row with depth per column
+
+  // Region merging scratch (sized by the segment count, reused).
+  struct RegionStats {
+    double n;      // pixels
+    double c[3];   // sums of HSV-cone x, y, v
+    double w;      // pixels with depth
+    double p[3];   // sums of x, y, z relative to the frame's reference point, m
+    double pp[6];  // sums of xx, xy, xz, yy, yz, zz
+  };
+  struct RegionPair {
+    std::uint64_t key;  // (a << 32) | b, a < b, labels 1..S; 0 = empty slot
+    int edges;          // pixel edges between a and b
+    int cut;            // of those, depth-cut
+    std::int64_t bins;  // sum of their weight bins
+  };
+  std::vector<RegionStats> region_stats_;
+  std::vector<RegionPair> region_pairs_;
+  std::vector<std::uint32_t> pair_order_;
+  std::vector<float> pair_weight_;
+  std::vector<int> region_perimeter_;  // pixel edges to other labels (0 included)
+  std::vector<int> region_parent_;
+  std::vector<float> region_threshold_;
+  std::vector<int> region_label_;
 };
 
 }  // namespace segcat

@@ -2,6 +2,8 @@
 
 #include "segmentation/counting_sort.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -15,7 +17,10 @@ namespace json_detail {
 // The macro defines inline functions; the exported ones below forward to them.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SegmenterParams, T, k, A, D, depth_threshold,
                                                 depth_adaptive, depth_noise_coeff,
-                                                depth_threshold_min, hsv_bins, rule, threads)
+                                                depth_threshold_min, hsv_bins, rule, threads,
+                                                fill_gap, depth_slope, merge_k, merge_plane_coeff,
+                                                merge_plane_min, merge_normal_deg, merge_boundary,
+                                                merge_max_cut)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const SegmenterParams& p) {
@@ -153,6 +158,29 @@ SEGCAT_CLONES void keyRow(const float* __restrict za, const float* __restrict zb
   }
 }
 
+// keyRow with the slope test: the step b − a is a discontinuity only when it also differs by more
+// than the threshold from the step the neighbours predict, the mean of (a − p) and (q − b) over
+// those of p (before a) and q (after b) that have depth.
+SEGCAT_CLONES void keyRowSlope(const float* __restrict zp, const float* __restrict za,
+                               const float* __restrict zb, const float* __restrict zq, int count,
+                               float fixed, float coeff, int bins, std::uint16_t* __restrict key) {
+  for (int i = 0; i < count; ++i) {
+    const float p = zp[i], a = za[i], b = zb[i], q = zq[i];
+    const int present = (a > 0.0f) & (a < 1e30f) & (b > 0.0f) & (b < 1e30f);
+    const int vp = (p > 0.0f) & (p < 1e30f);
+    const int vq = (q > 0.0f) & (q < 1e30f);
+    const float sp = vp ? a - p : 0.0f;
+    const float sq = vq ? q - b : 0.0f;
+    const float predicted = (sp + sq) / static_cast<float>(std::max(vp + vq, 1));
+    const float step = b - a;
+    const float threshold = std::max(fixed, coeff * (a + b) * (a + b));
+    const int cut =
+        ((std::fabs(step) > threshold) & (std::fabs(step - predicted) > threshold)) ? bins : 0;
+    const int k = key[i] + cut;
+    key[i] = static_cast<std::uint16_t>(present ? k : kAbsentKey);
+  }
+}
+
 // Quantised Euclidean distance between points (ax, ay, av)[i] and (bx, by, bv)[i].
 SEGCAT_CLONES void weightRow(const float* ax, const float* ay, const float* av, const float* bx,
                              const float* by, const float* bv, int count, float inv_bin,
@@ -177,6 +205,14 @@ Segmenter::Segmenter(SegmenterParams params) : params_(std::move(params)) {
   }
   if (!(params_.depth_threshold > 0.0f) || params_.D < 0 || params_.threads < 1) {
     throw Error("segmenter", "depth_threshold must be > 0, D >= 0 and threads >= 1");
+  }
+  if (params_.fill_gap < 0 || params_.fill_gap > 64 || !(params_.merge_k >= 0.0f) ||
+      !(params_.merge_plane_coeff >= 0.0f) || !(params_.merge_plane_min >= 0.0f) ||
+      !(params_.merge_normal_deg >= 0.0f) || !(params_.merge_max_cut >= 0.0f) ||
+      !(params_.merge_boundary >= 0.0f)) {
+    throw Error("segmenter",
+                "fill_gap must be in [0, 64] and merge_k, merge_plane_coeff, merge_plane_min, "
+                "merge_normal_deg, merge_max_cut >= 0");
   }
   bins_ = params_.hsv_bins;
   bin_width_ = kMaxConeDistance / static_cast<float>(bins_ - 1);
@@ -237,7 +273,7 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out) {
 
   buildGraph(color);
   clock.lap(timing_.graph, cpu_timing_.graph);
-  contourFilter(depth);
+  contourFilter(fillDepth(depth));
   clock.lap(timing_.contour_filter, cpu_timing_.contour_filter);
   sortEdges();
   clock.lap(timing_.sort, cpu_timing_.sort);
@@ -251,6 +287,8 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out) {
   clock.lap(timing_.joining, cpu_timing_.joining);
   cleanup(out);
   clock.lap(timing_.cleanup, cpu_timing_.cleanup);
+  if (params_.merge_k > 0.0f) mergeRegions(frame, out);
+  clock.lap(timing_.merging, cpu_timing_.merging);
   clock.total(timing_.total, cpu_timing_.total);
 }
 
@@ -338,10 +376,22 @@ void Segmenter::contourFilter(const cv::Mat& depth) {
       std::uint16_t* kd = weight_down_.data() + row;
       std::uint8_t* valid = valid_.data() + row;
       for (int x = 0; x < w; ++x) valid[x] = validDepth(z[x]) ? 1 : 0;
-      keyRow(z, z + 1, w - 1, fixed, coeff, bins, kr);
+      if (params_.depth_slope && w >= 4) {
+        keyRow(z, z + 1, 1, fixed, coeff, bins, kr);
+        keyRowSlope(z, z + 1, z + 2, z + 3, w - 3, fixed, coeff, bins, kr + 1);
+        keyRow(z + w - 2, z + w - 1, 1, fixed, coeff, bins, kr + w - 2);
+      } else {
+        keyRow(z, z + 1, w - 1, fixed, coeff, bins, kr);
+      }
       kr[w - 1] = kAbsent;
       if (y + 1 < height_) {
-        keyRow(z, depth.ptr<float>(y + 1), w, fixed, coeff, bins, kd);
+        const float* below = depth.ptr<float>(y + 1);
+        if (params_.depth_slope && y >= 1 && y + 2 < height_) {
+          keyRowSlope(depth.ptr<float>(y - 1), z, below, depth.ptr<float>(y + 2), w, fixed, coeff,
+                      bins, kd);
+        } else {
+          keyRow(z, below, w, fixed, coeff, bins, kd);
+        }
       } else {
         std::fill(kd, kd + w, kAbsent);
       }
@@ -597,6 +647,328 @@ void Segmenter::cleanup(Segmentation& out) {
   for (std::size_t i = 0; i < out.segments.size(); ++i) {
     const int* b = &bounds_[4 * i];
     out.segments[i].bbox = cv::Rect(b[0], b[1], b[2] - b[0] + 1, b[3] - b[1] + 1);
+  }
+}
+
+}  // namespace segcat
+
+namespace segcat {
+
+// Gap filling: a run of at most fill_gap pixels without depth along a row, then along a column
+// (of the row-filled depth, never of its own fills), whose two ends would not be cut apart by the
+// contour filter (per pixel of distance), gets the linear interpolation of its ends.
+const cv::Mat& Segmenter::fillDepth(const cv::Mat& depth) {
+  const int gap = params_.fill_gap;
+  if (gap <= 0) return depth;
+  const float fixed =
+      params_.depth_adaptive ? params_.depth_threshold_min : params_.depth_threshold;
+  const float coeff = params_.depth_adaptive ? params_.depth_noise_coeff : 0.0f;
+  auto joinable = [&](float a, float b, int distance) {
+    const float mean = 0.5f * (a + b);
+    return std::fabs(a - b) <= static_cast<float>(distance) * std::max(fixed, coeff * mean * mean);
+  };
+  depth.copyTo(filled_depth_);
+  const int w = width_, h = height_;
+  for (int y = 0; y < h; ++y) {
+    float* z = filled_depth_.ptr<float>(y);
+    int last = -1;  // last pixel with depth
+    for (int x = 0; x < w; ++x) {
+      if (!validDepth(z[x])) continue;
+      const int run = x - last - 1;
+      if (last >= 0 && run > 0 && run <= gap && joinable(z[last], z[x], run + 1)) {
+        const float a = z[last], step = (z[x] - a) / static_cast<float>(run + 1);
+        for (int i = 1; i <= run; ++i) z[last + i] = a + step * static_cast<float>(i);
+      }
+      last = x;
+    }
+  }
+  // Columns, row by row: the pixel above a gap is the last row-filled reading of that column.
+  column_last_.assign(static_cast<std::size_t>(w), -1);
+  for (int y = 0; y < h; ++y) {
+    float* z = filled_depth_.ptr<float>(y);
+    for (int x = 0; x < w; ++x) {
+      if (validDepth(z[x])) {
+        column_last_[static_cast<std::size_t>(x)] = y;
+        continue;
+      }
+      const int above = column_last_[static_cast<std::size_t>(x)];
+      if (above < 0 || y - above > gap) continue;
+      const float a = filled_depth_.ptr<float>(above)[x];
+      for (int below = y + 1; below <= std::min(h - 1, above + gap + 1); ++below) {
+        const float b = filled_depth_.ptr<float>(below)[x];
+        if (!validDepth(b)) continue;
+        if (joinable(a, b, below - above)) {
+          z[x] = a + (b - a) * static_cast<float>(y - above) / static_cast<float>(below - above);
+        }
+        break;
+      }
+    }
+  }
+  return filled_depth_;
+}
+
+namespace {
+
+// Smallest eigenvalue and its eigenvector of the covariance of a region's points (RMS distance²
+// from the fitted plane, and the plane's normal); false with fewer than 3 points.
+bool planeOf(double w, const double* p, const double* pp, double& lambda, Eigen::Vector3d& normal) {
+  if (w < 3.0) return false;
+  const Eigen::Vector3d m(p[0] / w, p[1] / w, p[2] / w);
+  Eigen::Matrix3d c;
+  c << pp[0] / w, pp[1] / w, pp[2] / w, pp[1] / w, pp[3] / w, pp[4] / w, pp[2] / w, pp[4] / w,
+      pp[5] / w;
+  c -= m * m.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
+  solver.computeDirect(c);
+  lambda = std::max(0.0, solver.eigenvalues()(0));
+  normal = solver.eigenvectors().col(0);
+  return true;
+}
+
+}  // namespace
+
+// Region merging: the region adjacency graph of the cleaned-up segments, its edges weighted by
+// the cone distance of the two segments' mean colours and visited in increasing order; two regions
+// merge under the Felzenszwalb rule (w ≤ Int + merge_k/|R| on both sides) when their boundary is
+// mostly not depth-cut and their union lies on one plane (RMS distance within the depth noise,
+// and, when both are large enough to have a normal, normals within merge_normal_deg).
+void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out) {
+  const int count = out.count();
+  if (count < 2) return;
+  const int w = width_, h = height_;
+  const auto regions = static_cast<std::size_t>(count) + 1;
+  const cv::Mat& depth = params_.fill_gap > 0 ? filled_depth_ : frame.depth;
+  const Intrinsics in = frame.intrinsics.width == w && frame.intrinsics.height == h
+                            ? frame.intrinsics
+                            : frame.intrinsics.scaled(w, h);
+  const double fx = in.fx > 0 ? in.fx : 525.0, fy = in.fy > 0 ? in.fy : 525.0;
+  const double cx = in.cx, cy = in.cy;
+
+  // 1. Statistics on every second pixel of every second row (plenty for a plane and a mean).
+  region_stats_.assign(regions, RegionStats{});
+  for (int y = 0; y < h; y += 2) {
+    const int* labels = out.labels.ptr<int>(y);
+    const float* z = depth.ptr<float>(y);
+    const std::size_t row = static_cast<std::size_t>(y) * w;
+    const double ry = (y - cy) / fy;
+    for (int x = 0; x < w; x += 2) {
+      const int l = labels[x];
+      if (l == 0) continue;
+      RegionStats& r = region_stats_[static_cast<std::size_t>(l)];
+      r.n += 1;
+      r.c[0] += cone_x_[row + x];
+      r.c[1] += cone_y_[row + x];
+      r.c[2] += cone_v_[row + x];
+      const double zz = z[x];
+      if (!validDepth(z[x])) continue;
+      const double xx = (x - cx) / fx * zz, yy = ry * zz;
+      r.w += 1;
+      r.p[0] += xx;
+      r.p[1] += yy;
+      r.p[2] += zz;
+      r.pp[0] += xx * xx;
+      r.pp[1] += xx * yy;
+      r.pp[2] += xx * zz;
+      r.pp[3] += yy * yy;
+      r.pp[4] += yy * zz;
+      r.pp[5] += zz * zz;
+    }
+  }
+
+  // 2. Adjacent pairs with their pixel-edge and cut-edge counts (open addressing).
+  std::size_t table = 64;
+  while (table < 16 * regions) table *= 2;
+  region_pairs_.assign(table, RegionPair{0, 0, 0, 0});
+  const std::size_t mask = table - 1;
+  std::size_t pairs = 0;
+  auto add = [&](int a, int b, int key_value) {
+    const bool cut = key_value >= bins_;
+    const int bin = cut ? key_value - bins_ : key_value;
+    if (a > b) std::swap(a, b);
+    const std::uint64_t key = (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b);
+    for (std::size_t i = (key * 0x9E3779B97F4A7C15ull) >> 40;; ++i) {
+      RegionPair& slot = region_pairs_[i & mask];
+      if (slot.key == key) {
+        ++slot.edges;
+        slot.cut += cut ? 1 : 0;
+        slot.bins += bin;
+        return;
+      }
+      if (slot.key == 0) {
+        slot = {key, 1, cut ? 1 : 0, bin};
+        ++pairs;
+        return;
+      }
+    }
+  };
+  region_perimeter_.assign(regions, 0);
+  int* perimeter = region_perimeter_.data();
+  for (int y = 0; y < h && pairs * 2 < table; ++y) {
+    const int* labels = out.labels.ptr<int>(y);
+    const int* below = y + 1 < h ? out.labels.ptr<int>(y + 1) : nullptr;
+    const std::size_t row = static_cast<std::size_t>(y) * w;
+    for (int x = 0; x < w; ++x) {
+      const int a = labels[x];
+      if (x + 1 < w && labels[x + 1] != a) {
+        const int b = labels[x + 1];
+        ++perimeter[a];
+        ++perimeter[b];
+        if (a != 0 && b != 0) add(a, b, weight_right_[row + x]);
+      }
+      if (below && below[x] != a) {
+        const int b = below[x];
+        ++perimeter[a];
+        ++perimeter[b];
+        if (a != 0 && b != 0) add(a, b, weight_down_[row + x]);
+      }
+    }
+  }
+
+  // 3. Pair weights (mean-colour distance) and their order.
+  pair_order_.clear();
+  pair_weight_.assign(table, 0.0f);
+  for (std::size_t i = 0; i < table; ++i) {
+    const RegionPair& pr = region_pairs_[i];
+    if (pr.key == 0) continue;
+    const RegionStats& a = region_stats_[pr.key >> 32];
+    const RegionStats& b = region_stats_[pr.key & 0xffffffffu];
+    if (a.n == 0 || b.n == 0) continue;
+    double d2 = 0;
+    for (int c = 0; c < 3; ++c) {
+      const double d = a.c[c] / a.n - b.c[c] / b.n;
+      d2 += d * d;
+    }
+    pair_weight_[i] = static_cast<float>(std::sqrt(d2));
+    pair_order_.push_back(static_cast<std::uint32_t>(i));
+  }
+  std::sort(pair_order_.begin(), pair_order_.end(), [this](std::uint32_t a, std::uint32_t b) {
+    return pair_weight_[a] != pair_weight_[b] ? pair_weight_[a] < pair_weight_[b]
+                                              : region_pairs_[a].key < region_pairs_[b].key;
+  });
+
+  // 4. Felzenszwalb over the regions, with the boundary and plane tests.
+  const double scale = static_cast<double>(kReferencePixels) / (static_cast<double>(w) * h);
+  // A region's scale is its thickness, 2·pixels / perimeter (the width of a strip), in pixels at
+  // 640×480: texture cut into strips or blocks is thin, an object or a sheet of paper is not.
+  const double length_scale = std::sqrt(scale);
+  auto thickness = [&](double pixels, double edges) {
+    return std::max(1.0, 2.0 * pixels / std::max(edges, 1.0) * length_scale);
+  };
+  region_parent_.resize(regions);
+  region_threshold_.resize(regions);
+  for (std::size_t l = 0; l < regions; ++l) {
+    region_parent_[l] = static_cast<int>(l);
+    const double pixels = l == 0 ? 1.0 : out.segments[l - 1].pixels;
+    region_threshold_[l] = static_cast<float>(params_.merge_k / thickness(pixels, perimeter[l]));
+  }
+  auto find = [this](int x) {
+    while (region_parent_[static_cast<std::size_t>(x)] != x) {
+      const int up = region_parent_[static_cast<std::size_t>(x)];
+      region_parent_[static_cast<std::size_t>(x)] = region_parent_[static_cast<std::size_t>(up)];
+      x = up;
+    }
+    return x;
+  };
+  const double cos_max = std::cos(params_.merge_normal_deg * 3.14159265358979 / 180.0);
+  for (const std::uint32_t i : pair_order_) {
+    const RegionPair& pr = region_pairs_[i];
+    const float weight = pair_weight_[i];
+    const int a = find(static_cast<int>(pr.key >> 32));
+    const int b = find(static_cast<int>(pr.key & 0xffffffffu));
+    if (a == b) continue;
+    // A boundary as weak as the inside of a superpixel (a lighting gradient, compression blocks)
+    // separates nothing, whatever the mean colours.
+    const bool weak_boundary = static_cast<float>(pr.bins) * bin_width_ <=
+                               params_.merge_boundary * static_cast<float>(pr.edges);
+    if (!weak_boundary && (weight > region_threshold_[static_cast<std::size_t>(a)] ||
+                           weight > region_threshold_[static_cast<std::size_t>(b)])) {
+      continue;
+    }
+    if (static_cast<float>(pr.cut) > params_.merge_max_cut * static_cast<float>(pr.edges)) continue;
+    RegionStats& ra = region_stats_[static_cast<std::size_t>(a)];
+    RegionStats& rb = region_stats_[static_cast<std::size_t>(b)];
+    RegionStats u;
+    u.n = ra.n + rb.n;
+    u.w = ra.w + rb.w;
+    for (int c = 0; c < 3; ++c) {
+      u.c[c] = ra.c[c] + rb.c[c];
+      u.p[c] = ra.p[c] + rb.p[c];
+    }
+    for (int c = 0; c < 6; ++c) u.pp[c] = ra.pp[c] + rb.pp[c];
+    // Geometry: the union lies on one plane (RMS distance within the depth noise), and where
+    // both regions span enough points to have a normal, their normals agree.
+    double lambda = 0;
+    Eigen::Vector3d normal;
+    if (!planeOf(u.w, u.p, u.pp, lambda, normal)) continue;
+    const double z = u.p[2] / u.w;
+    const double tolerance =
+        std::max<double>(params_.merge_plane_min, params_.merge_plane_coeff * z * z);
+    if (lambda > tolerance * tolerance) continue;
+    constexpr double kMinPoints = 16;
+    double la = 0, lb = 0;
+    Eigen::Vector3d na, nb;
+    if (ra.w >= kMinPoints && rb.w >= kMinPoints && planeOf(ra.w, ra.p, ra.pp, la, na) &&
+        planeOf(rb.w, rb.p, rb.pp, lb, nb) && std::abs(na.dot(nb)) < cos_max) {
+      continue;
+    }
+    // Union: the larger region's label stays root (ties: the smaller label).
+    int root = a, child = b;
+    if (rb.n > ra.n || (rb.n == ra.n && b < a)) std::swap(root, child);
+    region_parent_[static_cast<std::size_t>(child)] = root;
+    region_stats_[static_cast<std::size_t>(root)] = u;
+    const int pixels = out.segments[static_cast<std::size_t>(a) - 1].pixels +
+                       out.segments[static_cast<std::size_t>(b) - 1].pixels;
+    perimeter[root] = std::max(1, perimeter[a] + perimeter[b] - 2 * pr.edges);
+    out.segments[static_cast<std::size_t>(root) - 1].pixels = pixels;
+    region_threshold_[static_cast<std::size_t>(root)] =
+        weight + static_cast<float>(params_.merge_k / thickness(pixels, perimeter[root]));
+  }
+
+  // 5. Compact labels again in raster order of first pixel: old labels are in that order, so a
+  // merged region's first old label is its smallest.
+  region_label_.assign(regions, 0);
+  std::vector<SegmentInfo>& segs = out.segments;
+  int next = 0;
+  for (std::size_t l = 1; l < regions; ++l) {
+    const auto root = static_cast<std::size_t>(find(static_cast<int>(l)));
+    if (region_label_[root] == 0) region_label_[root] = ++next;
+    region_label_[l] = region_label_[root];
+  }
+  if (next == count) return;
+  // Rebuild the segment info (pixel counts were summed into roots; recount from the members).
+  bounds_.assign(4 * static_cast<std::size_t>(next), 0);
+  for (int i = 0; i < next; ++i) {
+    bounds_[4 * i] = w;
+    bounds_[4 * i + 1] = h;
+    bounds_[4 * i + 2] = -1;
+    bounds_[4 * i + 3] = -1;
+  }
+  // Member info is still intact for non-roots; roots had their pixel count replaced: recount.
+  region_threshold_.assign(static_cast<std::size_t>(next) + 1, 0.0f);  // reuse as border flags
+  for (std::size_t l = 1; l < regions; ++l) {
+    const int nl = region_label_[l];
+    const SegmentInfo& old = segs[l - 1];
+    int* b = &bounds_[4 * static_cast<std::size_t>(nl - 1)];
+    b[0] = std::min(b[0], old.bbox.x);
+    b[1] = std::min(b[1], old.bbox.y);
+    b[2] = std::max(b[2], old.bbox.x + old.bbox.width - 1);
+    b[3] = std::max(b[3], old.bbox.y + old.bbox.height - 1);
+    if (old.touches_border) region_threshold_[static_cast<std::size_t>(nl)] = 1.0f;
+  }
+  segs.assign(static_cast<std::size_t>(next), SegmentInfo{});
+  for (int i = 0; i < next; ++i) {
+    const int* b = &bounds_[4 * static_cast<std::size_t>(i)];
+    segs[static_cast<std::size_t>(i)].bbox = cv::Rect(b[0], b[1], b[2] - b[0] + 1, b[3] - b[1] + 1);
+    segs[static_cast<std::size_t>(i)].touches_border =
+        region_threshold_[static_cast<std::size_t>(i) + 1] > 0.0f;
+  }
+  for (int y = 0; y < h; ++y) {
+    int* labels = out.labels.ptr<int>(y);
+    for (int x = 0; x < w; ++x) {
+      const int l = region_label_[static_cast<std::size_t>(labels[x])];
+      labels[x] = l;
+      if (l) ++segs[static_cast<std::size_t>(l) - 1].pixels;
+    }
   }
 }
 

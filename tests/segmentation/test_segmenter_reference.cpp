@@ -183,10 +183,19 @@ void expectIdentical(const Segmentation& a, const Segmentation& b, const std::st
 }
 
 // Parameter sets covering both rules, joining on and off, fixed and adaptive depth threshold.
+// The reference covers the thesis's stages; gap filling, the slope test and region merging are
+// off here and tested by their exact properties in test_segmenter_geometry.cpp.
+SegmenterParams thesisStages(SegmenterParams p = {}) {
+  p.fill_gap = 0;
+  p.depth_slope = false;
+  p.merge_k = 0.0f;
+  return p;
+}
+
 std::vector<std::pair<std::string, SegmenterParams>> parameterSets() {
   std::vector<std::pair<std::string, SegmenterParams>> sets;
-  sets.emplace_back("defaults", SegmenterParams{});
-  SegmenterParams thesis;
+  sets.emplace_back("defaults", thesisStages());
+  SegmenterParams thesis = thesisStages();
   thesis.rule = "thesis";
   thesis.T = 0.03f;
   thesis.k = 0.01f;
@@ -194,7 +203,7 @@ std::vector<std::pair<std::string, SegmenterParams>> parameterSets() {
   thesis.depth_adaptive = false;
   thesis.threads = 2;
   sets.emplace_back("thesis, joining, fixed depth, 2 threads", thesis);
-  SegmenterParams original;
+  SegmenterParams original = thesisStages();
   original.k = 2.0f;
   original.A = 0.02f;
   original.D = 80;

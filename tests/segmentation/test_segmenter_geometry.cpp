@@ -1,0 +1,295 @@
+// Exact geometric cases for the stages that bring depth into the segmentation
+// (docs/segmentation.md, "Geometry"): gap filling, the slope-aware contour filter and region
+// merging.
+#include "segcat/io.hpp"
+#include "segcat/segmentation.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
+
+#include <cmath>
+#include <map>
+#include <random>
+
+namespace segcat {
+namespace {
+
+constexpr double kPi = 3.14159265358979;
+
+// Depth of the plane n·X = d seen by a pinhole camera at pixel (u, v); 0 behind the camera.
+float planeDepth(const Intrinsics& in, const Eigen::Vector3d& n, double d, int u, int v) {
+  const Eigen::Vector3d ray((u - in.cx) / in.fx, (v - in.cy) / in.fy, 1.0);
+  const double t = d / n.dot(ray);
+  return t > 0 ? static_cast<float>(t) : 0.0f;
+}
+
+// A 640×480 frame of a plane through (0, 0, distance) whose normal is tilted by `incidence`
+// degrees from the optical axis about the image x axis, in one grey with ±3 colour noise.
+RgbdFrame slantedPlane(double incidence_deg, double distance, int grey) {
+  RgbdFrame f;
+  f.intrinsics = Intrinsics{};
+  const double a = incidence_deg * kPi / 180.0;
+  const Eigen::Vector3d n(0.0, std::sin(a), -std::cos(a));
+  const double d = n.dot(Eigen::Vector3d(0, 0, distance));
+  f.color.create(480, 640, CV_8UC3);
+  f.depth.create(480, 640, CV_32F);
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> noise(-3, 3);
+  for (int v = 0; v < 480; ++v) {
+    for (int u = 0; u < 640; ++u) {
+      const float z = planeDepth(f.intrinsics, n, d, u, v);
+      f.depth.at<float>(v, u) = z > 0.3f && z < 8.0f ? z : 0.0f;
+      const int g = grey + noise(rng);
+      f.color.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g + 10);
+    }
+  }
+  return f;
+}
+
+// Pixels per label inside `mask` (or everywhere with an empty mask), label 0 left out.
+std::map<int, int> histogram(const cv::Mat& labels, const cv::Mat& mask = {}) {
+  std::map<int, int> h;
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      if (!mask.empty() && !mask.at<std::uint8_t>(y, x)) continue;
+      const int l = labels.at<int>(y, x);
+      if (l) ++h[l];
+    }
+  }
+  return h;
+}
+
+// The most frequent label inside `mask` and its share of the mask's labelled pixels.
+std::pair<int, double> dominant(const cv::Mat& labels, const cv::Mat& mask) {
+  int best = 0, best_count = 0, total = 0;
+  for (const auto& [l, c] : histogram(labels, mask)) {
+    total += c;
+    if (c > best_count) {
+      best = l;
+      best_count = c;
+    }
+  }
+  return {best, total ? static_cast<double>(best_count) / total : 0.0};
+}
+
+// A table-like plane 2 m away tilted by 30°, textured by `texture(u, v)` (a grey level), with a
+// uniform white sheet of paper (120×90 px) lying on it; returns the frame and the paper's mask.
+template <class Texture>
+std::pair<RgbdFrame, cv::Mat> texturedPlaneWithPaper(Texture texture) {
+  RgbdFrame f = slantedPlane(30.0, 2.0, 0);
+  cv::Mat paper(480, 640, CV_8U, cv::Scalar(0));
+  paper(cv::Rect(260, 200, 120, 90)).setTo(255);
+  std::mt19937 rng(9);
+  std::uniform_int_distribution<int> noise(-3, 3);
+  for (int v = 0; v < 480; ++v) {
+    for (int u = 0; u < 640; ++u) {
+      const int g = paper.at<std::uint8_t>(v, u) ? 235 + noise(rng) : texture(u, v) + noise(rng);
+      f.color.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g);
+    }
+  }
+  return {f, paper};
+}
+
+void expectOnePlaneAndSeparatePaper(const RgbdFrame& f, const cv::Mat& paper) {
+  Segmenter segmenter;
+  Segmentation s;
+  segmenter.segment(f, s);
+  cv::Mat rest = paper == 0;
+  const auto [plane_label, plane_share] = dominant(s.labels, rest);
+  const auto [paper_label, paper_share] = dominant(s.labels, paper);
+  EXPECT_GT(plane_share, 0.97) << s.count() << " segments";
+  EXPECT_GT(paper_share, 0.97);
+  EXPECT_NE(plane_label, paper_label);
+}
+
+TEST(SegmenterGeometry, ThinColourStripesOnAPlaneAreOneSegmentPaperOnItIsNot) {
+  // Stripes 3 px wide alternating between two greys 60 levels apart (a striped carpet).
+  auto [f, paper] = texturedPlaneWithPaper([](int, int v) { return (v / 3) % 2 ? 70 : 130; });
+  // Without region merging the stripes stay apart (the colour-only segmentation of the thesis).
+  SegmenterParams thesis;
+  thesis.merge_k = 0.0f;
+  Segmenter plain(thesis);
+  Segmentation s;
+  plain.segment(f, s);
+  EXPECT_GT(s.count(), 50);
+  expectOnePlaneAndSeparatePaper(f, paper);
+}
+
+TEST(SegmenterGeometry, CompressionBlocksOnAPlaneAreOneSegmentPaperOnItIsNot) {
+  // 8×8 blocks, each offset by up to ±8 grey levels from 120 (JPEG blocks on a uniform floor).
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> offset(-8, 8);
+  cv::Mat blocks(60, 80, CV_32S);
+  for (int i = 0; i < blocks.rows * blocks.cols; ++i) blocks.at<int>(i) = 120 + offset(rng);
+  auto [f, paper] =
+      texturedPlaneWithPaper([&](int u, int v) { return blocks.at<int>(v / 8, u / 8); });
+  expectOnePlaneAndSeparatePaper(f, paper);
+}
+
+class SlantedPlane : public ::testing::TestWithParam<double> {};
+
+TEST_P(SlantedPlane, IsOneSegmentAtAnyIncidence) {
+  // 0.8 m away: at 80° the depth step between neighbours (~2 cm) is above the 1 cm cut.
+  const RgbdFrame f = slantedPlane(GetParam(), 0.8, 120);
+  Segmenter segmenter;
+  Segmentation s;
+  segmenter.segment(f, s);
+  cv::Mat valid = f.depth > 0.0f;
+  EXPECT_GT(dominant(s.labels, valid).second, 0.99) << s.count() << " segments";
+}
+
+INSTANTIATE_TEST_SUITE_P(Incidence, SlantedPlane, ::testing::Values(20.0, 40.0, 60.0, 80.0));
+
+TEST(SegmenterGeometry, SlopeTestIsWhatKeepsAGrazingPlaneWhole) {
+  const RgbdFrame f = slantedPlane(80.0, 0.8, 120);
+  SegmenterParams p;
+  p.depth_slope = false;
+  p.merge_k = 0.0f;
+  Segmenter segmenter(p);
+  Segmentation s;
+  segmenter.segment(f, s);
+  cv::Mat valid = f.depth > 0.0f;
+  EXPECT_LT(dominant(s.labels, valid).second, 0.9);
+}
+
+TEST(SegmenterGeometry, BoxInFrontOfAWallIsCutOffAndItsTwoFacesAreSeparate) {
+  // A wall 3 m away; a box whose front face (1.8 m) and side face (a plane at 60° to it, meeting
+  // it along a vertical crease) are in front of it, all of one colour shaded per face.
+  RgbdFrame f;
+  f.intrinsics = Intrinsics{};
+  f.color.create(480, 640, CV_8UC3);
+  f.depth.create(480, 640, CV_32F);
+  const Intrinsics& in = f.intrinsics;
+  const Eigen::Vector3d front_n(0, 0, -1),
+      side_n(-std::sin(60 * kPi / 180), 0, -std::cos(60 * kPi / 180));
+  const Eigen::Vector3d crease(0.0, 0.0, 1.8);  // a point on the crease, x = 0
+  cv::Mat front(480, 640, CV_8U, cv::Scalar(0)), side = front.clone(), wall = front.clone();
+  std::mt19937 rng(4);
+  std::uniform_int_distribution<int> noise(-3, 3);
+  for (int v = 0; v < 480; ++v) {
+    for (int u = 0; u < 640; ++u) {
+      const bool box_rows = v >= 120 && v < 360;
+      float z = 3.0f;
+      int grey = 150;
+      cv::Mat* mask = &wall;
+      if (box_rows && u >= 200 && u < in.cx) {
+        z = 1.8f;  // front face, left of the crease
+        grey = 110;
+        mask = &front;
+      } else if (box_rows && u >= in.cx) {
+        const float zs = planeDepth(in, side_n, side_n.dot(crease), u, v);
+        if (zs > 0 && zs < 2.6f) {
+          z = zs;
+          grey = 80;
+          mask = &side;
+        }
+      }
+      f.depth.at<float>(v, u) = z;
+      const int g = grey + noise(rng);
+      f.color.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g);
+      mask->at<std::uint8_t>(v, u) = 255;
+    }
+  }
+  ASSERT_GT(cv::countNonZero(side), 5000);
+  Segmenter segmenter;
+  Segmentation s;
+  segmenter.segment(f, s);
+  const auto [wall_label, wall_share] = dominant(s.labels, wall);
+  const auto [front_label, front_share] = dominant(s.labels, front);
+  const auto [side_label, side_share] = dominant(s.labels, side);
+  EXPECT_GT(wall_share, 0.97);
+  EXPECT_GT(front_share, 0.97);
+  EXPECT_GT(side_share, 0.97);
+  EXPECT_NE(wall_label, front_label);
+  EXPECT_NE(wall_label, side_label);
+  EXPECT_NE(front_label, side_label);
+}
+
+// Blanks depth on every `period`-th row and column.
+void blankGrid(cv::Mat& depth, int period) {
+  for (int y = 0; y < depth.rows; ++y) {
+    for (int x = 0; x < depth.cols; ++x) {
+      if (y % period == 0 || x % period == 0) depth.at<float>(y, x) = 0.0f;
+    }
+  }
+}
+
+TEST(SegmenterGeometry, OnePixelEmptyRowsAndColumnsAreFilled) {
+  RgbdFrame f = slantedPlane(40.0, 1.5, 120);
+  blankGrid(f.depth, 4);
+  Segmenter segmenter;
+  Segmentation s;
+  segmenter.segment(f, s);
+  EXPECT_EQ(s.count(), 1);
+  // Every blanked pixel between readings got a label; without filling each 3×3 block is alone.
+  cv::Mat labelled = s.labels > 0;
+  EXPECT_GT(cv::countNonZero(labelled), 0.99 * 640 * 480);
+  SegmenterParams p;
+  p.fill_gap = 0;
+  Segmenter unfilled(p);
+  unfilled.segment(f, s);
+  EXPECT_GT(s.count(), 10000);
+}
+
+TEST(SegmenterGeometry, GapsBetweenSurfacesApartInDepthAreNotFilled) {
+  RgbdFrame f = slantedPlane(0.0, 1.0, 120);
+  f.depth.colRange(0, 320).setTo(1.0f);
+  f.depth.colRange(320, 640).setTo(2.0f);
+  f.depth.colRange(319, 321).setTo(0.0f);  // a 2 px shadow between a near and a far surface
+  Segmenter segmenter;
+  Segmentation s;
+  segmenter.segment(f, s);
+  EXPECT_EQ(s.labels.at<int>(240, 319), 0);
+  EXPECT_EQ(s.labels.at<int>(240, 320), 0);
+  EXPECT_NE(s.labels.at<int>(240, 318), s.labels.at<int>(240, 321));
+}
+
+TEST(SegmenterGeometry, RealFrameWithEmptyRowsAndColumnsKeepsItsSegmentCount) {
+  SEGCAT_SHARED_DATA(dir, "7scenes-redkitchen-tsdf");
+  SourceOptions options;
+  options.count = 3;
+  options.step = 50;
+  auto source = openSource(dir.string(), options);
+  RgbdFrame frame;
+  Segmenter segmenter;
+  Segmentation s;
+  while (source->next(frame)) {
+    segmenter.segment(frame, s);
+    const int original = s.count();
+    blankGrid(frame.depth, 4);
+    segmenter.segment(frame, s);
+    EXPECT_LE(s.count(), 1.5 * original) << frame.name;
+    EXPECT_GE(s.count(), original / 1.5) << frame.name;
+  }
+}
+
+TEST(SegmenterGeometry, ThesisStagesOnlyWhenTheGeometryIsOff) {
+  // fill_gap 0, depth_slope off and merge_k 0 is the thesis segmenter (tested against the
+  // reference implementation); the defaults give fewer segments on the textured plane.
+  auto [f, paper] = texturedPlaneWithPaper([](int, int v) { return (v / 3) % 2 ? 70 : 130; });
+  SegmenterParams off;
+  off.fill_gap = 0;
+  off.depth_slope = false;
+  off.merge_k = 0.0f;
+  Segmentation a, b;
+  Segmenter(off).segment(f, a);
+  Segmenter().segment(f, b);
+  EXPECT_GT(a.count(), 10 * b.count());
+}
+
+TEST(SegmenterGeometry, BadGeometryParametersAreRejected) {
+  SegmenterParams p;
+  p.fill_gap = -1;
+  EXPECT_THROW(Segmenter{p}, Error);
+  p = {};
+  p.merge_k = -1.0f;
+  EXPECT_THROW(Segmenter{p}, Error);
+  p = {};
+  p.merge_plane_coeff = std::nanf("");
+  EXPECT_THROW(Segmenter{p}, Error);
+}
+
+}  // namespace
+}  // namespace segcat
