@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace segcat {
@@ -67,6 +68,12 @@ struct WarpSurvival {
     return compared_long ? static_cast<double>(same_long) / compared_long : 0.0;
   }
 };
+// The warp under warpSurvival: every pixel of `from` with a label 1..from.ids.size() and depth,
+// moved by the two views' poses into `to`, that lands inside `to` on a label 1..to.ids.size() whose
+// depth agrees (|Δz| ≤ max(abs_tol, rel_tol · z)); fn(label in from, label in to) per such pixel,
+// in raster order of `from`. Error when labels and depth differ in size or type.
+void forEachWarpedPixel(const TrackedView& from, const TrackedView& to, double abs_tol,
+                        double rel_tol, const std::function<void(int a, int b)>& fn);
 WarpSurvival warpSurvival(const TrackedView& from, const TrackedView& to, double long_m = 0.3,
                           int min_pixels = 100, double abs_tol = 0.05, double rel_tol = 0.03);
 

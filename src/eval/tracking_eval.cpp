@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <unordered_map>
 
 namespace segcat {
@@ -117,20 +118,17 @@ ObjectSegments objectSegments(const cv::Mat& labels, const cv::Mat& objects, dou
   return out;
 }
 
-WarpSurvival warpSurvival(const TrackedView& from, const TrackedView& to, double long_m,
-                          int min_pixels, double abs_tol, double rel_tol) {
+void forEachWarpedPixel(const TrackedView& from, const TrackedView& to, double abs_tol,
+                        double rel_tol, const std::function<void(int a, int b)>& fn) {
   if (from.labels.type() != CV_32S || to.labels.type() != CV_32S ||
       from.depth.size() != from.labels.size() || to.depth.size() != to.labels.size()) {
     throw Error("evaluation", "tracked views need CV_32S labels and depth of the same size");
   }
-  WarpSurvival out;
   const Eigen::Isometry3d to_from = to.world_from_camera.inverse() * from.world_from_camera;
   const Eigen::Matrix3d rot = to_from.linear();
   const Eigen::Vector3d trans = to_from.translation();
   const Intrinsics& ka = from.intrinsics;
   const Intrinsics& kb = to.intrinsics;
-  // Per segment of `from`: votes of the IDs its pixels land on.
-  std::vector<std::unordered_map<std::int64_t, int>> landed(from.ids.size());
   for (int v = 0; v < from.labels.rows; ++v) {
     const int* la = from.labels.ptr<int>(v);
     const float* za = from.depth.ptr<float>(v);
@@ -147,24 +145,34 @@ WarpSurvival warpSurvival(const TrackedView& from, const TrackedView& to, double
       const double zb = to.depth.ptr<float>(vb)[ub];
       if (b <= 0 || static_cast<std::size_t>(b) > to.ids.size() || !(zb > 0)) continue;
       if (std::abs(zb - p.z()) > std::max(abs_tol, rel_tol * p.z())) continue;  // occluded
-      const bool same = from.ids[a - 1] == to.ids[b - 1];
-      const bool consistent =
-          a - 1 < static_cast<int>(from.consistent.size()) && from.consistent[a - 1];
-      const bool is_long =
-          a - 1 < static_cast<int>(from.length.size()) && from.length[a - 1] > long_m;
-      ++out.compared;
-      out.same += same;
-      if (consistent) {
-        ++out.compared_consistent;
-        out.same_consistent += same;
-      }
-      if (is_long) {
-        ++out.compared_long;
-        out.same_long += same;
-      }
-      ++landed[static_cast<std::size_t>(a - 1)][to.ids[b - 1]];
+      fn(a, b);
     }
   }
+}
+
+WarpSurvival warpSurvival(const TrackedView& from, const TrackedView& to, double long_m,
+                          int min_pixels, double abs_tol, double rel_tol) {
+  WarpSurvival out;
+  // Per segment of `from`: votes of the IDs its pixels land on.
+  std::vector<std::unordered_map<std::int64_t, int>> landed(from.ids.size());
+  forEachWarpedPixel(from, to, abs_tol, rel_tol, [&](int a, int b) {
+    const bool same = from.ids[a - 1] == to.ids[b - 1];
+    const bool consistent =
+        a - 1 < static_cast<int>(from.consistent.size()) && from.consistent[a - 1];
+    const bool is_long =
+        a - 1 < static_cast<int>(from.length.size()) && from.length[a - 1] > long_m;
+    ++out.compared;
+    out.same += same;
+    if (consistent) {
+      ++out.compared_consistent;
+      out.same_consistent += same;
+    }
+    if (is_long) {
+      ++out.compared_long;
+      out.same_long += same;
+    }
+    ++landed[static_cast<std::size_t>(a - 1)][to.ids[b - 1]];
+  });
   for (std::size_t s = 0; s < landed.size(); ++s) {
     int total = 0, best = 0;
     std::int64_t best_id = 0;
