@@ -1,5 +1,6 @@
-// `segcat eval segmentation`: mean best IoU on the mOSD test clouds for our segmenter and the peers
-// (OpenCV GraphSegmentation RGB / RGB-D, PCL organized segmentation), peers tuned on learn*.
+// `segcat eval segmentation`: mean best IoU and object coverage on the mOSD test clouds (and
+// synthetic tours) for our segmenter and the peers (OpenCV GraphSegmentation RGB / RGB-D, PCL
+// organized segmentation), peers tuned on learn*.
 #include "commands.hpp"
 #include "segcat/config.hpp"
 #include "segcat/eval_segmentation.hpp"
@@ -32,17 +33,28 @@ nlohmann::json toJson(const eval::MethodQuality& q) {
                           {"share_iou_50", s.share_50},
                           {"share_iou_80", s.share_80}};
   };
-  return {{"method", q.method},
-          {"params", nlohmann::json::parse(q.params)},
-          {"objects", score(q.objects)},
-          {"with_table", score(q.with_table)},
-          {"median_ms", q.median_ms}};
+  return {
+      {"method", q.method},
+      {"params", nlohmann::json::parse(q.params)},
+      {"objects", score(q.objects)},
+      {"with_table", score(q.with_table)},
+      {"mean_coverage", q.mean_coverage},
+      {"large_objects", q.large.objects ? nlohmann::json{{"objects", q.large.objects},
+                                                         {"mean_best_iou", q.large.mean_best_iou},
+                                                         {"mean_coverage", q.large_mean_coverage}}
+                                        : nlohmann::json(nullptr)},
+      {"median_ms", q.median_ms}};
 }
 
 void printRow(const eval::MethodQuality& q) {
-  std::printf("| %-44s | %3d | %.3f | %.2f | %.2f | %.3f | %8.1f |\n", q.method.c_str(),
+  char large[64] = "  – |   –   |   –  ";
+  if (q.large.objects) {
+    std::snprintf(large, sizeof large, "%3d | %.3f | %.3f", q.large.objects, q.large.mean_best_iou,
+                  q.large_mean_coverage);
+  }
+  std::printf("| %-44s | %3d | %.3f | %.2f | %.2f | %.3f | %.3f | %s | %8.1f |\n", q.method.c_str(),
               q.objects.objects, q.objects.mean_best_iou, q.objects.share_50, q.objects.share_80,
-              q.with_table.mean_best_iou, q.median_ms);
+              q.mean_coverage, q.with_table.mean_best_iou, large, q.median_ms);
   std::fflush(stdout);
 }
 
@@ -120,9 +132,11 @@ void run(const EvalSegmentationOptions& options, const GlobalOptions& global) {
   for (const auto& [set_name, frames] : sets) {
     if (!global.json) {
       std::printf("\n%s: %zu frames\n\n", set_name.c_str(), frames.size());
-      std::printf("| %-44s | obj | mean best IoU | >=0.5 | >=0.8 | incl. table | median ms |\n",
-                  "method");
-      std::printf("|---|---|---|---|---|---|---|\n");
+      std::printf(
+          "| %-44s | obj | mean best IoU | >=0.5 | >=0.8 | coverage | incl. table | large obj | "
+          "large best IoU | large coverage | median ms |\n",
+          "method");
+      std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
     }
     for (const Method& m : methods) {
       eval::MethodQuality q = eval::measureQuality(frames, m.label);
@@ -153,7 +167,8 @@ void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global) {
   options->data =
       (std::filesystem::path(env ? env : "../shared/data") / "pcl-mosd-labeled").string();
   auto* cmd = eval.add_subcommand(
-      "segmentation", "mean best IoU per object on mOSD test*, ours vs OpenCV and PCL peers");
+      "segmentation",
+      "mean best IoU and coverage per object on mOSD test*, ours vs OpenCV and PCL peers");
   cmd->add_option("--data", options->data, "mOSD folder with learn/ and test/")
       ->capture_default_str();
   cmd->add_flag("--tune", options->tune, "grid-search our T, k, A, rule on learn* as well");

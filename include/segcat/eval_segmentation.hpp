@@ -19,7 +19,14 @@ namespace segcat::eval {
 struct LabelledFrame {
   RgbdFrame frame;  // colour from rgba, depth = z (NaN -> 0), intrinsics fitted to x/z, y/z
   cv::Mat objects;  // CV_32S ground-truth object per pixel: 0 none, 1 table, 2.. objects
+  // category[id]: the synth::Category of object `id` of `objects` (synthetic frames; -1 for 0 and
+  // 1); empty for mOSD (no categories).
+  std::vector<int> category;
 };
+
+// The categories this project recognises as large objects (door, file_cabinet, chair,
+// refrigerator; synth::Category ids 1–4).
+bool isLargeCategory(int category);
 
 // Reads one mOSD PCD (FIELDS label x y z rgba, organized). Label mapping of its SOURCE.md:
 // 0 -> 0 (NaN), 1–9 -> 1 (table parts), else label / 10 (20–29 -> 2 = object 1, ...).
@@ -39,6 +46,21 @@ std::vector<LabelledFrame> loadSynthFolder(const std::string& dir, int step, int
 // pixels with a ground-truth label (= valid depth) count, for us and the peers alike.
 void appendBestIou(const cv::Mat& predicted, const cv::Mat& truth, int first_object,
                    std::vector<double>& best_iou);
+
+// One ground-truth object of a frame, scored against a predicted labelling.
+struct ObjectScore {
+  int object = 0;         // id in the ground truth
+  int pixels = 0;         // its pixels with a ground-truth label
+  double best_iou = 0.0;  // IoU of the best single predicted segment
+  // IoU with the object of the union of the predicted segments that have at least half of their
+  // pixels (with a ground-truth label) inside it: over-segmentation keeps it at 1, a segment
+  // leaking out (still mostly inside) adds false pixels, one mostly outside loses its overlap.
+  double coverage = 0.0;
+};
+// Every ground-truth object of `truth` with id >= first_object, in id order (same pixel rules as
+// appendBestIou, which is its best_iou column).
+std::vector<ObjectScore> scoreObjects(const cv::Mat& predicted, const cv::Mat& truth,
+                                      int first_object);
 
 // Mean best IoU and the shares of objects at IoU >= 0.5 and >= 0.8.
 struct QualityScore {
@@ -99,11 +121,15 @@ void from_json(const nlohmann::json& j, PclOrganizedParams& p);
 
 // One method's result on a set of labelled frames.
 struct MethodQuality {
-  std::string method;       // e.g. "segcat (thesis rule)", "OpenCV GraphSegmentation RGB"
-  std::string params;       // the parameters used, as compact JSON
-  QualityScore objects;     // ground-truth objects without the table
-  QualityScore with_table;  // the table counted as one more object
-  double median_ms = 0.0;   // median wall time per frame of the method
+  std::string method;          // e.g. "segcat (thesis rule)", "OpenCV GraphSegmentation RGB"
+  std::string params;          // the parameters used, as compact JSON
+  QualityScore objects;        // ground-truth objects without the table
+  QualityScore with_table;     // the table counted as one more object
+  double mean_coverage = 0.0;  // mean ObjectScore::coverage over `objects`
+  // Objects of a large category (isLargeCategory; synthetic frames only, else 0 objects).
+  QualityScore large;
+  double large_mean_coverage = 0.0;  // mean coverage over the large objects
+  double median_ms = 0.0;            // median wall time per frame of the method
 };
 
 // The quality of a labelling function over `frames`: fn(frame, labels) fills CV_32S labels.
@@ -136,18 +162,31 @@ template <class Fn>
 segcat::eval::MethodQuality segcat::eval::measureQuality(const std::vector<LabelledFrame>& frames,
                                                          Fn fn) {
   MethodQuality result;
-  std::vector<double> objects, with_table, ms;
+  std::vector<double> objects, with_table, large, ms;
+  double coverage = 0.0, large_coverage = 0.0;
   cv::Mat labels;
   for (const LabelledFrame& f : frames) {
     const auto start = std::chrono::steady_clock::now();
     fn(f.frame, labels);
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
                      .count());
-    appendBestIou(labels, f.objects, 2, objects);
+    for (const ObjectScore& o : scoreObjects(labels, f.objects, 2)) {
+      objects.push_back(o.best_iou);
+      coverage += o.coverage;
+      const std::size_t id = static_cast<std::size_t>(o.object);
+      if (id < f.category.size() && isLargeCategory(f.category[id])) {
+        large.push_back(o.best_iou);
+        large_coverage += o.coverage;
+      }
+    }
     appendBestIou(labels, f.objects, 1, with_table);
   }
   result.objects = summarise(objects);
   result.with_table = summarise(with_table);
+  result.large = summarise(large);
+  if (!objects.empty()) result.mean_coverage = coverage / static_cast<double>(objects.size());
+  if (!large.empty())
+    result.large_mean_coverage = large_coverage / static_cast<double>(large.size());
   if (!ms.empty()) {
     std::nth_element(ms.begin(), ms.begin() + ms.size() / 2, ms.end());
     result.median_ms = ms[ms.size() / 2];

@@ -114,12 +114,12 @@ std::vector<LabelledFrame> loadMosdFolder(const std::string& dir, const std::str
   return frames;
 }
 
-void appendBestIou(const cv::Mat& predicted, const cv::Mat& truth, int first_object,
-                   std::vector<double>& best_iou) {
+std::vector<ObjectScore> scoreObjects(const cv::Mat& predicted, const cv::Mat& truth,
+                                      int first_object) {
   CV_Assert(predicted.type() == CV_32S && truth.type() == CV_32S &&
             predicted.size() == truth.size());
   std::unordered_map<int, int> truth_size, predicted_size;
-  std::unordered_map<std::uint64_t, int> overlap;
+  std::unordered_map<std::uint64_t, int> overlap;  // (object << 32 | segment) -> pixels
   for (int y = 0; y < truth.rows; ++y) {
     const int* t = truth.ptr<int>(y);
     const int* p = predicted.ptr<int>(y);
@@ -133,17 +133,47 @@ void appendBestIou(const cv::Mat& predicted, const cv::Mat& truth, int first_obj
       }
     }
   }
-  std::unordered_map<int, double> best;
+  // Per object: best single-segment IoU; the union of the segments at least half inside it.
+  struct Sums {
+    double best = 0.0;
+    std::int64_t union_pixels = 0, union_inside = 0;
+  };
+  std::unordered_map<int, Sums> sums;
   for (const auto& [key, n] : overlap) {
     const int t = static_cast<int>(key >> 32);
     const int p = static_cast<int>(key & 0xffffffffu);
-    const double iou = static_cast<double>(n) / (truth_size[t] + predicted_size[p] - n);
-    best[t] = std::max(best[t], iou);
+    const int segment = predicted_size[p];
+    Sums& s = sums[t];
+    s.best = std::max(s.best, static_cast<double>(n) / (truth_size[t] + segment - n));
+    if (2 * static_cast<std::int64_t>(n) >= segment) {
+      s.union_pixels += segment;
+      s.union_inside += n;
+    }
   }
-  std::vector<int> objects;
-  for (const auto& [t, n] : truth_size) objects.push_back(t);
-  std::sort(objects.begin(), objects.end());
-  for (int t : objects) best_iou.push_back(best.count(t) ? best[t] : 0.0);
+  std::vector<ObjectScore> out;
+  for (const auto& [t, n] : truth_size) {
+    ObjectScore o;
+    o.object = t;
+    o.pixels = n;
+    const auto it = sums.find(t);
+    if (it != sums.end()) {
+      o.best_iou = it->second.best;
+      const std::int64_t inside = it->second.union_inside;
+      if (inside > 0)
+        o.coverage =
+            static_cast<double>(inside) / static_cast<double>(n + it->second.union_pixels - inside);
+    }
+    out.push_back(o);
+  }
+  std::sort(out.begin(), out.end(),
+            [](const ObjectScore& a, const ObjectScore& b) { return a.object < b.object; });
+  return out;
+}
+
+void appendBestIou(const cv::Mat& predicted, const cv::Mat& truth, int first_object,
+                   std::vector<double>& best_iou) {
+  for (const ObjectScore& o : scoreObjects(predicted, truth, first_object))
+    best_iou.push_back(o.best_iou);
 }
 
 QualityScore summarise(const std::vector<double>& best_iou) {

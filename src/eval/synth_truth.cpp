@@ -7,6 +7,11 @@
 
 namespace segcat::eval {
 
+bool isLargeCategory(int category) {
+  return category == synth::kDoor || category == synth::kFileCabinet || category == synth::kChair ||
+         category == synth::kRefrigerator;
+}
+
 std::vector<LabelledFrame> loadSynthFolder(const std::string& dir, int step, int min_pixels) {
   if (step < 1) throw Error(dir, "step must be >= 1");
   const synth::GroundTruthReader truth(dir);
@@ -32,6 +37,7 @@ std::vector<LabelledFrame> loadSynthFolder(const std::string& dir, int step, int
       }
     }
     std::unordered_map<int, int> object_of;  // instance id -> 1 or 2..
+    out.category.assign(2, -1);
     int next = 2;
     for (int y = 0; y < gt.instances.rows; ++y) {
       for (int x = 0; x < gt.instances.cols; ++x) {
@@ -41,6 +47,7 @@ std::vector<LabelledFrame> loadSynthFolder(const std::string& dir, int step, int
         const bool object = category != category_of.end() &&
                             category->second != synth::kBackground && pixels[id] >= min_pixels;
         object_of[id] = object ? next++ : 1;
+        if (object) out.category.push_back(category->second);
       }
     }
     out.objects.create(gt.instances.size(), CV_32S);
