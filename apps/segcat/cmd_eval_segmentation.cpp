@@ -1,7 +1,10 @@
-// `segcat eval segmentation`: mean best IoU and object coverage on the mOSD test clouds (and
-// synthetic tours) for our segmenter and the peers (OpenCV GraphSegmentation RGB / RGB-D, PCL
-// organized segmentation), peers tuned on learn*.
+// `segcat eval segmentation`: mean best IoU and object coverage on the mOSD
+// test clouds (and synthetic tours) for our segmenter and the peers (OpenCV
+// GraphSegmentation RGB / RGB-D, PCL organized segmentation), peers tuned on
+// learn*. `segcat eval repeatability`: the segmenter's pose-warped ID agreement
+// under an ideal tracker on a real moving sequence (docs/segmentation.md).
 #include "commands.hpp"
+#include "progress.hpp"
 #include "segcat/config.hpp"
 #include "segcat/eval_segmentation.hpp"
 
@@ -9,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <functional>
+#include <iomanip>
 #include <iostream>
 #include <memory>
 
@@ -133,7 +137,8 @@ void run(const EvalSegmentationOptions& options, const GlobalOptions& global) {
     if (!global.json) {
       std::printf("\n%s: %zu frames\n\n", set_name.c_str(), frames.size());
       std::printf(
-          "| %-44s | obj | mean best IoU | >=0.5 | >=0.8 | coverage | incl. table | large obj | "
+          "| %-44s | obj | mean best IoU | >=0.5 | >=0.8 | coverage | "
+          "incl. table | large obj | "
           "large best IoU | large coverage | median ms |\n",
           "method");
       std::printf("|---|---|---|---|---|---|---|---|---|---|---|\n");
@@ -159,6 +164,66 @@ void run(const EvalSegmentationOptions& options, const GlobalOptions& global) {
   }
 }
 
+struct RepeatabilityOptions {
+  std::string input;     // a moving recording with poses
+  SourceOptions source;  // reader flags, --start/--count/--step
+  eval::RepeatabilityParams params;
+};
+
+nlohmann::json toJson(const eval::RepeatabilityResult& r) {
+  nlohmann::json j = {{"frames", r.frames}, {"segments_per_frame", r.segments_per_frame}};
+  j["warp"] = nlohmann::json::object();
+  for (const auto& [k, w] : r.warp) {
+    j["warp"]["+" + std::to_string(k)] = {
+        {"pixels_compared", w.compared},
+        {"id_unchanged_share", w.share()},
+        {"segment_id_change_rate", w.segments ? static_cast<double>(w.changed) / w.segments : 0.0}};
+  }
+  return j;
+}
+
+void printRepeatability(const eval::RepeatabilityResult& r) {
+  std::cout << std::fixed << std::setprecision(1) << "  " << r.segments_per_frame
+            << " segments per frame\n";
+  for (const auto& [k, w] : r.warp) {
+    std::cout << std::setprecision(3) << "  warp t -> t+" << k << ": ID kept on " << w.share()
+              << " of " << w.compared << " pixels compared; segments changing ID "
+              << (w.segments ? static_cast<double>(w.changed) / w.segments : 0.0) << '\n';
+  }
+}
+
+void runRepeatability(const RepeatabilityOptions& o, const GlobalOptions& global) {
+  const Config config = loadConfig(global.config_file);
+  auto source = openSource(o.input, o.source);
+  ProgressBar bar("eval repeatability", source->size(), global.quiet);
+  const eval::RepeatabilityReport report =
+      eval::measureRepeatability(*source, config.segmenter, o.params, [&bar] { bar.tick(); });
+  bar.finish();
+  const double ratio = report.original.segments_per_frame > 0
+                           ? report.holes.segments_per_frame / report.original.segments_per_frame
+                           : 0.0;
+  if (global.json) {
+    nlohmann::json j = toJson(report.original);
+    j["input"] = source->name();
+    if (o.params.holes > 0) {
+      j["holes"] = toJson(report.holes);
+      j["holes"]["every"] = o.params.holes;
+      j["holes"]["segments_ratio"] = ratio;
+    }
+    std::cout << j.dump(2) << '\n';
+    return;
+  }
+  std::cout << "Segment repeatability (ideal association) on " << source->name() << ": "
+            << report.original.frames << " frames\n";
+  printRepeatability(report.original);
+  if (o.params.holes > 0) {
+    std::cout << "With depth holes every " << o.params.holes << " px (rows and columns):\n";
+    printRepeatability(report.holes);
+    std::cout << std::setprecision(2) << "  segments per frame with / without holes: " << ratio
+              << "\n";
+  }
+}
+
 }  // namespace
 
 void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global) {
@@ -166,9 +231,9 @@ void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global) {
   const char* env = std::getenv("SEGCAT_SHARED_DATA");
   options->data =
       (std::filesystem::path(env ? env : "../shared/data") / "pcl-mosd-labeled").string();
-  auto* cmd = eval.add_subcommand(
-      "segmentation",
-      "mean best IoU and coverage per object on mOSD test*, ours vs OpenCV and PCL peers");
+  auto* cmd = eval.add_subcommand("segmentation",
+                                  "mean best IoU and coverage per object on "
+                                  "mOSD test*, ours vs OpenCV and PCL peers");
   cmd->add_option("--data", options->data, "mOSD folder with learn/ and test/")
       ->capture_default_str();
   cmd->add_flag("--tune", options->tune, "grid-search our T, k, A, rule on learn* as well");
@@ -185,6 +250,26 @@ void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global) {
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file first");
   cmd->add_flag("--json", global.json, "print the results as JSON");
   cmd->callback([options, &global] { run(*options, global); });
+
+  auto r = std::make_shared<RepeatabilityOptions>();
+  auto* rep = eval.add_subcommand("repeatability",
+                                  "segmenter only: pose-warped ID agreement at "
+                                  "t+k under an ideal (oracle) tracker");
+  rep->add_option("INPUT", r->input, "moving recording with camera poses (any reader format)")
+      ->required();
+  rep->add_option("--offsets", r->params.offsets, "warp frame t into t+k")
+      ->delimiter(',')
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  rep->add_option("--holes", r->params.holes,
+                  "also segment every frame with depth blanked on rows and "
+                  "columns every N px")
+      ->check(CLI::Range(2, 1 << 20));
+  rep->add_option("--config", global.config_file, "load parameters from this JSON file first");
+  rep->add_flag("--quiet", global.quiet, "no progress bar");
+  rep->add_flag("--json", global.json, "print the report as JSON");
+  addSourceOptions(*rep, r->source);
+  rep->callback([r, &global] { runRepeatability(*r, global); });
 }
 
 }  // namespace segcat::cli

@@ -3,12 +3,18 @@
 #pragma once
 
 #include "segcat/core.hpp"
+#include "segcat/io.hpp"
 #include "segcat/segmentation.hpp"
+#include "segcat/tracking_eval.hpp"
 
 #include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
+#include <deque>
+#include <functional>
+#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -154,6 +160,76 @@ TuningResult tunePclOrganized(const std::vector<LabelledFrame>& frames,
 // Our segmenter's quality with `params` on `frames`.
 MethodQuality segmenterQuality(const std::vector<LabelledFrame>& frames,
                                const SegmenterParams& params, const std::string& method);
+
+// ---------------------------------------------------------------------------------------------
+// Depth-hole stress input and segment repeatability (issue 14, deliverable 4)
+
+// The frame with its depth blanked (0 = no reading) on every row and every column whose index is a
+// multiple of `every` (0, N, 2N, ...): one-pixel lines without depth, as depth registered from a
+// lower-resolution sensor leaves them. Colour, intrinsics and pose are shared with `frame`, the
+// depth is a copy. Error when `every` < 2.
+RgbdFrame withDepthHoles(const RgbdFrame& frame, int every);
+
+// The ideal association ("oracle tracker"): each segment of a frame takes the ID that the pixels of
+// the previous frame, warped into it with depth and poses (forEachWarpedPixel), mostly carry.
+// Segments are visited largest first (ties: lower label); an ID already taken in this frame, or no
+// warped pixel at all, gives a new ID. The first frame gets new IDs 1..S.
+class OracleTracker {
+ public:
+  explicit OracleTracker(double abs_tol = 0.05, double rel_tol = 0.03);
+  // Sets view.ids (one per label 1..S of view.labels, CV_32S) and keeps the view (not copied:
+  // the caller must not write into its labels or depth afterwards).
+  void track(TrackedView& view);
+  void reset();
+
+ private:
+  double abs_tol_, rel_tol_;
+  TrackedView previous_;
+  bool has_previous_ = false;
+  std::int64_t next_id_ = 1;
+};
+
+struct RepeatabilityParams {
+  std::vector<int> offsets = {1, 10, 30};  // warp frame t into t+k (positive)
+  double abs_tol = 0.05;                   // depth agreement of a warped pixel, m (eval tracking's)
+  double rel_tol = 0.03;                   // the same, relative to the depth
+  int holes = 0;  // also segment every frame with withDepthHoles(every = holes); 0 = no
+};
+
+// The pose-warped ID agreement of `eval tracking`, with the oracle tracker's IDs.
+struct RepeatabilityResult {
+  int frames = 0;
+  double segments_per_frame = 0.0;   // mean segment count (labels 1..S)
+  std::map<int, WarpSurvival> warp;  // per offset, summed over every frame pair (t, t+k)
+};
+
+// Feeds one sequence's segmentations, frame by frame, to the oracle tracker and the warp.
+class RepeatabilityMeter {
+ public:
+  explicit RepeatabilityMeter(RepeatabilityParams params = {});
+  // The next frame and its labels (CV_32S 1..S, 0 = none; copied). Error naming the frame when it
+  // has no pose.
+  void add(const RgbdFrame& frame, const cv::Mat& labels);
+  const RepeatabilityResult& result() const { return result_; }
+
+ private:
+  RepeatabilityParams params_;
+  OracleTracker oracle_;
+  std::deque<TrackedView> views_;  // the last max(offsets) frames
+  RepeatabilityResult result_;
+  double segment_sum_ = 0.0;
+};
+
+struct RepeatabilityReport {
+  RepeatabilityResult original;
+  RepeatabilityResult holes;  // the same frames with depth holes (params.holes > 0), else empty
+};
+// Segments every frame of `source` with `segmenter` and measures its repeatability (and with
+// params.holes the same on the holed frames). `tick` is called after each frame. Error naming the
+// source when a frame has no pose or there are no frames.
+RepeatabilityReport measureRepeatability(FrameSource& source, const SegmenterParams& segmenter,
+                                         const RepeatabilityParams& params,
+                                         const std::function<void()>& tick = {});
 
 }  // namespace segcat::eval
 
