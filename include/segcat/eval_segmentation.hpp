@@ -180,6 +180,7 @@ class OracleTracker {
   // Sets view.ids (one per label 1..S of view.labels, CV_32S) and keeps the view (not copied:
   // the caller must not write into its labels or depth afterwards).
   void track(TrackedView& view);
+  // Forgets the previous frame: the next one gets new IDs.
   void reset();
 
  private:
@@ -198,7 +199,7 @@ struct RepeatabilityParams {
 
 // The pose-warped ID agreement of `eval tracking`, with the oracle tracker's IDs.
 struct RepeatabilityResult {
-  int frames = 0;
+  int frames = 0;                    // frames added
   double segments_per_frame = 0.0;   // mean segment count (labels 1..S)
   std::map<int, WarpSurvival> warp;  // per offset, summed over every frame pair (t, t+k)
 };
@@ -221,8 +222,8 @@ class RepeatabilityMeter {
 };
 
 struct RepeatabilityReport {
-  RepeatabilityResult original;
-  RepeatabilityResult holes;  // the same frames with depth holes (params.holes > 0), else empty
+  RepeatabilityResult original;  // the frames as read
+  RepeatabilityResult holes;     // the same frames with depth holes (params.holes > 0), else empty
 };
 // Segments every frame of `source` with `segmenter` and measures its repeatability (and with
 // params.holes the same on the holed frames). `tick` is called after each frame. Error naming the
