@@ -710,8 +710,10 @@ const cv::Mat& Segmenter::fillDepth(const cv::Mat& depth) {
 namespace {
 
 // Smallest eigenvalue and its eigenvector of the covariance of a region's points (RMS distance²
-// from the fitted plane, and the plane's normal); false with fewer than 3 points.
-bool planeOf(double w, const double* p, const double* pp, double& lambda, Eigen::Vector3d& normal) {
+// from the fitted plane, and the plane's normal) and the middle eigenvalue (the spread across the
+// region's long axis: a strip has no normal); false with fewer than 3 points.
+bool planeOf(double w, const double* p, const double* pp, double& lambda, Eigen::Vector3d& normal,
+             double* middle = nullptr) {
   if (w < 3.0) return false;
   const Eigen::Vector3d m(p[0] / w, p[1] / w, p[2] / w);
   Eigen::Matrix3d c;
@@ -721,6 +723,7 @@ bool planeOf(double w, const double* p, const double* pp, double& lambda, Eigen:
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver;
   solver.computeDirect(c);
   lambda = std::max(0.0, solver.eigenvalues()(0));
+  if (middle) *middle = std::max(0.0, solver.eigenvalues()(1));
   normal = solver.eigenvectors().col(0);
   return true;
 }
@@ -904,11 +907,14 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out) {
     const double tolerance =
         std::max<double>(params_.merge_plane_min, params_.merge_plane_coeff * z * z);
     if (lambda > tolerance * tolerance) continue;
+    // A region has a normal when it spans well over the noise across its long axis too.
     constexpr double kMinPoints = 16;
-    double la = 0, lb = 0;
+    const double min_spread = 9.0 * tolerance * tolerance;
+    double la = 0, lb = 0, ma = 0, mb = 0;
     Eigen::Vector3d na, nb;
-    if (ra.w >= kMinPoints && rb.w >= kMinPoints && planeOf(ra.w, ra.p, ra.pp, la, na) &&
-        planeOf(rb.w, rb.p, rb.pp, lb, nb) && std::abs(na.dot(nb)) < cos_max) {
+    if (ra.w >= kMinPoints && rb.w >= kMinPoints && planeOf(ra.w, ra.p, ra.pp, la, na, &ma) &&
+        planeOf(rb.w, rb.p, rb.pp, lb, nb, &mb) && ma > min_spread && mb > min_spread &&
+        std::abs(na.dot(nb)) < cos_max) {
       continue;
     }
     // Union: the larger region's label stays root (ties: the smaller label).

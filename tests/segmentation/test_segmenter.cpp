@@ -179,19 +179,24 @@ TEST(Segmenter, RampWhoseRateJumpsSplitsUnderTheOriginalRuleOnly) {
   // the cone distance per column is 1.5x larger there (bins 3/6 against 2/4). Under the original
   // rule a large segment's threshold tends to its largest internal edge (k/|C| -> 0), so the
   // 282-column middle (bin 4, τ = 4 bins + k/16920, k 32) rejects the bin-6 steps: 3 segments.
-  // The thesis rule's thresholds only grow (T += k/N): one segment. docs/segmentation.md.
+  // The thesis rule's thresholds only grow (T += k/N): one segment. Region merging (on by
+  // default) joins the three coplanar pieces across their weak boundaries. docs/segmentation.md.
   const RgbdFrame frame = hueRamp(30);
   Segmentation s;
-  Segmenter(SegmenterParams{}).segment(frame, s);
+  SegmenterParams original;
+  original.merge_k = 0.0f;
+  Segmenter(original).segment(frame, s);
   expectConsistent(frame, s);
   ASSERT_EQ(s.count(), 3);
   EXPECT_EQ(s.segments[0].bbox, cv::Rect(0, 0, 19, 60));
   EXPECT_EQ(s.segments[1].bbox, cv::Rect(19, 0, 282, 60));
   EXPECT_EQ(s.segments[2].bbox, cv::Rect(301, 0, 19, 60));
-  SegmenterParams thesis;
+  SegmenterParams thesis = original;
   thesis.rule = "thesis";
   thesis.k = 0.01f;
   Segmenter(thesis).segment(frame, s);
+  EXPECT_EQ(s.count(), 1);
+  Segmenter(SegmenterParams{}).segment(frame, s);
   EXPECT_EQ(s.count(), 1);
 }
 
