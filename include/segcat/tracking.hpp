@@ -7,7 +7,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <Eigen/Geometry>
+
 #include <cstdint>
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -44,6 +47,14 @@ struct TrackerParams {
   double floor_val = 12;           // 0..255: auto-exposure moves V by ~5 % between frames
   double floor_centroid = 0.05;    // m: ~1.5 frames of hand-held motion at 30 Hz
   double floor_normal = 0.1;       // unit-vector components (~6°)
+  // Motion compensation (SPEC §5, docs/tracking.md; ours, beyond the thesis). A particle moved into
+  // the new frame votes only where the measured depth agrees with its predicted z:
+  // |z_measured − z| ≤ max(depth_tolerance, depth_tolerance_quadratic · z²) (Kinect noise ~z²).
+  double depth_tolerance = 0.04;            // m
+  double depth_tolerance_quadratic = 0.01;  // 1/m: 0.09 m at 3 m
+  // A moved particle is re-placed at a random pixel of its cell (the thesis's random placement, for
+  // thin segments) when that pixel has depth and the same segment label as its landing pixel.
+  bool replace_within_cell = true;
 };
 void to_json(nlohmann::json& j, const TrackerParams& p);
 void from_json(const nlohmann::json& j, TrackerParams& p);
@@ -76,8 +87,23 @@ class ParticleTracker {
 
   // Associates this frame's segments with the previous frames'. `sfvs[l - 1]` describes label l.
   // The first frame (and the first after a resolution change or reset()) gets new IDs everywhere.
+  // Image-space particles (thesis 5.1.1): each is re-placed at a random pixel of its cell.
   void track(const Segmentation& segmentation, const std::vector<SegmentFeatureVector>& sfvs,
              TrackedFrame& out);
+  // Motion-compensated particles: each remembers the 3-D point it sampled (from `depth`, CV_32F
+  // metres, the size of the labels, and `intrinsics`); in the next frame it is moved by
+  // `current_from_previous`, re-projected and votes from where it lands. A particle landing
+  // off-image, without depth or on a depth that disagrees is dropped; one particle per cell is kept
+  // (the longest-lived, then the one on the smaller segment, then the lowest index) and empty cells
+  // get fresh particles. The remembered SFVs' centroids and normals are moved into this camera
+  // frame before they are scored. Without a
+  // motion (nullopt: first frame, failed odometry) the particles stay in their cells as in the
+  // image-space track().
+  void track(const Segmentation& segmentation, const std::vector<SegmentFeatureVector>& sfvs,
+             const cv::Mat& depth, const Intrinsics& intrinsics,
+             const std::optional<Eigen::Isometry3d>& current_from_previous, TrackedFrame& out);
+  // Particles that moved into this frame and voted (last motion-compensated track()).
+  int movedParticles() const { return moved_; }
   // Forgets every particle and frame (IDs keep counting up, so they stay unique).
   void reset();
 
@@ -95,6 +121,15 @@ class ParticleTracker {
     double vote;
   };
   void resize(int width, int height);
+  void check(const Segmentation& segmentation, const std::vector<SegmentFeatureVector>& sfvs);
+  int labelAt(const cv::Mat& labels, int u, int v, int count) const;
+  void placeInCells(const cv::Mat& labels, int count);  // step 1 of the image-space tracker
+  void moveParticles(const Segmentation& segmentation, const cv::Mat& depth,
+                     const Eigen::Isometry3d& current_from_previous);
+  void rememberPoints(const cv::Mat& depth, const Intrinsics& intrinsics);
+  void vote(const Segmentation& segmentation, const std::vector<SegmentFeatureVector>& sfvs,
+            const std::vector<std::vector<SegmentFeatureVector>>& remembered,
+            TrackedFrame& out);  // steps 2–5, shared by both
 
   TrackerParams params_;
   std::mt19937 rng_;
@@ -106,6 +141,21 @@ class ParticleTracker {
   std::vector<std::int32_t> lifetime_;    // ≥ 1 once the particle has seen a segment
   std::vector<std::int64_t> last_id_;     // ID of the last segment it was in, 0 = none yet
   std::vector<Entry> history_;            // particle p, frame f: history_[p * M + f % M]
+  // Motion compensation: where each particle sampled this frame, its 3-D point (camera frame, z = 0
+  // without depth), and the next frame's particles while they are being moved.
+  std::vector<std::int32_t> pixel_u_, pixel_v_;
+  std::vector<Eigen::Vector3f> point_;
+  bool has_points_ = false;  // point_ holds the previous frame's points, seen with intrinsics_
+  Intrinsics intrinsics_;
+  int moved_ = 0;
+  std::vector<std::int32_t> claim_;  // per cell: the moved particle kept there, -1 = none
+  std::vector<std::int32_t> land_u_, land_v_, land_size_;  // landing pixel, its segment's size
+  // Motion path: each slot's SFVs with centroid and normal in the current camera frame.
+  std::vector<Eigen::Isometry3f> current_from_slot_;
+  std::vector<std::vector<SegmentFeatureVector>> compensated_;
+  std::vector<std::int32_t> next_lifetime_;
+  std::vector<std::int64_t> next_last_id_;
+  std::vector<Entry> next_history_;
   // The last M frames' SFVs (slot f % M) and pair-score memo.
   std::vector<std::vector<SegmentFeatureVector>> frames_;
   std::vector<std::int64_t> frame_numbers_;  // which frame each slot holds, -1 = none

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace segcat {
 
@@ -14,7 +15,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TrackerParams, cell_size, histor
                                                 use_color, use_centroid, use_normal, floor_length,
                                                 floor_width, floor_area, floor_flatness,
                                                 floor_elongation, floor_hue, floor_sat, floor_val,
-                                                floor_centroid, floor_normal)
+                                                floor_centroid, floor_normal, depth_tolerance,
+                                                depth_tolerance_quadratic, replace_within_cell)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const TrackerParams& p) {
@@ -73,11 +75,16 @@ ParticleTracker::ParticleTracker(TrackerParams params) : params_(params), rng_(p
   frames_.resize(static_cast<std::size_t>(params_.history));
   memo_.resize(static_cast<std::size_t>(params_.history));
   frame_numbers_.assign(static_cast<std::size_t>(params_.history), -1);
+  compensated_.resize(static_cast<std::size_t>(params_.history));
+  current_from_slot_.assign(static_cast<std::size_t>(params_.history),
+                            Eigen::Isometry3f::Identity());
 }
 
 void ParticleTracker::reset() {
   rng_.seed(params_.seed);
   frame_ = 0;
+  has_points_ = false;
+  moved_ = 0;
   width_ = height_ = 0;
   std::fill(frame_numbers_.begin(), frame_numbers_.end(), -1);
 }
@@ -94,11 +101,22 @@ void ParticleTracker::resize(int width, int height) {
   last_id_.assign(count, 0);
   history_.assign(count * static_cast<std::size_t>(params_.history), Entry{-1, 0});
   order_.resize(count);
+  pixel_u_.assign(count, 0);
+  pixel_v_.assign(count, 0);
+  point_.assign(count, Eigen::Vector3f::Zero());
+  claim_.assign(count, -1);
+  land_u_.assign(count, 0);
+  land_v_.assign(count, 0);
+  land_size_.assign(count, 0);
+  next_lifetime_.assign(count, 0);
+  next_last_id_.assign(count, 0);
+  next_history_.assign(history_.size(), Entry{-1, 0});
+  has_points_ = false;
   std::fill(frame_numbers_.begin(), frame_numbers_.end(), -1);
 }
 
-void ParticleTracker::track(const Segmentation& segmentation,
-                            const std::vector<SegmentFeatureVector>& sfvs, TrackedFrame& out) {
+void ParticleTracker::check(const Segmentation& segmentation,
+                            const std::vector<SegmentFeatureVector>& sfvs) {
   const cv::Mat& labels = segmentation.labels;
   const int count = segmentation.count();
   if (labels.type() != CV_32S || labels.empty()) {
@@ -109,11 +127,19 @@ void ParticleTracker::track(const Segmentation& segmentation,
                 std::to_string(sfvs.size()) + " SFVs for " + std::to_string(count) + " segments");
   }
   if (labels.cols != width_ || labels.rows != height_) resize(labels.cols, labels.rows);
-  const int history = params_.history;
-  const auto segments = static_cast<std::size_t>(count);
-  const std::size_t particles = segment_of_.size();
+}
 
-  // 1. Re-place every particle at a random pixel of its cell. The multiply-shift maps the 16-bit
+int ParticleTracker::labelAt(const cv::Mat& labels, int u, int v, int count) const {
+  const int label = labels.ptr<int>(v)[u];
+  if (label < 0 || label > count) {
+    throw Error("tracker",
+                "label " + std::to_string(label) + " outside 0.." + std::to_string(count));
+  }
+  return label;
+}
+
+void ParticleTracker::placeInCells(const cv::Mat& labels, int count) {
+  // Re-place every particle at a random pixel of its cell. The multiply-shift maps the 16-bit
   // halves of one 32-bit draw onto the cell's columns and rows the same way on every platform.
   for (int cy = 0; cy < cells_y_; ++cy) {
     const int y0 = cy * cell_;
@@ -124,14 +150,171 @@ void ParticleTracker::track(const Segmentation& segmentation,
       const std::uint32_t r = rng_();
       const int u = x0 + static_cast<int>(((r & 0xffffu) * w) >> 16);
       const int v = y0 + static_cast<int>(((r >> 16) * h) >> 16);
-      const int label = labels.ptr<int>(v)[u];
-      if (label < 0 || label > count) {
-        throw Error("tracker",
-                    "label " + std::to_string(label) + " outside 0.." + std::to_string(count));
-      }
-      segment_of_[static_cast<std::size_t>(cy * cells_x_ + cx)] = label - 1;
+      const auto p = static_cast<std::size_t>(cy * cells_x_ + cx);
+      segment_of_[p] = labelAt(labels, u, v, count) - 1;
+      pixel_u_[p] = u;
+      pixel_v_[p] = v;
     }
   }
+}
+
+void ParticleTracker::moveParticles(const Segmentation& segmentation, const cv::Mat& depth,
+                                    const Eigen::Isometry3d& current_from_previous) {
+  const cv::Mat& labels = segmentation.labels;
+  const int count = segmentation.count();
+  const Eigen::Matrix3f rotation = current_from_previous.rotation().cast<float>();
+  const Eigen::Vector3f translation = current_from_previous.translation().cast<float>();
+  const auto fx = static_cast<float>(intrinsics_.fx), fy = static_cast<float>(intrinsics_.fy);
+  const auto cx = static_cast<float>(intrinsics_.cx), cy = static_cast<float>(intrinsics_.cy);
+  const auto abs_tol = static_cast<float>(params_.depth_tolerance);
+  const auto quad_tol = static_cast<float>(params_.depth_tolerance_quadratic);
+  const std::size_t particles = segment_of_.size();
+  const auto history = static_cast<std::size_t>(params_.history);
+  std::fill(claim_.begin(), claim_.end(), -1);
+  // 1. Move, re-project and check every remembered point; per landing cell keep the longest-lived
+  // particle, on a tie the one landing on the smaller segment (thin segments keep their particles),
+  // then the lowest index (particles are visited in index order).
+  for (std::size_t p = 0; p < particles; ++p) {
+    if (point_[p].z() <= 0.0f) continue;
+    const Eigen::Vector3f x = rotation * point_[p] + translation;
+    if (!(x.z() > 0.0f)) continue;
+    const float uf = fx * x.x() / x.z() + cx;
+    const float vf = fy * x.y() / x.z() + cy;
+    if (!(uf > -0.5f && vf > -0.5f && uf < static_cast<float>(width_) - 0.5f &&
+          vf < static_cast<float>(height_) - 0.5f)) {
+      continue;  // off-image
+    }
+    const int u = std::clamp(static_cast<int>(std::lround(uf)), 0, width_ - 1);
+    const int v = std::clamp(static_cast<int>(std::lround(vf)), 0, height_ - 1);
+    const float z = depth.ptr<float>(v)[u];
+    if (!(z > 0.0f) || std::abs(z - x.z()) > std::max(abs_tol, quad_tol * x.z() * x.z())) {
+      continue;  // no depth there, or another surface (occlusion, disocclusion)
+    }
+    const auto c = static_cast<std::size_t>((v / cell_) * cells_x_ + u / cell_);
+    const int label = labelAt(labels, u, v, count);
+    const int size = label > 0 ? segmentation.segments[static_cast<std::size_t>(label) - 1].pixels
+                               : std::numeric_limits<int>::max();
+    const std::int32_t q32 = claim_[c];
+    bool take = q32 < 0;
+    if (!take) {
+      const auto q = static_cast<std::size_t>(q32);
+      take = lifetime_[p] > lifetime_[q] || (lifetime_[p] == lifetime_[q] && size < land_size_[q]);
+    }
+    if (take) {
+      claim_[c] = static_cast<std::int32_t>(p);
+      land_u_[p] = u;
+      land_v_[p] = v;
+      land_size_[p] = size;
+    }
+  }
+  // 2. One particle per cell, in cell order with one random draw per cell as placeInCells: the
+  // kept mover (re-placed at the random pixel when that pixel carries its landing pixel's label and
+  // has depth), or a fresh particle at the random pixel.
+  moved_ = 0;
+  for (int gy = 0; gy < cells_y_; ++gy) {
+    const int y0 = gy * cell_;
+    const auto h = static_cast<std::uint32_t>(std::min(cell_, height_ - y0));
+    for (int gx = 0; gx < cells_x_; ++gx) {
+      const int x0 = gx * cell_;
+      const auto w = static_cast<std::uint32_t>(std::min(cell_, width_ - x0));
+      const std::uint32_t r = rng_();
+      int u = x0 + static_cast<int>(((r & 0xffffu) * w) >> 16);
+      int v = y0 + static_cast<int>(((r >> 16) * h) >> 16);
+      const auto c = static_cast<std::size_t>(gy * cells_x_ + gx);
+      const std::int32_t q32 = claim_[c];
+      if (q32 >= 0) {
+        const auto q = static_cast<std::size_t>(q32);
+        const int lu = land_u_[q], lv = land_v_[q];
+        const bool replace = params_.replace_within_cell &&
+                             labels.ptr<int>(v)[u] == labels.ptr<int>(lv)[lu] &&
+                             depth.ptr<float>(v)[u] > 0.0f;
+        if (!replace) {
+          u = lu;
+          v = lv;
+        }
+        next_lifetime_[c] = lifetime_[q];
+        next_last_id_[c] = last_id_[q];
+        std::copy_n(history_.begin() + static_cast<std::ptrdiff_t>(q * history), history,
+                    next_history_.begin() + static_cast<std::ptrdiff_t>(c * history));
+        ++moved_;
+      } else {
+        next_lifetime_[c] = 0;
+        next_last_id_[c] = 0;
+        std::fill_n(next_history_.begin() + static_cast<std::ptrdiff_t>(c * history), history,
+                    Entry{-1, 0});
+      }
+      segment_of_[c] = labelAt(labels, u, v, count) - 1;
+      pixel_u_[c] = u;
+      pixel_v_[c] = v;
+    }
+  }
+  lifetime_.swap(next_lifetime_);
+  last_id_.swap(next_last_id_);
+  history_.swap(next_history_);
+}
+
+void ParticleTracker::rememberPoints(const cv::Mat& depth, const Intrinsics& k) {
+  for (std::size_t p = 0; p < point_.size(); ++p) {
+    const int u = pixel_u_[p], v = pixel_v_[p];
+    const float z = depth.ptr<float>(v)[u];
+    point_[p] =
+        z > 0.0f ? Eigen::Vector3f(backProject(k, u, v, z).cast<float>()) : Eigen::Vector3f::Zero();
+  }
+  has_points_ = true;
+}
+
+void ParticleTracker::track(const Segmentation& segmentation,
+                            const std::vector<SegmentFeatureVector>& sfvs, TrackedFrame& out) {
+  check(segmentation, sfvs);
+  placeInCells(segmentation.labels, segmentation.count());
+  has_points_ = false;
+  moved_ = 0;
+  vote(segmentation, sfvs, frames_, out);
+}
+
+void ParticleTracker::track(const Segmentation& segmentation,
+                            const std::vector<SegmentFeatureVector>& sfvs, const cv::Mat& depth,
+                            const Intrinsics& intrinsics,
+                            const std::optional<Eigen::Isometry3d>& current_from_previous,
+                            TrackedFrame& out) {
+  check(segmentation, sfvs);
+  if (depth.type() != CV_32F || depth.size() != segmentation.labels.size()) {
+    throw Error("tracker", "depth must be a CV_32F image the size of the segment labels");
+  }
+  const bool move = has_points_ && current_from_previous && intrinsics_ == intrinsics;
+  if (move) {
+    moveParticles(segmentation, depth, *current_from_previous);
+  } else {
+    placeInCells(segmentation.labels, segmentation.count());
+    moved_ = 0;
+  }
+  intrinsics_ = intrinsics;
+  rememberPoints(depth, intrinsics);
+  // The remembered SFVs' centroids and normals in this camera frame (identity without motion).
+  const Eigen::Isometry3f step =
+      move ? current_from_previous->cast<float>() : Eigen::Isometry3f::Identity();
+  for (std::size_t slot = 0; slot < frames_.size(); ++slot) {
+    if (frame_numbers_[slot] < 0) continue;
+    current_from_slot_[slot] = step * current_from_slot_[slot];
+    const Eigen::Matrix3f r = current_from_slot_[slot].rotation();
+    const Eigen::Vector3f t = current_from_slot_[slot].translation();
+    compensated_[slot].assign(frames_[slot].begin(), frames_[slot].end());
+    for (SegmentFeatureVector& f : compensated_[slot]) {
+      f.centroid = r * f.centroid + t;
+      f.normal = r * f.normal;
+    }
+  }
+  vote(segmentation, sfvs, compensated_, out);
+  current_from_slot_[static_cast<std::size_t>((frame_ - 1) % params_.history)].setIdentity();
+}
+
+void ParticleTracker::vote(const Segmentation& segmentation,
+                           const std::vector<SegmentFeatureVector>& sfvs,
+                           const std::vector<std::vector<SegmentFeatureVector>>& remembered,
+                           TrackedFrame& out) {
+  const int history = params_.history;
+  const auto segments = static_cast<std::size_t>(segmentation.count());
+  const std::size_t particles = segment_of_.size();
 
   // 2. Group the particles by segment (counting sort).
   segment_start_.assign(segments + 1, 0);
@@ -176,7 +359,7 @@ void ParticleTracker::track(const Segmentation& segmentation,
         if (memo.segment != static_cast<std::int32_t>(s)) {
           memo.segment = static_cast<std::int32_t>(s);
           memo.score = static_cast<float>(
-              pairScore(frames_[slot][static_cast<std::size_t>(e.segment)], sfvs[s], params_));
+              pairScore(remembered[slot][static_cast<std::size_t>(e.segment)], sfvs[s], params_));
         }
         ++votes;
         const double vote = age_weight * memo.score;

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include <cstring>
 #include <set>
 
 namespace segcat {
@@ -293,6 +294,40 @@ TEST(ParticleTracker, OtherResolutionsAndBadInput) {
   TrackerParams bad;
   bad.cell_size = 0;
   EXPECT_THROW(ParticleTracker{bad}, Error);
+}
+
+// Today's image-space tracker (thesis 5.1.1, no depth or motion passed) on a fixed moving sequence
+// with thin strips, hashed over every segment's ID, lifetime, consistency and particle count. The
+// hash was recorded with the tracker before motion compensation existed: `none` stays bit for bit.
+TEST(ParticleTracker, ImageSpacePathReproducesTheRecordedResultBitForBit) {
+  ParticleTracker tracker;
+  std::uint64_t hash = 1469598103934665603ull;  // FNV-1a
+  auto mix = [&hash](std::uint64_t v) {
+    for (int b = 0; b < 8; ++b) {
+      hash ^= (v >> (8 * b)) & 0xffu;
+      hash *= 1099511628211ull;
+    }
+  };
+  for (int i = 0; i < 30; ++i) {
+    Scene scene = office();
+    for (int k = 0; k < 8; ++k) {
+      scene.rects.push_back(
+          {{20 + 70 * k, 420, 3, 50}, 1.5f, {static_cast<unsigned char>(30 * k), 90, 200}});
+    }
+    // Pans 5 px per frame, jumping back 60 px after frame 19.
+    const TrackedFrame t = trackOne(tracker, render(scene, i < 20 ? -5 * i : 60 - 5 * i));
+    for (const TrackedSegment& s : t.segments) {
+      float lifetime = s.mean_lifetime;
+      std::uint32_t bits = 0;
+      std::memcpy(&bits, &lifetime, sizeof bits);
+      mix(static_cast<std::uint64_t>(s.label));
+      mix(static_cast<std::uint64_t>(s.id));
+      mix(bits);
+      mix(s.consistent ? 1u : 0u);
+      mix(static_cast<std::uint64_t>(s.particles));
+    }
+  }
+  EXPECT_EQ(hash, 7069180604964593957ull);
 }
 
 }  // namespace
