@@ -4,6 +4,7 @@
 
 #include "segcat/features.hpp"
 #include "segcat/learning.hpp"
+#include "segcat/motion.hpp"
 #include "segcat/object_map.hpp"
 #include "segcat/objects.hpp"
 #include "segcat/segmentation.hpp"
@@ -22,6 +23,7 @@ struct Config {
   synth::SynthParams synth;  // `segcat synth`: camera, sensor model, paths (docs/synth.md)
   FeatureParams features;
   TrackerParams tracker;
+  MotionParams motion;         // motion.hpp: camera motion for the tracker's particles
   MatcherParams matcher;       // objects.hpp: Algorithm 2 thresholds and σ floors
   LearnerParams learner;       // objects.hpp: supervised learning from video
   ObjectMapParams object_map;  // object_map.hpp: fusing detections into a map (detect --map, map)

@@ -5,6 +5,7 @@
 #include "segcat/config.hpp"
 #include "segcat/core.hpp"
 #include "segcat/features.hpp"
+#include "segcat/motion.hpp"
 #include "segcat/objects.hpp"
 #include "segcat/segmentation.hpp"
 #include "segcat/tracking.hpp"
@@ -23,6 +24,7 @@ namespace segcat {
 struct PipelineTiming {
   double segment = 0.0;
   double features = 0.0;
+  double motion = 0.0;  // camera motion since the previous frame (odometry; ~0 with poses or none)
   double track = 0.0;
   double match = 0.0;  // candidates, Algorithm 2 and the objects mask; 0 without templates
   double total = 0.0;
@@ -32,6 +34,7 @@ struct PipelineTiming {
 struct PipelineResult {
   Segmentation segmentation;
   std::vector<SegmentFeatureVector> sfvs;  // sfvs[l - 1] describes label l
+  FrameMotion motion;                      // camera motion from the previous frame (MotionParams)
   TrackedFrame tracked;                    // tracked.segments[l - 1] describes label l
   // Match stage (empty without templates): candidates[l - 1] describes label l; the detections
   // (world position set when the frame has a pose) point into the Matcher's memory; objects is the
@@ -45,9 +48,12 @@ struct PipelineResult {
 
 class Pipeline {
  public:
+  // Motion compensation as config.motion says (default "auto": poses, else odometry).
   explicit Pipeline(const Config& config = {});
+  // Image-space tracking (motion "none", the thesis) unless `motion` says otherwise.
   Pipeline(const SegmenterParams& segmenter, const FeatureParams& features,
-           const TrackerParams& tracker, const MatcherParams& matcher = {});
+           const TrackerParams& tracker, const MatcherParams& matcher = {},
+           const MotionParams& motion = noMotion());
 
   // Enables the match stage with these templates and the config's MatcherParams (replacing any
   // earlier store). An empty store is allowed: it detects nothing.
@@ -60,17 +66,27 @@ class Pipeline {
   // Runs every stage on `frame`. Throws Error on bad input (sizes, types).
   const PipelineResult& process(const RgbdFrame& frame);
   const PipelineResult& result() const { return result_; }
-  // Starts a new sequence: the tracker forgets its particles.
-  void reset() { tracker_.reset(); }
+  // Starts a new sequence: the tracker forgets its particles, the motion its previous frame.
+  void reset() {
+    tracker_.reset();
+    motion_.reset();
+  }
 
   Segmenter& segmenter() { return segmenter_; }
   FeatureExtractor& features() { return features_; }
   ParticleTracker& tracker() { return tracker_; }
+  const MotionEstimator& motion() const { return motion_; }
+  static MotionParams noMotion() {
+    MotionParams p;
+    p.source = "none";
+    return p;
+  }
 
  private:
   Segmenter segmenter_;
   FeatureExtractor features_;
   ParticleTracker tracker_;
+  MotionEstimator motion_;
   MatcherParams matcher_params_;
   std::optional<Matcher> matcher_;
   PipelineResult result_;

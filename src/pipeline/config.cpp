@@ -69,6 +69,7 @@ nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   j["segmenter"] = config.segmenter;
   j["features"] = config.features;
   j["tracker"] = config.tracker;
+  j["motion"] = config.motion;
   j["synth"] = config.synth;
   j["matcher"] = config.matcher;
   j["learner"] = config.learner;
@@ -88,6 +89,7 @@ Config configFromJson(const nlohmann::json& json, const std::string& source) {
     read("segmenter", config.segmenter);
     read("features", config.features);
     read("tracker", config.tracker);
+    read("motion", config.motion);
     read("synth", config.synth);
     read("matcher", config.matcher);
     read("learner", config.learner);
@@ -95,6 +97,11 @@ Config configFromJson(const nlohmann::json& json, const std::string& source) {
     read("label_learning", config.label_learning);
   } catch (const nlohmann::json::exception& e) {
     throw Error(source, e.what());
+  }
+  try {
+    MotionEstimator check(config.motion);  // rejects unknown motion sources and odometry classes
+  } catch (const Error& e) {
+    throw Error(source, e.reason());
   }
   return config;
 }

@@ -24,7 +24,8 @@ nlohmann::json vec3(const Eigen::Vector3d& v) {
 }  // namespace
 
 nlohmann::json timingToJson(const PipelineTiming& t, bool with_match) {
-  nlohmann::json j = {{"segment", t.segment}, {"features", t.features}, {"track", t.track}};
+  nlohmann::json j = {
+      {"segment", t.segment}, {"features", t.features}, {"motion", t.motion}, {"track", t.track}};
   if (with_match) j["match"] = t.match;
   j["total"] = t.total;
   return j;

@@ -24,13 +24,20 @@ double round(double value, int digits) {
 }  // namespace
 
 Pipeline::Pipeline(const Config& config)
-    : Pipeline(config.segmenter, config.features, config.tracker, config.matcher) {}
+    : Pipeline(config.segmenter, config.features, config.tracker, config.matcher, config.motion) {}
 
 Pipeline::Pipeline(const SegmenterParams& segmenter, const FeatureParams& features,
-                   const TrackerParams& tracker, const MatcherParams& matcher)
-    : segmenter_(segmenter), features_(features), tracker_(tracker), matcher_params_(matcher) {}
+                   const TrackerParams& tracker, const MatcherParams& matcher,
+                   const MotionParams& motion)
+    : segmenter_(segmenter),
+      features_(features),
+      tracker_(tracker),
+      motion_(motion),
+      matcher_params_(matcher) {}
 
-void Pipeline::setTemplates(const TemplateStore& store) { matcher_.emplace(store, matcher_params_); }
+void Pipeline::setTemplates(const TemplateStore& store) {
+  matcher_.emplace(store, matcher_params_);
+}
 
 const PipelineResult& Pipeline::process(const RgbdFrame& frame) {
   const auto start = Clock::now();
@@ -38,10 +45,18 @@ const PipelineResult& Pipeline::process(const RgbdFrame& frame) {
   const auto segmented = Clock::now();
   features_.extract(frame, result_.segmentation, result_.sfvs);
   const auto extracted = Clock::now();
+  result_.motion = FrameMotion{};
+  auto moved = extracted;
   if (result_.segmentation.labels.empty()) {
     result_.tracked.segments.clear();  // an empty frame: nothing to track
-  } else {
+    motion_.reset();
+  } else if (!motion_.enabled()) {
     tracker_.track(result_.segmentation, result_.sfvs, result_.tracked);
+  } else {
+    result_.motion = motion_.estimate(frame);
+    moved = Clock::now();
+    tracker_.track(result_.segmentation, result_.sfvs, frame.depth, frame.intrinsics,
+                   result_.motion.current_from_previous, result_.tracked);
   }
   const auto tracked = Clock::now();
   if (matcher_) {
@@ -58,7 +73,8 @@ const PipelineResult& Pipeline::process(const RgbdFrame& frame) {
   using Ms = std::chrono::duration<double, std::milli>;
   result_.timing_ms.segment = Ms(segmented - start).count();
   result_.timing_ms.features = Ms(extracted - segmented).count();
-  result_.timing_ms.track = Ms(tracked - extracted).count();
+  result_.timing_ms.motion = Ms(moved - extracted).count();
+  result_.timing_ms.track = Ms(tracked - moved).count();
   result_.timing_ms.match = matcher_ ? Ms(matched - tracked).count() : 0.0;
   result_.timing_ms.total = msSince(start);
   return result_;

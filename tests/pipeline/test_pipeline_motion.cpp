@@ -1,0 +1,92 @@
+// The Pipeline's motion compensation: odometry on real 7-Scenes frames against the dataset's
+// poses, the motion source per frame, and "pose" without poses as an error.
+#include "segcat/config.hpp"
+#include "segcat/io.hpp"
+#include "segcat/motion.hpp"
+#include "segcat/pipeline.hpp"
+#include "segcat/synth.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+
+#include <numbers>
+
+namespace segcat {
+namespace {
+
+// Frames a and b of a 7-Scenes folder.
+std::pair<RgbdFrame, RgbdFrame> readPair(const std::filesystem::path& dir, int a, int b) {
+  SourceOptions o;
+  o.start = a;
+  o.step = b - a;
+  o.count = 2;
+  auto source = openSource(dir.string(), o);
+  RgbdFrame first, second;
+  EXPECT_TRUE(source->next(first));
+  EXPECT_TRUE(source->next(second));
+  return {first, second};
+}
+
+double degrees(const Eigen::Isometry3d& t) {
+  return Eigen::AngleAxisd(t.rotation()).angle() * 180.0 / std::numbers::pi;
+}
+
+TEST(Odometry, SevenScenesFramesAgreeWithTheDatasetPoses) {
+  SEGCAT_SHARED_DATA(dir, "7scenes-redkitchen-tsdf");
+  // Consecutive frames (30 Hz) and frames 5 apart; ICP at 160×120 (MotionParams defaults).
+  for (const auto& [a, b, tol_m, tol_deg] :
+       {std::tuple{40, 41, 0.01, 0.5}, std::tuple{100, 105, 0.02, 1.0}}) {
+    const auto [prev, cur] = readPair(dir, a, b);
+    ASSERT_TRUE(prev.world_from_camera && cur.world_from_camera);
+    const Eigen::Isometry3d truth = cur.world_from_camera->inverse() * *prev.world_from_camera;
+    const std::optional<Eigen::Isometry3d> est = estimateOdometry(prev, cur);
+    ASSERT_TRUE(est) << "frames " << a << ", " << b;
+    const Eigen::Isometry3d error = est->inverse() * truth;
+    EXPECT_LT(error.translation().norm(), tol_m)
+        << "frames " << a << "," << b << ": moved " << truth.translation().norm() << " m";
+    EXPECT_LT(degrees(error), tol_deg) << "frames " << a << "," << b;
+    // The estimate carries real motion, not the identity.
+    EXPECT_LT((est->translation() - truth.translation()).norm(),
+              0.5 * truth.translation().norm() + 0.002);
+  }
+}
+
+TEST(PipelineMotion, SourcesPerFrameAndPoseRequired) {
+  synth::SynthParams params;
+  params.setResolution(160, 120);
+  const synth::Scene scene = synth::makeScene("tabletop-static", 1);
+  auto poses = synth::makeCameraPath(scene, synth::PathKind::orbit, 4, 1, params.path);
+  synth::SynthSource source(scene, poses, params, 1);
+  Config config;
+  Pipeline automatic(config);  // auto: poses
+  config.motion.source = "none";
+  Pipeline none(config);
+  config.motion.source = "pose";
+  Pipeline pose(config);
+  RgbdFrame frame;
+  for (int i = 0; source.next(frame); ++i) {
+    const MotionSource expected = i == 0 ? MotionSource::none : MotionSource::pose;
+    EXPECT_EQ(automatic.process(frame).motion.source, expected);
+    EXPECT_EQ(pose.process(frame).motion.source, expected);
+    EXPECT_EQ(none.process(frame).motion.source, MotionSource::none);
+    EXPECT_GE(automatic.result().timing_ms.motion, 0.0);
+  }
+  frame.world_from_camera.reset();
+  EXPECT_THROW(pose.process(frame), Error);
+  // auto without a pose: odometry (or its counted failure).
+  const MotionSource s = automatic.process(frame).motion.source;
+  EXPECT_TRUE(s == MotionSource::odometry || s == MotionSource::failed || s == MotionSource::none);
+}
+
+TEST(PipelineMotion, ConfigHasTheMotionSection) {
+  const nlohmann::json j = configToJson(Config{});
+  ASSERT_TRUE(j.contains("motion"));
+  EXPECT_EQ(j["motion"]["source"], "auto");
+  EXPECT_EQ(j["motion"]["odometry"], "icp");
+  EXPECT_TRUE(j["tracker"].contains("depth_tolerance"));
+  EXPECT_EQ(configFromJson({{"motion", {{"source", "none"}}}}, "c.json").motion.source, "none");
+  EXPECT_THROW(configFromJson({{"motion", {{"source", "gps"}}}}, "c.json"), Error);
+}
+
+}  // namespace
+}  // namespace segcat
