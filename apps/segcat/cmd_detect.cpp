@@ -147,7 +147,7 @@ class LiveView {
 };
 
 void runDetect(const DetectOptions& o, const GlobalOptions& global) {
-  const Config config = loadConfig(global.config_file);
+  const Config config = loadCommandConfig(global);
   const TemplateStore store = chooseCategories(loadTemplateStore(o.store), o.store, o.categories);
   auto source = openSource(o.input, o.source);
   std::unique_ptr<LiveView> view;
@@ -164,6 +164,7 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
   cv::Mat overlay;
   int frames = 0, frames_with_pose = 0;
   std::map<std::string, int> detections, frames_with;
+  MotionTally motion;
   for (const Category& c : store.categories) detections[c.name] = frames_with[c.name] = 0;
   while (source->next(frame)) {
     const PipelineResult& r = pipeline.process(frame);
@@ -180,8 +181,10 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
     }
     record["segments"] = segmentsToJson(r);
     record["detections"] = detectionsToJson(r);
+    record["motion"] = motionToJson(r.motion);
     record["timing_ms"] = timing;
     folder.appendFrame(record);
+    motion.add(r.motion);
     times.add(timing);
     std::set<std::string> seen;
     sightings.clear();
@@ -219,6 +222,7 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
                             {"timing_ms", times.summary()},
                             {"detections", detections},
                             {"frames_with_detection", frames_with},
+                            {"motion", motion.json(config.motion)},
                             {"config", configToJson(config)}};
   if (o.map) summary["map"] = {{"objects", map.mappedObjectCount()}};
   folder.writeSummary(summary);
@@ -243,6 +247,7 @@ void addDetectCommand(CLI::App& app, GlobalOptions& global) {
   cmd->add_flag("--overwrite", o->overwrite, "replace an existing output folder");
   cmd->add_flag("--no-overlay", o->no_overlay, "do not write overlay/ images");
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file");
+  addMotionOption(*cmd, global);
   cmd->add_flag("--quiet", global.quiet, "no progress bar");
   addSourceOptions(*cmd, o->source);
   cmd->callback([o, &global] { runDetect(*o, global); });

@@ -277,7 +277,7 @@ MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOption
 
 // The config with --sigma-scale / --floor-factor applied.
 Config evalConfig(const EvalDetectionOptions& o, const GlobalOptions& global) {
-  Config config = loadConfig(global.config_file);
+  Config config = loadCommandConfig(global);
   std::vector<TemplateParams*> all = {&config.matcher.sigma};
   for (auto& [name, sigma] : config.matcher.category_sigma) all.push_back(&sigma);
   for (TemplateParams* sigma : all) {
@@ -503,6 +503,7 @@ void addEvalDetectionCommand(CLI::App& eval, GlobalOptions& global) {
   cmd->add_option("--max-segments", o->learn.max_segments, "learning: STs per template");
   cmd->add_option("--min-samples", o->learn.min_samples, "learning: fewest samples of a template");
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file");
+  addMotionOption(*cmd, global);
   cmd->add_flag("--quiet", global.quiet, "no progress bar");
   cmd->add_flag("--json", global.json, "print the report as JSON");
   cmd->callback([o, &global] {

@@ -74,7 +74,7 @@ std::string cell(const Mean& m) {
 }
 
 void runConsistency(const EvalOptions& o, const GlobalOptions& global) {
-  const Config config = loadConfig(global.config_file);
+  const Config config = loadCommandConfig(global);
   auto source = openSource(o.input, o.source);
   Pipeline pipeline(config);
   int max_offset = 0;
@@ -204,7 +204,7 @@ void runConsistency(const EvalOptions& o, const GlobalOptions& global) {
 }
 
 void runTracking(const EvalOptions& o, const GlobalOptions& global) {
-  const Config config = loadConfig(global.config_file);
+  const Config config = loadCommandConfig(global);
   auto source = openSource(o.input, o.source);
   Pipeline pipeline(config);
   FeatureExtractor gt_features(config.features);
@@ -224,8 +224,10 @@ void runTracking(const EvalOptions& o, const GlobalOptions& global) {
   int index = 0, posed = 0;
   double first_time = 0, last_time = 0;
   std::vector<SegmentFeatureVector> part_sfvs;
+  MotionTally motion;
   while (source->next(frame)) {
     const PipelineResult& r = pipeline.process(frame);
+    motion.add(r.motion);
     if (index == 0) first_time = frame.timestamp;
     last_time = frame.timestamp;
     TrackedView view;
@@ -309,7 +311,8 @@ void runTracking(const EvalOptions& o, const GlobalOptions& global) {
   nlohmann::json report = {{"input", source->name()},
                            {"frames", index},
                            {"frames_with_pose", posed},
-                           {"seconds", seconds}};
+                           {"seconds", seconds},
+                           {"motion", motion.json(config.motion)}};
   for (int k : o.offsets) {
     if (!warp.count(k)) continue;
     const WarpSurvival& w = warp[k];
@@ -347,7 +350,9 @@ void runTracking(const EvalOptions& o, const GlobalOptions& global) {
     return;
   }
   std::cout << "Tracking on " << source->name() << ": " << index << " frames (" << posed
-            << " with pose), " << std::fixed << std::setprecision(1) << seconds << " s\n";
+            << " with pose), " << std::fixed << std::setprecision(1) << seconds << " s; motion "
+            << config.motion.source << ": " << motion.pose << " frames by pose, " << motion.odometry
+            << " by odometry (" << motion.failed << " failed), " << motion.none << " none\n";
   const nlohmann::json warps = report.value("warp", nlohmann::json::object());
   for (const auto& [key, w] : warps.items()) {
     std::cout << std::setprecision(3) << "  warp t -> t" << key << ": ID unchanged on "
@@ -371,6 +376,7 @@ void addCommonOptions(CLI::App& cmd, EvalOptions& o, GlobalOptions& global) {
                  "printf pattern of 16-bit ground-truth instance PNGs by frame index, relative "
                  "to INPUT (e.g. 'gt/instances/%06d.png')");
   cmd.add_option("--config", global.config_file, "load parameters from this JSON file");
+  addMotionOption(cmd, global);
   cmd.add_flag("--quiet", global.quiet, "no progress bar");
   cmd.add_flag("--json", global.json, "print the report as JSON");
   addSourceOptions(cmd, o.source);

@@ -251,7 +251,7 @@ void runScripted(const LearnOptions& o, const GlobalOptions& global, const Confi
 }
 
 void runLearn(const LearnOptions& o, const GlobalOptions& global) {
-  const Config config = loadConfig(global.config_file);
+  const Config config = loadCommandConfig(global);
   // A broken store is reported before any work and never overwritten.
   TemplateStore store = loadTemplateStoreOrEmpty(o.store);
   const bool scripted = !o.points.empty() || o.box || !o.mask.empty();
@@ -328,6 +328,7 @@ void addLearnCommand(CLI::App& app, GlobalOptions& global) {
   cmd->add_flag("--interactive", o->interactive,
                 "open the selection window (the default when no selection is given)");
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file");
+  addMotionOption(*cmd, global);
   cmd->add_flag("--quiet", global.quiet, "no progress bar");
   cmd->add_flag("--json", global.json, "print the --from-labels report as JSON");
   addSourceOptions(*cmd, o->source);

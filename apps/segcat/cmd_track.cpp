@@ -25,11 +25,15 @@ struct TrackOptions {
 };
 
 nlohmann::json timingJson(const PipelineTiming& t) {
-  return {{"segment", t.segment}, {"features", t.features}, {"track", t.track}, {"total", t.total}};
+  return {{"segment", t.segment},
+          {"features", t.features},
+          {"motion", t.motion},
+          {"track", t.track},
+          {"total", t.total}};
 }
 
 void runTrack(const TrackOptions& o, const GlobalOptions& global) {
-  const Config config = loadConfig(global.config_file);
+  const Config config = loadCommandConfig(global);
   auto source = openSource(o.input, o.source);
   OutputFolder folder(o.output, o.overwrite);
   std::ofstream sfv_out;
@@ -45,6 +49,7 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
   int frames = 0;
   std::size_t segments = 0, consistent = 0, consistent_pixels = 0, pixels = 0;
   std::set<std::int64_t> ids;
+  MotionTally motion;
   while (source->next(frame)) {
     const PipelineResult& r = pipeline.process(frame);
     folder.writeLabels(frames, r.segmentation.labels);
@@ -61,8 +66,10 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
                         {"timestamp", frame.timestamp},
                         {"segments", segmentsToJson(r)},
                         {"detections", nlohmann::json::array()},
+                        {"motion", motionToJson(r.motion)},
                         {"timing_ms", timing}});
     times.add(timing);
+    motion.add(r.motion);
     for (std::size_t s = 0; s < r.tracked.segments.size(); ++s) {
       const int n = r.segmentation.segments[s].pixels;
       ids.insert(r.tracked.segments[s].id);
@@ -93,6 +100,7 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
       {"consistent_segment_share", segments ? static_cast<double>(consistent) / segments : 0.0},
       {"consistent_pixel_share", pixels ? static_cast<double>(consistent_pixels) / pixels : 0.0},
       {"detections", nlohmann::json::object()},
+      {"motion", motion.json(config.motion)},
       {"config", configToJson(config)}};
   folder.writeSummary(summary);
   folder.commit();
@@ -112,6 +120,7 @@ void addTrackCommand(CLI::App& app, GlobalOptions& global) {
   cmd->add_option("--sfv-stream", o->sfv_stream,
                   "also write every frame's SFVs to this file (framed 47-byte records)");
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file");
+  addMotionOption(*cmd, global);
   cmd->add_flag("--quiet", global.quiet, "no progress bar");
   addSourceOptions(*cmd, o->source);
   cmd->callback([o, &global] { runTrack(*o, global); });

@@ -1,6 +1,7 @@
 // The segcat command line: one file per command, each registering its subcommand here.
 #pragma once
 
+#include "segcat/config.hpp"
 #include "segcat/io.hpp"
 
 #include <CLI/CLI.hpp>
@@ -14,7 +15,13 @@ struct GlobalOptions {
   std::string config_file;  // --config FILE: parameters (JSON, as printed by `segcat config`)
   bool quiet = false;       // --quiet: no progress bar
   bool json = false;        // --json where a command prints a report
+  std::string motion;  // --motion auto|pose|odometry|none: overrides the config's motion.source
 };
+
+// Adds --motion to a command that tracks.
+void addMotionOption(CLI::App& cmd, GlobalOptions& global);
+// The config file's parameters (defaults without --config) with the command line's --motion.
+Config loadCommandConfig(const GlobalOptions& global);
 
 // Adds every reader flag (SPEC §7 inputs) and --start/--count/--step to a stream-reading command.
 void addSourceOptions(CLI::App& cmd, SourceOptions& options);

@@ -57,4 +57,18 @@ void addSourceOptions(CLI::App& cmd, SourceOptions& o) {
   cmd.add_option("--step", o.step, "take every N-th frame")->check(CLI::PositiveNumber);
 }
 
+void addMotionOption(CLI::App& cmd, GlobalOptions& global) {
+  cmd.add_option("--motion", global.motion,
+                 "camera motion for the tracker's particles: pose (the input's poses), odometry "
+                 "(estimated), none (image space, the thesis), auto (pose if the frames have one, "
+                 "else odometry; default unless the config says otherwise)")
+      ->check(CLI::IsMember({"auto", "pose", "odometry", "none"}));
+}
+
+Config loadCommandConfig(const GlobalOptions& global) {
+  Config config = loadConfig(global.config_file);
+  if (!global.motion.empty()) config.motion.source = global.motion;
+  return config;
+}
+
 }  // namespace segcat::cli
