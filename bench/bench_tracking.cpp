@@ -5,6 +5,7 @@
 // state.
 #include "segcat/features.hpp"
 #include "segcat/io.hpp"
+#include "segcat/motion.hpp"
 #include "segcat/pipeline.hpp"
 #include "segcat/segmentation.hpp"
 #include "segcat/tracking.hpp"
@@ -152,9 +153,119 @@ void BM_Tracking(benchmark::State& state) {
       static_cast<double>(state.iterations());
 }
 
-// Pipeline::process (segment → features → track → match against the 5-category store of
-// bench_store.hpp) on the real frames played forwards and backwards: per-stage median wall ms as
-// the pipeline reports it, and the median thread CPU time of the whole call.
+// The frame order both motion benchmarks play: forwards then backwards, so that consecutive frames
+// stay neighbours.
+std::size_t pingPong(std::size_t step, std::size_t n) {
+  const std::size_t phase = step % (2 * n - 2);
+  return phase < n ? n - 1 - phase : phase - (n - 1);
+}
+
+// The camera motion from frame `from` to frame `to` by the dataset's poses.
+std::optional<Eigen::Isometry3d> poseMotion(const segcat::RgbdFrame& from,
+                                            const segcat::RgbdFrame& to) {
+  if (!from.world_from_camera || !to.world_from_camera) return std::nullopt;
+  return to.world_from_camera->inverse() * *from.world_from_camera;
+}
+
+// The motion-compensated tracker with the dataset's poses (MotionParams "pose").
+void BM_TrackingWithMotion(benchmark::State& state) {
+  const Frames& f = realFrames();
+  if (!f.error.empty()) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  const std::size_t n = f.frames.size();
+  std::vector<std::optional<Eigen::Isometry3d>> motion(2 * n - 2);
+  for (std::size_t step = 0; step < motion.size(); ++step) {
+    motion[step] =
+        poseMotion(f.frames[pingPong(step + motion.size() - 1, n)], f.frames[pingPong(step, n)]);
+  }
+  segcat::ParticleTracker tracker;
+  segcat::TrackedFrame out;
+  for (std::size_t step = 0; step < motion.size(); ++step) {
+    const std::size_t i = pingPong(step, n);
+    tracker.track(f.segmentations[i], f.sfvs[i], f.frames[i].depth, f.frames[i].intrinsics,
+                  motion[step], out);
+  }
+  std::vector<double> ms, cpu;
+  ms.reserve(1 << 16);
+  cpu.reserve(1 << 16);
+  const std::int64_t allocations = segcat::bench::g_allocations.load();
+  std::size_t step = 0;
+  double moved = 0;
+  for (auto _ : state) {
+    const std::size_t i = pingPong(step, n);
+    const double cpu_start = threadCpuMs();
+    const auto start = std::chrono::steady_clock::now();
+    tracker.track(f.segmentations[i], f.sfvs[i], f.frames[i].depth, f.frames[i].intrinsics,
+                  motion[step % motion.size()], out);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                     .count());
+    cpu.push_back(threadCpuMs() - cpu_start);
+    benchmark::DoNotOptimize(out.segments.data());
+    moved += tracker.movedParticles();
+    ++step;
+  }
+  const double iterations = static_cast<double>(state.iterations());
+  state.counters["median_ms"] = median(ms);
+  state.counters["median_cpu_ms"] = median(cpu);
+  state.counters["allocs_per_frame"] =
+      static_cast<double>(segcat::bench::g_allocations.load() - allocations) / iterations;
+  state.counters["moved_particles"] = moved / iterations;
+}
+
+// OpenCV rgbd odometry between consecutive frames, including the downscaling and the pyramids of
+// the new frame. Argument: 0 the MotionParams defaults (ICPOdometry at 160×120), 1 ICP at 320×240,
+// 2 RgbdOdometry at 160×120, 3 FastICPOdometry at 160×120.
+void BM_Odometry(benchmark::State& state) {
+  const Frames& f = realFrames();
+  if (!f.error.empty()) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  segcat::MotionParams params;
+  params.source = "odometry";
+  if (state.range(0) == 1) params.odometry_width = 320;
+  if (state.range(0) == 2) params.odometry = "rgbd";
+  if (state.range(0) == 3) params.odometry = "fast_icp";
+  segcat::MotionEstimator estimator(params);
+  const std::size_t n = f.frames.size();
+  for (std::size_t step = 0; step < 2 * n - 2; ++step)
+    estimator.estimate(f.frames[pingPong(step, n)]);
+  std::vector<double> ms, cpu, error_mm;
+  ms.reserve(1 << 14);
+  cpu.reserve(1 << 14);
+  error_mm.reserve(1 << 14);
+  const std::int64_t allocations = segcat::bench::g_allocations.load();
+  const std::int64_t failures = estimator.failures();
+  std::size_t step = 0;
+  for (auto _ : state) {
+    const std::size_t i = pingPong(step, n);
+    const double cpu_start = threadCpuMs();
+    const auto start = std::chrono::steady_clock::now();
+    const segcat::FrameMotion m = estimator.estimate(f.frames[i]);
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+                     .count());
+    cpu.push_back(threadCpuMs() - cpu_start);
+    const auto truth = poseMotion(f.frames[pingPong(step + 2 * n - 3, n)], f.frames[i]);
+    if (m.current_from_previous && truth) {
+      error_mm.push_back((m.current_from_previous->inverse() * *truth).translation().norm() * 1e3);
+    }
+    ++step;
+  }
+  const double iterations = static_cast<double>(state.iterations());
+  state.counters["median_ms"] = median(ms);
+  state.counters["median_cpu_ms"] = median(cpu);
+  state.counters["allocs_per_frame"] =
+      static_cast<double>(segcat::bench::g_allocations.load() - allocations) / iterations;
+  state.counters["failed_share"] =
+      static_cast<double>(estimator.failures() - failures) / iterations;
+  state.counters["median_error_mm"] = median(error_mm);
+}
+
+// Pipeline::process (segment → features → motion from the poses → track → match against the
+// 5-category store of bench_store.hpp) on the real frames played forwards and backwards: per-stage
+// median wall ms as the pipeline reports it, and the median thread CPU time of the whole call.
 void BM_DetectPipeline(benchmark::State& state) {
   const Frames& f = realFrames();
   if (!f.error.empty()) {
@@ -164,8 +275,8 @@ void BM_DetectPipeline(benchmark::State& state) {
   segcat::Pipeline pipeline;
   pipeline.setTemplates(segcat::bench::fiveCategories());
   for (const segcat::RgbdFrame& frame : f.frames) pipeline.process(frame);
-  std::vector<double> segment, features, track, match, total, cpu;
-  for (auto* v : {&segment, &features, &track, &match, &total, &cpu}) v->reserve(1 << 14);
+  std::vector<double> segment, features, motion, track, match, total, cpu;
+  for (auto* v : {&segment, &features, &motion, &track, &match, &total, &cpu}) v->reserve(1 << 14);
   const std::int64_t allocations = segcat::bench::g_allocations.load();
   const std::size_t n = f.frames.size();
   std::size_t step = 0;
@@ -178,6 +289,7 @@ void BM_DetectPipeline(benchmark::State& state) {
     cpu.push_back(threadCpuMs() - cpu_start);
     segment.push_back(r.timing_ms.segment);
     features.push_back(r.timing_ms.features);
+    motion.push_back(r.timing_ms.motion);
     track.push_back(r.timing_ms.track);
     match.push_back(r.timing_ms.match);
     total.push_back(r.timing_ms.total);
@@ -187,6 +299,7 @@ void BM_DetectPipeline(benchmark::State& state) {
   const double iterations = static_cast<double>(state.iterations());
   state.counters["segment_ms"] = median(segment);
   state.counters["features_ms"] = median(features);
+  state.counters["motion_ms"] = median(motion);
   state.counters["track_ms"] = median(track);
   state.counters["match_ms"] = median(match);
   state.counters["total_ms"] = median(total);
@@ -200,5 +313,7 @@ void BM_DetectPipeline(benchmark::State& state) {
 
 BENCHMARK(BM_Features)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Tracking)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_TrackingWithMotion)->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_Odometry)->Unit(benchmark::kMillisecond)->MinTime(2.0)->DenseRange(0, 3);
 BENCHMARK(BM_DetectPipeline)->Unit(benchmark::kMillisecond)->MinTime(3.0);
 BENCHMARK_MAIN();
