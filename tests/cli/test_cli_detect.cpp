@@ -19,7 +19,7 @@ namespace {
 namespace fs = std::filesystem;
 
 constexpr int kFrames = 30;
-constexpr int kLearnFrames = 15;
+constexpr int kLearnFrames = 20;
 
 std::vector<nlohmann::json> readLines(const fs::path& p) {
   std::vector<nlohmann::json> out;

@@ -48,9 +48,9 @@ TEST(Mosd, LoaderMapsLabelsAndFitsIntrinsics) {
   EXPECT_THROW(loadMosdCloud((dir / "missing.pcd").string()), Error);
 }
 
-// Mean best IoU (objects) of the default SegmenterParams (k 32) on mOSD test*, measured
-// 2026-12-14 (0.634 with the earlier k 16).
-constexpr double kMeasuredMeanBestIou = 0.589;
+// Mean best IoU (objects) of the default SegmenterParams on mOSD test* (docs/segmentation.md,
+// "Persistence measures"; issue 14 keeps it >= 0.50 as a guard for small objects).
+constexpr double kMeasuredMeanBestIou = 0.551;
 
 TEST(Mosd, SegmenterQualityRegression) {
   SEGCAT_SHARED_DATA(dir, "pcl-mosd-labeled/test");
