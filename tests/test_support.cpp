@@ -42,6 +42,15 @@ std::string readFile(const std::filesystem::path& p) {
   return ss.str();
 }
 
+std::vector<nlohmann::json> readJsonLines(const std::filesystem::path& path) {
+  std::vector<nlohmann::json> lines;
+  std::ifstream in(path);
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty()) lines.push_back(nlohmann::json::parse(line));
+  }
+  return lines;
+}
+
 int countFiles(const std::filesystem::path& dir) {
   int n = 0;
   for (const auto& e : std::filesystem::directory_iterator(dir)) n += e.is_regular_file();

@@ -3,8 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace segcat::test {
 
@@ -37,6 +40,8 @@ CommandResult runSegcat(const std::string& args);
 
 // The whole file as bytes ("" when it cannot be read).
 std::string readFile(const std::filesystem::path& p);
+// One JSON value per non-empty line of a JSON-lines file (frames.jsonl).
+std::vector<nlohmann::json> readJsonLines(const std::filesystem::path& path);
 // Regular files directly inside `dir`.
 int countFiles(const std::filesystem::path& dir);
 // The path in single quotes for the shell of runSegcat.

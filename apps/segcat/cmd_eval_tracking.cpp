@@ -246,18 +246,7 @@ void runTracking(const EvalOptions& o, const GlobalOptions& global) {
         if (static_cast<int>(views.size()) < k) continue;
         const TrackedView& from = views[views.size() - static_cast<std::size_t>(k)];
         if (from.depth.empty()) continue;  // that frame had no pose
-        const WarpSurvival w = warpSurvival(from, view, o.long_m);
-        WarpSurvival& sum = warp[k];
-        sum.compared += w.compared;
-        sum.same += w.same;
-        sum.compared_consistent += w.compared_consistent;
-        sum.same_consistent += w.same_consistent;
-        sum.compared_long += w.compared_long;
-        sum.same_long += w.same_long;
-        sum.segments += w.segments;
-        sum.changed += w.changed;
-        sum.segments_long += w.segments_long;
-        sum.changed_long += w.changed_long;
+        warp[k] += warpSurvival(from, view, o.long_m);
       }
     } else {
       view.depth = cv::Mat();  // cannot be warped

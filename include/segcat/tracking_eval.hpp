@@ -60,6 +60,19 @@ struct WarpSurvival {
   std::int64_t compared_long = 0, same_long = 0;              // of segments longer than long_m
   // Segments of `from` with ≥ min_pixels compared pixels whose majority ID in `to` differs.
   int segments = 0, changed = 0, segments_long = 0, changed_long = 0;
+  WarpSurvival& operator+=(const WarpSurvival& o) {
+    compared += o.compared;
+    same += o.same;
+    compared_consistent += o.compared_consistent;
+    same_consistent += o.same_consistent;
+    compared_long += o.compared_long;
+    same_long += o.same_long;
+    segments += o.segments;
+    changed += o.changed;
+    segments_long += o.segments_long;
+    changed_long += o.changed_long;
+    return *this;
+  }
   double share() const { return compared ? static_cast<double>(same) / compared : 0.0; }
   double shareConsistent() const {
     return compared_consistent ? static_cast<double>(same_consistent) / compared_consistent : 0.0;

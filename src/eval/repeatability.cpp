@@ -8,19 +8,6 @@
 namespace segcat::eval {
 namespace {
 
-void accumulate(WarpSurvival& sum, const WarpSurvival& w) {
-  sum.compared += w.compared;
-  sum.same += w.same;
-  sum.compared_consistent += w.compared_consistent;
-  sum.same_consistent += w.same_consistent;
-  sum.compared_long += w.compared_long;
-  sum.same_long += w.same_long;
-  sum.segments += w.segments;
-  sum.changed += w.changed;
-  sum.segments_long += w.segments_long;
-  sum.changed_long += w.changed_long;
-}
-
 int labelCount(const cv::Mat& labels) {
   double hi = 0;
   if (!labels.empty()) cv::minMaxLoc(labels, nullptr, &hi);
@@ -117,8 +104,7 @@ void RepeatabilityMeter::add(const RgbdFrame& frame, const cv::Mat& labels) {
     max_offset = std::max(max_offset, k);
     if (static_cast<int>(views_.size()) < k) continue;
     const TrackedView& from = views_[views_.size() - static_cast<std::size_t>(k)];
-    accumulate(result_.warp[k],
-               warpSurvival(from, view, 0.3, 100, params_.abs_tol, params_.rel_tol));
+    result_.warp[k] += warpSurvival(from, view, 0.3, 100, params_.abs_tol, params_.rel_tol);
   }
   views_.push_back(std::move(view));
   while (static_cast<int>(views_.size()) > max_offset) views_.pop_front();

@@ -21,14 +21,6 @@ namespace fs = std::filesystem;
 constexpr int kFrames = 30;
 constexpr int kLearnFrames = 20;
 
-std::vector<nlohmann::json> readLines(const fs::path& p) {
-  std::vector<nlohmann::json> out;
-  std::ifstream in(p);
-  std::string line;
-  while (std::getline(in, line)) out.push_back(nlohmann::json::parse(line));
-  return out;
-}
-
 // One rendered sequence and a store learned from its first frames (`segcat learn --from-labels`),
 // shared by the tests.
 class CliDetect : public ::testing::Test {
@@ -68,7 +60,7 @@ TEST_F(CliDetect, WritesEveryOutputWithTheKnownDetections) {
   for (const char* sub : {"labels", "objects", "overlay"}) {
     EXPECT_EQ(countFiles(out / sub), kFrames) << sub;
   }
-  const std::vector<nlohmann::json> frames = readLines(out / "frames.jsonl");
+  const std::vector<nlohmann::json> frames = readJsonLines(out / "frames.jsonl");
   ASSERT_EQ(frames.size(), static_cast<std::size_t>(kFrames));
   int with_cabinet = 0;
   for (const nlohmann::json& f : frames) {
