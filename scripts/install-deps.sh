@@ -10,6 +10,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   xvfb xdotool                          # the interactive-selection test
+  jq                                    # scripts/eval_persistence.sh (make bench tables)
 )
 missing=()
 for p in "${packages[@]}"; do
