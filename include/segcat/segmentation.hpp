@@ -181,7 +181,9 @@ class Segmenter {
   std::vector<RegionPair> region_pairs_;
   std::vector<std::uint32_t> pair_order_;
   std::vector<float> pair_weight_;
-  std::vector<int> region_perimeter_;  // pixel edges to other labels (0 included)
+  std::vector<int> region_perimeter_;         // pixel edges to other labels (0 included)
+  std::vector<int> region_pixels_;            // pixels of each region (its root's: the merged size)
+  std::vector<SegmentInfo> merged_segments_;  // the merged segments' info, swapped into the output
   std::vector<int> region_parent_;
   std::vector<float> region_threshold_;
   std::vector<int> region_label_;

@@ -212,7 +212,7 @@ Segmenter::Segmenter(SegmenterParams params) : params_(std::move(params)) {
       !(params_.merge_boundary >= 0.0f)) {
     throw Error("segmenter",
                 "fill_gap must be in [0, 64] and merge_k, merge_plane_coeff, merge_plane_min, "
-                "merge_normal_deg, merge_max_cut >= 0");
+                "merge_normal_deg, merge_boundary, merge_max_cut >= 0");
   }
   bins_ = params_.hsv_bins;
   bin_width_ = kMaxConeDistance / static_cast<float>(bins_ - 1);
@@ -859,10 +859,12 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out) {
   };
   region_parent_.resize(regions);
   region_threshold_.resize(regions);
+  region_pixels_.resize(regions);
   for (std::size_t l = 0; l < regions; ++l) {
     region_parent_[l] = static_cast<int>(l);
-    const double pixels = l == 0 ? 1.0 : out.segments[l - 1].pixels;
-    region_threshold_[l] = static_cast<float>(params_.merge_k / thickness(pixels, perimeter[l]));
+    region_pixels_[l] = l == 0 ? 1 : out.segments[l - 1].pixels;
+    region_threshold_[l] =
+        static_cast<float>(params_.merge_k / thickness(region_pixels_[l], perimeter[l]));
   }
   auto find = [this](int x) {
     while (region_parent_[static_cast<std::size_t>(x)] != x) {
@@ -922,18 +924,18 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out) {
     if (rb.n > ra.n || (rb.n == ra.n && b < a)) std::swap(root, child);
     region_parent_[static_cast<std::size_t>(child)] = root;
     region_stats_[static_cast<std::size_t>(root)] = u;
-    const int pixels = out.segments[static_cast<std::size_t>(a) - 1].pixels +
-                       out.segments[static_cast<std::size_t>(b) - 1].pixels;
+    const int pixels =
+        region_pixels_[static_cast<std::size_t>(a)] + region_pixels_[static_cast<std::size_t>(b)];
     perimeter[root] = std::max(1, perimeter[a] + perimeter[b] - 2 * pr.edges);
-    out.segments[static_cast<std::size_t>(root) - 1].pixels = pixels;
+    region_pixels_[static_cast<std::size_t>(root)] = pixels;
     region_threshold_[static_cast<std::size_t>(root)] =
         weight + static_cast<float>(params_.merge_k / thickness(pixels, perimeter[root]));
   }
 
   // 5. Compact labels again in raster order of first pixel: old labels are in that order, so a
-  // merged region's first old label is its smallest.
+  // merged region's first old label is its smallest. A merged segment's info is the union of its
+  // members' (pixels summed, bounding boxes joined, on the border when any member is).
   region_label_.assign(regions, 0);
-  std::vector<SegmentInfo>& segs = out.segments;
   int next = 0;
   for (std::size_t l = 1; l < regions; ++l) {
     const auto root = static_cast<std::size_t>(find(static_cast<int>(l)));
@@ -941,40 +943,18 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out) {
     region_label_[l] = region_label_[root];
   }
   if (next == count) return;
-  // Rebuild the segment info (pixel counts were summed into roots; recount from the members).
-  bounds_.assign(4 * static_cast<std::size_t>(next), 0);
-  for (int i = 0; i < next; ++i) {
-    bounds_[4 * i] = w;
-    bounds_[4 * i + 1] = h;
-    bounds_[4 * i + 2] = -1;
-    bounds_[4 * i + 3] = -1;
-  }
-  // Member info is still intact for non-roots; roots had their pixel count replaced: recount.
-  region_threshold_.assign(static_cast<std::size_t>(next) + 1, 0.0f);  // reuse as border flags
+  merged_segments_.assign(static_cast<std::size_t>(next), SegmentInfo{});
   for (std::size_t l = 1; l < regions; ++l) {
-    const int nl = region_label_[l];
-    const SegmentInfo& old = segs[l - 1];
-    int* b = &bounds_[4 * static_cast<std::size_t>(nl - 1)];
-    b[0] = std::min(b[0], old.bbox.x);
-    b[1] = std::min(b[1], old.bbox.y);
-    b[2] = std::max(b[2], old.bbox.x + old.bbox.width - 1);
-    b[3] = std::max(b[3], old.bbox.y + old.bbox.height - 1);
-    if (old.touches_border) region_threshold_[static_cast<std::size_t>(nl)] = 1.0f;
+    const SegmentInfo& member = out.segments[l - 1];
+    SegmentInfo& merged = merged_segments_[static_cast<std::size_t>(region_label_[l]) - 1];
+    merged.bbox = merged.pixels == 0 ? member.bbox : (merged.bbox | member.bbox);
+    merged.pixels += member.pixels;
+    merged.touches_border = merged.touches_border || member.touches_border;
   }
-  segs.assign(static_cast<std::size_t>(next), SegmentInfo{});
-  for (int i = 0; i < next; ++i) {
-    const int* b = &bounds_[4 * static_cast<std::size_t>(i)];
-    segs[static_cast<std::size_t>(i)].bbox = cv::Rect(b[0], b[1], b[2] - b[0] + 1, b[3] - b[1] + 1);
-    segs[static_cast<std::size_t>(i)].touches_border =
-        region_threshold_[static_cast<std::size_t>(i) + 1] > 0.0f;
-  }
+  out.segments.swap(merged_segments_);
   for (int y = 0; y < h; ++y) {
     int* labels = out.labels.ptr<int>(y);
-    for (int x = 0; x < w; ++x) {
-      const int l = region_label_[static_cast<std::size_t>(labels[x])];
-      labels[x] = l;
-      if (l) ++segs[static_cast<std::size_t>(l) - 1].pixels;
-    }
+    for (int x = 0; x < w; ++x) labels[x] = region_label_[static_cast<std::size_t>(labels[x])];
   }
 }
 
