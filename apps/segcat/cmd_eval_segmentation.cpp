@@ -174,10 +174,9 @@ nlohmann::json toJson(const eval::RepeatabilityResult& r) {
   nlohmann::json j = {{"frames", r.frames}, {"segments_per_frame", r.segments_per_frame}};
   j["warp"] = nlohmann::json::object();
   for (const auto& [k, w] : r.warp) {
-    j["warp"]["+" + std::to_string(k)] = {
-        {"pixels_compared", w.compared},
-        {"id_unchanged_share", w.share()},
-        {"segment_id_change_rate", w.segments ? static_cast<double>(w.changed) / w.segments : 0.0}};
+    j["warp"]["+" + std::to_string(k)] = {{"pixels_compared", w.compared},
+                                          {"id_unchanged_share", w.share()},
+                                          {"segment_id_change_rate", w.changeRate()}};
   }
   return j;
 }
@@ -187,8 +186,8 @@ void printRepeatability(const eval::RepeatabilityResult& r) {
             << " segments per frame\n";
   for (const auto& [k, w] : r.warp) {
     std::cout << std::setprecision(3) << "  warp t -> t+" << k << ": ID kept on " << w.share()
-              << " of " << w.compared << " pixels compared; segments changing ID "
-              << (w.segments ? static_cast<double>(w.changed) / w.segments : 0.0) << '\n';
+              << " of " << w.compared << " pixels compared; segments changing ID " << w.changeRate()
+              << '\n';
   }
 }
 

@@ -306,21 +306,17 @@ void runTracking(const EvalOptions& o, const GlobalOptions& global) {
     if (!warp.count(k)) continue;
     const WarpSurvival& w = warp[k];
     const std::string key = "+" + std::to_string(k);
-    report["warp"][key] = {
-        {"pixels_compared", w.compared},
-        {"id_unchanged_share", w.share()},
-        {"id_unchanged_share_consistent", w.shareConsistent()},
-        {"id_unchanged_share_longer_than_0.3m", w.shareLong()},
-        {"segment_id_change_rate", w.segments ? static_cast<double>(w.changed) / w.segments : 0.0},
-        {"segment_id_change_rate_longer_than_0.3m",
-         w.segments_long ? static_cast<double>(w.changed_long) / w.segments_long : 0.0}};
+    report["warp"][key] = {{"pixels_compared", w.compared},
+                           {"id_unchanged_share", w.share()},
+                           {"id_unchanged_share_consistent", w.shareConsistent()},
+                           {"id_unchanged_share_longer_than_0.3m", w.shareLong()},
+                           {"segment_id_change_rate", w.changeRate()},
+                           {"segment_id_change_rate_longer_than_0.3m", w.changeRateLong()}};
     if (k == 1 && seconds > 0) {
       // Expected ID changes of one segment over the whole sequence, as Table 6.2 counts them.
-      report["warp"][key]["changes_per_segment_over_sequence"] =
-          w.segments ? static_cast<double>(w.changed) / w.segments * (index - 1) : 0.0;
+      report["warp"][key]["changes_per_segment_over_sequence"] = w.changeRate() * (index - 1);
       report["warp"][key]["changes_per_segment_over_sequence_longer_than_0.3m"] =
-          w.segments_long ? static_cast<double>(w.changed_long) / w.segments_long * (index - 1)
-                          : 0.0;
+          w.changeRateLong() * (index - 1);
     }
   }
   if (!parts.empty()) {

@@ -80,6 +80,11 @@ struct WarpSurvival {
   double shareLong() const {
     return compared_long ? static_cast<double>(same_long) / compared_long : 0.0;
   }
+  // Share of the segments (≥ min_pixels compared) whose majority ID changed; same, longer ones.
+  double changeRate() const { return segments ? static_cast<double>(changed) / segments : 0.0; }
+  double changeRateLong() const {
+    return segments_long ? static_cast<double>(changed_long) / segments_long : 0.0;
+  }
 };
 // The warp under warpSurvival: every pixel of `from` with a label 1..from.ids.size() and depth,
 // moved by the two views' poses into `to`, that lands inside `to` on a label 1..to.ids.size() whose
