@@ -123,7 +123,8 @@ class ParticleTracker {
   void resize(int width, int height);
   void check(const Segmentation& segmentation, const std::vector<SegmentFeatureVector>& sfvs);
   int labelAt(const cv::Mat& labels, int u, int v, int count) const;
-  void placeInCells(const cv::Mat& labels, int count);  // step 1 of the image-space tracker
+  void randomPixelInCell(int cx, int cy, int& u, int& v);  // one RNG draw
+  void placeInCells(const cv::Mat& labels, int count);     // step 1 of the image-space tracker
   void moveParticles(const Segmentation& segmentation, const cv::Mat& depth,
                      const Eigen::Isometry3d& current_from_previous);
   void rememberPoints(const cv::Mat& depth, const Intrinsics& intrinsics);

@@ -138,18 +138,23 @@ int ParticleTracker::labelAt(const cv::Mat& labels, int u, int v, int count) con
   return label;
 }
 
+void ParticleTracker::randomPixelInCell(int cx, int cy, int& u, int& v) {
+  // The multiply-shift maps the 16-bit halves of one 32-bit draw onto the cell's columns and rows
+  // the same way on every platform.
+  const int x0 = cx * cell_, y0 = cy * cell_;
+  const auto w = static_cast<std::uint32_t>(std::min(cell_, width_ - x0));
+  const auto h = static_cast<std::uint32_t>(std::min(cell_, height_ - y0));
+  const std::uint32_t r = rng_();
+  u = x0 + static_cast<int>(((r & 0xffffu) * w) >> 16);
+  v = y0 + static_cast<int>(((r >> 16) * h) >> 16);
+}
+
 void ParticleTracker::placeInCells(const cv::Mat& labels, int count) {
-  // Re-place every particle at a random pixel of its cell. The multiply-shift maps the 16-bit
-  // halves of one 32-bit draw onto the cell's columns and rows the same way on every platform.
+  // Re-place every particle at a random pixel of its cell.
   for (int cy = 0; cy < cells_y_; ++cy) {
-    const int y0 = cy * cell_;
-    const auto h = static_cast<std::uint32_t>(std::min(cell_, height_ - y0));
     for (int cx = 0; cx < cells_x_; ++cx) {
-      const int x0 = cx * cell_;
-      const auto w = static_cast<std::uint32_t>(std::min(cell_, width_ - x0));
-      const std::uint32_t r = rng_();
-      const int u = x0 + static_cast<int>(((r & 0xffffu) * w) >> 16);
-      const int v = y0 + static_cast<int>(((r >> 16) * h) >> 16);
+      int u = 0, v = 0;
+      randomPixelInCell(cx, cy, u, v);
       const auto p = static_cast<std::size_t>(cy * cells_x_ + cx);
       segment_of_[p] = labelAt(labels, u, v, count) - 1;
       pixel_u_[p] = u;
@@ -212,14 +217,9 @@ void ParticleTracker::moveParticles(const Segmentation& segmentation, const cv::
   // has depth), or a fresh particle at the random pixel.
   moved_ = 0;
   for (int gy = 0; gy < cells_y_; ++gy) {
-    const int y0 = gy * cell_;
-    const auto h = static_cast<std::uint32_t>(std::min(cell_, height_ - y0));
     for (int gx = 0; gx < cells_x_; ++gx) {
-      const int x0 = gx * cell_;
-      const auto w = static_cast<std::uint32_t>(std::min(cell_, width_ - x0));
-      const std::uint32_t r = rng_();
-      int u = x0 + static_cast<int>(((r & 0xffffu) * w) >> 16);
-      int v = y0 + static_cast<int>(((r >> 16) * h) >> 16);
+      int u = 0, v = 0;
+      randomPixelInCell(gx, gy, u, v);
       const auto c = static_cast<std::size_t>(gy * cells_x_ + gx);
       const std::int32_t q32 = claim_[c];
       if (q32 >= 0) {
