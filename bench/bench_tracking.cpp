@@ -81,6 +81,44 @@ double median(std::vector<double> v) {
   return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
+// Wall and thread-CPU time of each timed call and the heap allocations from construction on,
+// reported as the benchmarks' median_ms, median_cpu_ms and allocs_per_frame counters.
+class StepTimes {
+ public:
+  StepTimes() : allocations_(segcat::bench::g_allocations.load()) {
+    ms_.reserve(1 << 16);
+    cpu_.reserve(1 << 16);
+  }
+  template <class Fn>
+  void time(Fn&& fn) {
+    const double cpu_start = threadCpuMs();
+    const auto start = std::chrono::steady_clock::now();
+    fn();
+    ms_.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
+            .count());
+    cpu_.push_back(threadCpuMs() - cpu_start);
+  }
+  void report(benchmark::State& state) const {
+    state.counters["median_ms"] = median(ms_);
+    state.counters["median_cpu_ms"] = median(cpu_);
+    state.counters["allocs_per_frame"] =
+        static_cast<double>(segcat::bench::g_allocations.load() - allocations_) /
+        static_cast<double>(state.iterations());
+  }
+
+ private:
+  std::vector<double> ms_, cpu_;
+  std::int64_t allocations_;
+};
+
+// The frame order the tracking benchmarks play: forwards then backwards, so that consecutive
+// frames stay neighbours.
+std::size_t pingPong(std::size_t step, std::size_t n) {
+  const std::size_t phase = step % (2 * n - 2);
+  return phase < n ? n - 1 - phase : phase - (n - 1);
+}
+
 void BM_Features(benchmark::State& state) {
   const Frames& f = realFrames();
   if (!f.error.empty()) {
@@ -91,29 +129,17 @@ void BM_Features(benchmark::State& state) {
   std::vector<segcat::SegmentFeatureVector> out;
   for (std::size_t i = 0; i < f.frames.size(); ++i)
     extractor.extract(f.frames[i], f.segmentations[i], out);
-  std::vector<double> ms, cpu;
-  ms.reserve(1 << 16);
-  cpu.reserve(1 << 16);
+  StepTimes times;
   std::size_t i = 0;
-  const std::int64_t allocations = segcat::bench::g_allocations.load();
   double segments = 0;
   for (auto _ : state) {
-    const double cpu_start = threadCpuMs();
-    const auto start = std::chrono::steady_clock::now();
-    extractor.extract(f.frames[i], f.segmentations[i], out);
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                     .count());
-    cpu.push_back(threadCpuMs() - cpu_start);
+    times.time([&] { extractor.extract(f.frames[i], f.segmentations[i], out); });
     benchmark::DoNotOptimize(out.data());
     segments += static_cast<double>(out.size());
     i = (i + 1) % f.frames.size();
   }
-  const double n = static_cast<double>(state.iterations());
-  state.counters["median_ms"] = median(ms);
-  state.counters["median_cpu_ms"] = median(cpu);
-  state.counters["allocs_per_frame"] =
-      static_cast<double>(segcat::bench::g_allocations.load() - allocations) / n;
-  state.counters["segments"] = segments / n;
+  times.report(state);
+  state.counters["segments"] = segments / static_cast<double>(state.iterations());
 }
 
 void BM_Tracking(benchmark::State& state) {
@@ -128,36 +154,15 @@ void BM_Tracking(benchmark::State& state) {
   // the sequence is played forwards then backwards so that consecutive frames stay neighbours.
   for (std::size_t i = 0; i < f.frames.size(); ++i)
     tracker.track(f.segmentations[i], f.sfvs[i], out);
-  std::vector<double> ms, cpu;
-  ms.reserve(1 << 16);
-  cpu.reserve(1 << 16);
-  const std::int64_t allocations = segcat::bench::g_allocations.load();
+  StepTimes times;
   const std::size_t n = f.frames.size();
   std::size_t step = 0;
   for (auto _ : state) {
-    const std::size_t phase = step % (2 * n - 2);
-    const std::size_t i = phase < n ? n - 1 - phase : phase - (n - 1);
-    const double cpu_start = threadCpuMs();
-    const auto start = std::chrono::steady_clock::now();
-    tracker.track(f.segmentations[i], f.sfvs[i], out);
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                     .count());
-    cpu.push_back(threadCpuMs() - cpu_start);
+    const std::size_t i = pingPong(step++, n);
+    times.time([&] { tracker.track(f.segmentations[i], f.sfvs[i], out); });
     benchmark::DoNotOptimize(out.segments.data());
-    ++step;
   }
-  state.counters["median_ms"] = median(ms);
-  state.counters["median_cpu_ms"] = median(cpu);
-  state.counters["allocs_per_frame"] =
-      static_cast<double>(segcat::bench::g_allocations.load() - allocations) /
-      static_cast<double>(state.iterations());
-}
-
-// The frame order both motion benchmarks play: forwards then backwards, so that consecutive frames
-// stay neighbours.
-std::size_t pingPong(std::size_t step, std::size_t n) {
-  const std::size_t phase = step % (2 * n - 2);
-  return phase < n ? n - 1 - phase : phase - (n - 1);
+  times.report(state);
 }
 
 // The camera motion from frame `from` to frame `to` by the dataset's poses.
@@ -187,31 +192,21 @@ void BM_TrackingWithMotion(benchmark::State& state) {
     tracker.track(f.segmentations[i], f.sfvs[i], f.frames[i].depth, f.frames[i].intrinsics,
                   motion[step], out);
   }
-  std::vector<double> ms, cpu;
-  ms.reserve(1 << 16);
-  cpu.reserve(1 << 16);
-  const std::int64_t allocations = segcat::bench::g_allocations.load();
+  StepTimes times;
   std::size_t step = 0;
   double moved = 0;
   for (auto _ : state) {
     const std::size_t i = pingPong(step, n);
-    const double cpu_start = threadCpuMs();
-    const auto start = std::chrono::steady_clock::now();
-    tracker.track(f.segmentations[i], f.sfvs[i], f.frames[i].depth, f.frames[i].intrinsics,
-                  motion[step % motion.size()], out);
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                     .count());
-    cpu.push_back(threadCpuMs() - cpu_start);
+    times.time([&] {
+      tracker.track(f.segmentations[i], f.sfvs[i], f.frames[i].depth, f.frames[i].intrinsics,
+                    motion[step % motion.size()], out);
+    });
     benchmark::DoNotOptimize(out.segments.data());
     moved += tracker.movedParticles();
     ++step;
   }
-  const double iterations = static_cast<double>(state.iterations());
-  state.counters["median_ms"] = median(ms);
-  state.counters["median_cpu_ms"] = median(cpu);
-  state.counters["allocs_per_frame"] =
-      static_cast<double>(segcat::bench::g_allocations.load() - allocations) / iterations;
-  state.counters["moved_particles"] = moved / iterations;
+  times.report(state);
+  state.counters["moved_particles"] = moved / static_cast<double>(state.iterations());
 }
 
 // OpenCV rgbd odometry between consecutive frames, including the downscaling and the pyramids of
@@ -232,21 +227,15 @@ void BM_Odometry(benchmark::State& state) {
   const std::size_t n = f.frames.size();
   for (std::size_t step = 0; step < 2 * n - 2; ++step)
     estimator.estimate(f.frames[pingPong(step, n)]);
-  std::vector<double> ms, cpu, error_mm;
-  ms.reserve(1 << 14);
-  cpu.reserve(1 << 14);
+  std::vector<double> error_mm;
   error_mm.reserve(1 << 14);
-  const std::int64_t allocations = segcat::bench::g_allocations.load();
+  StepTimes times;
   const std::int64_t failures = estimator.failures();
   std::size_t step = 0;
   for (auto _ : state) {
     const std::size_t i = pingPong(step, n);
-    const double cpu_start = threadCpuMs();
-    const auto start = std::chrono::steady_clock::now();
-    const segcat::FrameMotion m = estimator.estimate(f.frames[i]);
-    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-                     .count());
-    cpu.push_back(threadCpuMs() - cpu_start);
+    segcat::FrameMotion m;
+    times.time([&] { m = estimator.estimate(f.frames[i]); });
     const auto truth = poseMotion(f.frames[pingPong(step + 2 * n - 3, n)], f.frames[i]);
     if (m.current_from_previous && truth) {
       error_mm.push_back((m.current_from_previous->inverse() * *truth).translation().norm() * 1e3);
@@ -254,10 +243,7 @@ void BM_Odometry(benchmark::State& state) {
     ++step;
   }
   const double iterations = static_cast<double>(state.iterations());
-  state.counters["median_ms"] = median(ms);
-  state.counters["median_cpu_ms"] = median(cpu);
-  state.counters["allocs_per_frame"] =
-      static_cast<double>(segcat::bench::g_allocations.load() - allocations) / iterations;
+  times.report(state);
   state.counters["failed_share"] =
       static_cast<double>(estimator.failures() - failures) / iterations;
   state.counters["median_error_mm"] = median(error_mm);
@@ -282,8 +268,7 @@ void BM_DetectPipeline(benchmark::State& state) {
   std::size_t step = 0;
   double detections = 0;
   for (auto _ : state) {
-    const std::size_t phase = step % (2 * n - 2);
-    const std::size_t i = phase < n ? n - 1 - phase : phase - (n - 1);
+    const std::size_t i = pingPong(step, n);
     const double cpu_start = threadCpuMs();
     const segcat::PipelineResult& r = pipeline.process(f.frames[i]);
     cpu.push_back(threadCpuMs() - cpu_start);
