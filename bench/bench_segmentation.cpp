@@ -86,10 +86,12 @@ int main(int argc, char** argv) {
             const auto& t = threads == 1 ? segmenter.lastCpuTiming() : segmenter.lastTiming();
             stages["graph"].push_back(t.graph);
             stages["contour"].push_back(t.contour_filter);
+            stages["creases"].push_back(t.creases);
             stages["sort"].push_back(t.sort);
             stages["union_find"].push_back(t.union_find);
             stages["joining"].push_back(t.joining);
             stages["cleanup"].push_back(t.cleanup);
+            stages["merging"].push_back(t.merging);
             stages["total"].push_back(t.total);
             benchmark::DoNotOptimize(out.segments.data());
           }

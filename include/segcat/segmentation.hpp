@@ -57,6 +57,14 @@ struct SegmenterParams {
   // Cut a depth step only when it also differs by more than the threshold from the step that the
   // neighbouring pixels' slope predicts (a floor at a grazing angle is not a discontinuity).
   bool depth_slope = true;
+  // Creases (thesis 7.1 "geometry in the graph"): surface normals from the organized depth on a
+  // grid of 2×2-pixel cells (at 640×480; the cell scales with the image), averaged over
+  // (2·normal_radius + 1)² cells; a cell where the normals normal_radius + 1 cells to either side
+  // differ by more than crease_deg degrees, at a local maximum of that angle, is a crease, and
+  // every edge of its pixels is cut like a depth discontinuity (a wall corner, floor–wall, two
+  // faces of a box). 0 = off.
+  float crease_deg = 45.0f;
+  int normal_radius = 3;  // cells (6 px at 640×480): half the window the normals are averaged over
 
   // Region merging (thesis 4.4 and 7.1 "run a new Felzenszwalb algorithm on only the edges of the
   // super-pixels"): after the cleanup, adjacent segments are visited in order of the HSV-cone
@@ -83,6 +91,7 @@ void from_json(const nlohmann::json& j, SegmenterParams& p);
 struct SegmenterTiming {
   double graph = 0.0;           // HSV-cone conversion and edge weights
   double contour_filter = 0.0;  // depth-discontinuity cuts
+  double creases = 0.0;         // normals and crease cuts (crease_deg > 0)
   double sort = 0.0;            // counting sort of the uncut edges
   double union_find = 0.0;      // Felzenszwalb superpixels
   double joining = 0.0;         // superpixel joining at A
@@ -117,6 +126,7 @@ class Segmenter {
  private:
   void buildGraph(const cv::Mat& color);
   void contourFilter(const cv::Mat& depth);
+  void creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics);
   void sortEdges();
   template <bool kThesis>
   void superpixels();
@@ -187,6 +197,11 @@ class Segmenter {
   std::vector<int> region_parent_;
   std::vector<float> region_threshold_;
   std::vector<int> region_label_;
+  // Crease filter scratch, per grid cell: point (x, y, z; z = 0 without depth), box sums of the
+  // horizontal and vertical 3-D gradients and their counts, unit normal (0 = none), angle scores.
+  std::vector<float> cell_point_, cell_sums_, cell_box_, cell_normal_;
+  std::vector<float> crease_h_, crease_v_;
+  std::vector<std::uint8_t> crease_;
 };
 
 }  // namespace segcat

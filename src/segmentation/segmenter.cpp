@@ -18,9 +18,9 @@ namespace json_detail {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SegmenterParams, T, k, A, D, depth_threshold,
                                                 depth_adaptive, depth_noise_coeff,
                                                 depth_threshold_min, hsv_bins, rule, threads,
-                                                fill_gap, depth_slope, merge_k, merge_plane_coeff,
-                                                merge_plane_min, merge_normal_deg, merge_boundary,
-                                                merge_max_cut)
+                                                fill_gap, depth_slope, crease_deg, normal_radius,
+                                                merge_k, merge_plane_coeff, merge_plane_min,
+                                                merge_normal_deg, merge_boundary, merge_max_cut)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const SegmenterParams& p) {
@@ -214,6 +214,10 @@ Segmenter::Segmenter(SegmenterParams params) : params_(std::move(params)) {
                 "fill_gap must be in [0, 64] and merge_k, merge_plane_coeff, merge_plane_min, "
                 "merge_normal_deg, merge_boundary, merge_max_cut >= 0");
   }
+  if (!(params_.crease_deg >= 0.0f && params_.crease_deg <= 180.0f) || params_.normal_radius < 1 ||
+      params_.normal_radius > 32) {
+    throw Error("segmenter", "crease_deg must be in [0, 180] and normal_radius in [1, 32]");
+  }
   bins_ = params_.hsv_bins;
   bin_width_ = kMaxConeDistance / static_cast<float>(bins_ - 1);
 }
@@ -273,8 +277,11 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out) {
 
   buildGraph(color);
   clock.lap(timing_.graph, cpu_timing_.graph);
-  contourFilter(fillDepth(depth));
+  const cv::Mat& filled = fillDepth(depth);
+  contourFilter(filled);
   clock.lap(timing_.contour_filter, cpu_timing_.contour_filter);
+  if (params_.crease_deg > 0.0f) creaseFilter(filled, frame.intrinsics);
+  clock.lap(timing_.creases, cpu_timing_.creases);
   sortEdges();
   clock.lap(timing_.sort, cpu_timing_.sort);
   if (params_.rule == "thesis") {
@@ -402,6 +409,200 @@ void Segmenter::contourFilter(const cv::Mat& depth) {
       }
     }
   });
+}
+
+// Creases: normals on a grid of cells from box-averaged 3-D gradients (the integral-image normals
+// of PCL's AVERAGE_3D_GRADIENT, on a coarser grid); gradients spanning a depth-cut edge are left
+// out, so an object's outline does not bend its normals. A cell is a crease where the normals of
+// the windows just left and right of it (or above and below) differ by more than crease_deg, at a
+// local maximum of that angle along the direction (widened by a neighbour within 75 % of it, so
+// that a diagonal crease leaves no 4-connected gap). Its pixels' edges are cut.
+void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics) {
+  const int w = width_, h = height_;
+  const double length_scale =
+      std::sqrt(static_cast<double>(kReferencePixels) / (static_cast<double>(w) * h));
+  const int cell = std::max(1, static_cast<int>(std::lround(2.0 / length_scale)));
+  const int gw = w / cell, gh = h / cell;
+  const int radius = params_.normal_radius, reach = radius + 1;
+  if (gw < 2 * reach + 2 || gh < 2 * reach + 2) return;
+  const Intrinsics in =
+      intrinsics.width == w && intrinsics.height == h ? intrinsics : intrinsics.scaled(w, h);
+  const auto fx = static_cast<float>(in.fx > 0 ? in.fx : 525.0);
+  const auto fy = static_cast<float>(in.fy > 0 ? in.fy : 525.0);
+  const auto cx = static_cast<float>(in.cx), cy = static_cast<float>(in.cy);
+  const auto cells = static_cast<std::size_t>(gw) * gh;
+  cell_point_.resize(3 * cells);
+  for (int j = 0; j < gh; ++j) {
+    const float* z = depth.ptr<float>(j * cell);
+    const float ry = (static_cast<float>(j * cell) - cy) / fy;
+    float* p = cell_point_.data() + 3 * static_cast<std::size_t>(j) * gw;
+    for (int i = 0; i < gw; ++i, p += 3) {
+      const float zz = z[i * cell];
+      const bool ok = validDepth(zz);
+      p[0] = ok ? (static_cast<float>(i * cell) - cx) / fx * zz : 0.0f;
+      p[1] = ok ? ry * zz : 0.0f;
+      p[2] = ok ? zz : 0.0f;
+    }
+  }
+  // Gradients over ±1 cell: (gx, gy, gz of the horizontal, of the vertical, count h, count v).
+  const int bins = bins_;
+  auto cut = [&](std::uint16_t key) { return key != kAbsent && key >= bins; };
+  const float fixed =
+      params_.depth_adaptive ? params_.depth_threshold_min : params_.depth_threshold;
+  const float coeff = params_.depth_adaptive ? params_.depth_noise_coeff * 0.25f : 0.0f;
+  auto p_mid = [&](std::size_t c) {
+    const float z = cell_point_[3 * c + 2];
+    return z > 0.0f ? z : 0.0f;
+  };
+  cell_sums_.assign(8 * cells, 0.0f);
+  for (int j = 1; j + 1 < gh; ++j) {
+    for (int i = 1; i + 1 < gw; ++i) {
+      const std::size_t c = static_cast<std::size_t>(j) * gw + i;
+      float* g = cell_sums_.data() + 8 * c;
+      const float* left = cell_point_.data() + 3 * (c - 1);
+      const float* right = cell_point_.data() + 3 * (c + 1);
+      const float* up = cell_point_.data() + 3 * (c - static_cast<std::size_t>(gw));
+      const float* down = cell_point_.data() + 3 * (c + static_cast<std::size_t>(gw));
+      const int y = j * cell, x = i * cell;
+      // A gradient spans a discontinuity when an edge under it is depth-cut, or (where the
+      // contour filter saw no depth: holes) when it rises faster than the threshold per pixel.
+      const float jump =
+          static_cast<float>(2 * cell) * std::max(fixed, coeff * 4.0f * p_mid(c) * p_mid(c));
+      if (left[2] > 0.0f && right[2] > 0.0f && std::abs(right[2] - left[2]) <= jump) {
+        bool broken = false;
+        const std::size_t row = static_cast<std::size_t>(y) * w;
+        for (int u = x - cell; u < x + cell && !broken; ++u) broken = cut(weight_right_[row + u]);
+        if (!broken) {
+          for (int k = 0; k < 3; ++k) g[k] = right[k] - left[k];
+          g[6] = 1.0f;
+        }
+      }
+      if (up[2] > 0.0f && down[2] > 0.0f && std::abs(down[2] - up[2]) <= jump) {
+        bool broken = false;
+        for (int v = y - cell; v < y + cell && !broken; ++v) {
+          broken = cut(weight_down_[static_cast<std::size_t>(v) * w + x]);
+        }
+        if (!broken) {
+          for (int k = 0; k < 3; ++k) g[3 + k] = down[k] - up[k];
+          g[7] = 1.0f;
+        }
+      }
+    }
+  }
+  // Box sums over (2·radius + 1)² cells: rows, then columns (running sums).
+  cell_box_.assign(8 * cells, 0.0f);
+  for (int j = 0; j < gh; ++j) {
+    const float* in_row = cell_sums_.data() + 8 * static_cast<std::size_t>(j) * gw;
+    float* out_row = cell_box_.data() + 8 * static_cast<std::size_t>(j) * gw;
+    float acc[8] = {};
+    for (int i = 0; i < gw + radius; ++i) {
+      if (i < gw) {
+        for (int k = 0; k < 8; ++k) acc[k] += in_row[8 * i + k];
+      }
+      if (i - 2 * radius - 1 >= 0) {
+        for (int k = 0; k < 8; ++k) acc[k] -= in_row[8 * (i - 2 * radius - 1) + k];
+      }
+      if (i - radius >= 0) {
+        for (int k = 0; k < 8; ++k) out_row[8 * (i - radius) + k] = acc[k];
+      }
+    }
+  }
+  cell_sums_.swap(cell_box_);
+  for (int i = 0; i < gw; ++i) {
+    float acc[8] = {};
+    for (int j = 0; j < gh + radius; ++j) {
+      if (j < gh) {
+        const float* v = cell_sums_.data() + 8 * (static_cast<std::size_t>(j) * gw + i);
+        for (int k = 0; k < 8; ++k) acc[k] += v[k];
+      }
+      if (j - 2 * radius - 1 >= 0) {
+        const float* v =
+            cell_sums_.data() + 8 * (static_cast<std::size_t>(j - 2 * radius - 1) * gw + i);
+        for (int k = 0; k < 8; ++k) acc[k] -= v[k];
+      }
+      if (j - radius >= 0) {
+        float* v = cell_box_.data() + 8 * (static_cast<std::size_t>(j - radius) * gw + i);
+        for (int k = 0; k < 8; ++k) v[k] = acc[k];
+      }
+    }
+  }
+  // Normals: cross product of the summed gradients, towards the camera; a window with gradients
+  // on fewer than half of its cells in either direction has none.
+  const float min_count = 0.5f * static_cast<float>((2 * radius + 1) * (2 * radius + 1));
+  cell_normal_.resize(3 * cells);
+  for (std::size_t c = 0; c < cells; ++c) {
+    const float* b = cell_box_.data() + 8 * c;
+    float* n = cell_normal_.data() + 3 * c;
+    const float* p = cell_point_.data() + 3 * c;
+    n[0] = n[1] = n[2] = 0.0f;
+    if (b[6] < min_count || b[7] < min_count || p[2] <= 0.0f) continue;
+    const float nx = b[1] * b[5] - b[2] * b[4];
+    const float ny = b[2] * b[3] - b[0] * b[5];
+    const float nz = b[0] * b[4] - b[1] * b[3];
+    const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
+    if (!(len > 0.0f)) continue;
+    const float sign = nx * p[0] + ny * p[1] + nz * p[2] > 0.0f ? -1.0f : 1.0f;
+    n[0] = sign * nx / len;
+    n[1] = sign * ny / len;
+    n[2] = sign * nz / len;
+  }
+  // Angle scores (1 − cos) across each cell, 0 where a side has no normal.
+  auto score = [&](std::size_t a, std::size_t b) {
+    const float* na = cell_normal_.data() + 3 * a;
+    const float* nb = cell_normal_.data() + 3 * b;
+    if (na[2] == 0.0f && na[0] == 0.0f && na[1] == 0.0f) return 0.0f;
+    if (nb[2] == 0.0f && nb[0] == 0.0f && nb[1] == 0.0f) return 0.0f;
+    return 1.0f - (na[0] * nb[0] + na[1] * nb[1] + na[2] * nb[2]);
+  };
+  crease_h_.assign(cells, 0.0f);
+  crease_v_.assign(cells, 0.0f);
+  for (int j = reach; j + reach < gh; ++j) {
+    for (int i = reach; i + reach < gw; ++i) {
+      const std::size_t c = static_cast<std::size_t>(j) * gw + i;
+      crease_h_[c] = score(c - reach, c + reach);
+      crease_v_[c] =
+          score(c - static_cast<std::size_t>(reach) * gw, c + static_cast<std::size_t>(reach) * gw);
+    }
+  }
+  const float threshold = 1.0f - std::cos(params_.crease_deg * 3.14159265f / 180.0f);
+  crease_.assign(cells, 0);
+  // Peaks along one direction (step 1 or gw), then widened by a neighbour within 75 %.
+  auto peaks = [&](const std::vector<float>& s, std::size_t step) {
+    for (int j = 1; j + 1 < gh; ++j) {
+      for (int i = 1; i + 1 < gw; ++i) {
+        const std::size_t c = static_cast<std::size_t>(j) * gw + i;
+        const float v = s[c];
+        if (v < threshold || v < s[c - step] || v < s[c + step]) continue;
+        crease_[c] |= 1;
+        if (s[c - step] >= 0.75f * v) crease_[c - step] |= 2;
+        if (s[c + step] >= 0.75f * v) crease_[c + step] |= 2;
+      }
+    }
+  };
+  peaks(crease_h_, 1);
+  peaks(crease_v_, static_cast<std::size_t>(gw));
+  // Cut every edge of a crease cell's pixels; the contour filter's histogram moves with the keys.
+  std::uint32_t* count = histogram_.data();
+  auto cutKey = [&](std::uint16_t& key) {
+    if (key == kAbsent || key >= bins) return;
+    --count[key];
+    key = static_cast<std::uint16_t>(key + bins);
+    ++count[key];
+  };
+  for (int j = 0; j < gh; ++j) {
+    for (int i = 0; i < gw; ++i) {
+      if (crease_[static_cast<std::size_t>(j) * gw + i] == 0) continue;
+      for (int y = j * cell; y < (j + 1) * cell; ++y) {
+        const std::size_t row = static_cast<std::size_t>(y) * w;
+        for (int x = i * cell; x < (i + 1) * cell; ++x) {
+          cutKey(weight_right_[row + x]);
+          cutKey(weight_down_[row + x]);
+          if (x > 0) cutKey(weight_right_[row + x - 1]);
+          if (y > 0) cutKey(weight_down_[row - w + x]);
+        }
+      }
+    }
+  }
 }
 
 // Counting sort (thesis 4.3) of all present edges by key (uncut bins, then cut bins), stable in
