@@ -127,7 +127,8 @@ struct FrameGroundTruth {
 FrameGroundTruth boxTruth(const cv::Rect& box, cv::Size image, const std::string& category);
 
 // The per-frame 2-D boxes of tum-fr3-cabinet-cubeslam (`x1 y1 width height prob`, MATLAB 1-based
-// pixels) read from the printf pattern `pattern` for frames 0..frames-1; a frame whose file is
+// pixels) read from the frame-number pattern `pattern` (FrameNumberPattern: one %0Nd) for frames
+// 0..frames-1; a frame whose file is
 // missing or empty gets an empty Rect. Error naming the file when a line is malformed.
 std::vector<cv::Rect> readCubeSlamBoxes(const std::string& pattern, int frames);
 

@@ -49,6 +49,25 @@ struct SourceOptions {
   int step = 1;                 // deliver every step-th frame
 };
 
+// A file name with one frame number, like "gt/instances/%06d.png": text around exactly one `%d` or
+// `%0Nd` (N from 1 to 9) conversion, `%%` being a literal '%'. Anything else (%s, %n, %x, %*d, two
+// numbers, no number) is an Error naming `flag`: a user's pattern never reaches printf.
+class FrameNumberPattern {
+ public:
+  FrameNumberPattern() = default;
+  FrameNumberPattern(const std::string& pattern, const std::string& flag);
+  // The name of frame `frame` (negative frames get a '-' before the zero padding, like printf).
+  std::string format(int frame) const;
+  bool empty() const { return !valid_; }
+  // `text` with every '%' doubled: a literal part (a folder name) of a pattern.
+  static std::string escaped(const std::string& text);
+
+ private:
+  std::string prefix_, suffix_;  // with %% already resolved
+  int width_ = 0;                // zero-padded width; 0 = as many digits as needed
+  bool valid_ = false;
+};
+
 // Opens `path` (a folder, a file, or openni2://...) as a frame source; throws segcat::Error with
 // the file and the reason when it cannot. The format is detected from the path unless
 // options.format forces it; options.start/count/step apply to every format alike (size() accounts

@@ -195,10 +195,10 @@ FrameGroundTruth boxTruth(const cv::Rect& box, cv::Size image, const std::string
 
 std::vector<cv::Rect> readCubeSlamBoxes(const std::string& pattern, int frames) {
   std::vector<cv::Rect> boxes(static_cast<std::size_t>(std::max(frames, 0)));
-  std::vector<char> name(pattern.size() + 32);
+  const FrameNumberPattern names(pattern, "cube SLAM boxes");
   for (int i = 0; i < frames; ++i) {
-    std::snprintf(name.data(), name.size(), pattern.c_str(), i);
-    std::ifstream in(name.data());
+    const std::string name = names.format(i);
+    std::ifstream in(name);
     if (!in) continue;
     std::string line;
     while (std::getline(in, line)) {
@@ -206,7 +206,7 @@ std::vector<cv::Rect> readCubeSlamBoxes(const std::string& pattern, int frames) 
       std::istringstream fields(line);
       double x1 = 0, y1 = 0, w = 0, h = 0;
       if (!(fields >> x1 >> y1 >> w >> h) || w <= 0 || h <= 0)
-        throw Error(name.data(), "expected 'x1 y1 width height [prob]', got '" + line + "'");
+        throw Error(name, "expected 'x1 y1 width height [prob]', got '" + line + "'");
       // MATLAB 1-based corner → 0-based pixel.
       boxes[static_cast<std::size_t>(i)] =
           cv::Rect(static_cast<int>(std::lround(x1)) - 1, static_cast<int>(std::lround(y1)) - 1,

@@ -39,14 +39,15 @@ struct TableRow {
 };
 
 // Reads a text table: '#' starts a comment, blank lines are skipped, fields are separated by
-// whitespace or commas. Throws Error(file, ...) when the file cannot be read.
-std::vector<TableRow> readTable(const fs::path& file);
+// whitespace or commas. Throws Error(file, ...) when the file cannot be read, is not a regular file
+// or is larger than max_bytes.
+std::vector<TableRow> readTable(const fs::path& file, std::size_t max_bytes = kMaxTableBytes);
 
 // Parses one number strictly (the whole token); throws Error(file, "line N: 'x' is not a number").
 double parseNumber(const std::string& token, const fs::path& file, int line);
 
 // Every number in a file (whitespace/comma separated, '#' comments), strictly parsed.
-std::vector<double> readNumbers(const fs::path& file);
+std::vector<double> readNumbers(const fs::path& file, std::size_t max_bytes = kMaxTableBytes);
 
 // Lower-case copy.
 std::string lower(std::string text);
@@ -98,6 +99,13 @@ struct IntrinsicsSpec {
   Intrinsics forImage(int image_width, int image_height) const;
 };
 
+// Focal lengths and |principal point| above this many pixels are refused (no real camera has them).
+inline constexpr double kMaxIntrinsicsValue = 1e6;
+
+// `k` with `origin` set, or Error(origin, reason) when a focal length is not positive and finite or
+// a value is beyond kMaxIntrinsicsValue. Every source of intrinsics goes through it.
+IntrinsicsSpec checkedIntrinsics(IntrinsicsSpec k, const std::string& origin);
+
 // The PrimeSense/Kinect v1 default (525, 525, 319.5, 239.5 at 640x480).
 IntrinsicsSpec primeSenseDefault();
 
@@ -118,6 +126,9 @@ IntrinsicsSpec chooseIntrinsicsOrDefault(const SourceOptions& options, const fs:
                                          Warnings& warnings);
 
 // ---- images -----------------------------------------------------------------------------------
+
+// Images declaring more pixels than this are refused before decoding (docs/reliability.md).
+inline constexpr double kMaxImagePixels = 64e6;
 
 // How a depth image's raw values become metres.
 struct DepthDecoding {

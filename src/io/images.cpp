@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <optional>
 
 namespace segcat::io {
 
@@ -68,16 +69,50 @@ void buildTable(const DepthDecoding& d, std::vector<float>& table) {
   }
 }
 
+// Width and height from a PNG's IHDR or a JPEG's start-of-frame, before anything is decoded;
+// nullopt for other formats (OpenCV's own limit applies to them).
+std::optional<cv::Size> declaredImageSize(const std::vector<unsigned char>& b, std::size_t n) {
+  const auto be16 = [&b](std::size_t i) { return (b[i] << 8) | b[i + 1]; };
+  const auto be32 = [&b](std::size_t i) -> long long {
+    return (static_cast<long long>(b[i]) << 24) | (b[i + 1] << 16) | (b[i + 2] << 8) | b[i + 3];
+  };
+  if (n >= 24 && b[0] == 0x89 && b[1] == 'P' && std::memcmp(&b[12], "IHDR", 4) == 0) {
+    const long long w = be32(16), h = be32(20);
+    return cv::Size(static_cast<int>(std::min(w, 1LL << 30)),
+                    static_cast<int>(std::min(h, 1LL << 30)));
+  }
+  if (n >= 4 && b[0] == 0xFF && b[1] == 0xD8) {
+    std::size_t i = 2;
+    while (i + 9 < n && b[i] == 0xFF) {
+      const int marker = b[i + 1];
+      const bool sof =
+          marker >= 0xC0 && marker <= 0xCF && marker != 0xC4 && marker != 0xC8 && marker != 0xCC;
+      if (sof) return cv::Size(be16(i + 7), be16(i + 5));
+      if (marker == 0xD8 || marker == 0x01 || (marker >= 0xD0 && marker <= 0xD7)) {
+        i += 2;
+        continue;
+      }
+      i += 2 + static_cast<std::size_t>(be16(i + 2));
+    }
+  }
+  return std::nullopt;
+}
+
 }  // namespace
 
 void ImageDecoder::load(const fs::path& file, int flags, cv::Mat& out) {
-  std::ifstream in(file, std::ios::binary | std::ios::ate);
-  if (!in) {
+  {
     std::error_code ec;
-    throw Error(file.string(), fs::exists(file, ec) ? "cannot open for reading" : "no such file");
+    if (!fs::exists(file, ec)) throw Error(file.string(), "no such file");
   }
+  requireRegularFile(file.string(), "image file");
+  std::ifstream in(file, std::ios::binary | std::ios::ate);
+  if (!in) throw Error(file.string(), "cannot open for reading");
   const std::streamsize size = in.tellg();
   if (size <= 0) throw Error(file.string(), "empty file");
+  if (static_cast<std::uintmax_t>(size) > kMaxImageBytes) {
+    throw Error(file.string(), "image file larger than " + byteSize(kMaxImageBytes));
+  }
   bytes_.resize(static_cast<std::size_t>(size));
   in.seekg(0);
   if (!in.read(reinterpret_cast<char*>(bytes_.data()), size)) {
@@ -96,7 +131,20 @@ void ImageDecoder::load(const fs::path& file, int flags, cv::Mat& out) {
       !hasSuffixMarker(bytes_, n, kJpegEnd, 2, 4096)) {
     throw Error(file.string(), "truncated JPEG (no end-of-image marker)");
   }
-  cv::imdecode(bytes_, flags, &out);
+  if (const auto size = declaredImageSize(bytes_, n)) {
+    if (size->width <= 0 || size->height <= 0 ||
+        static_cast<double>(size->width) * size->height > kMaxImagePixels) {
+      throw Error(file.string(), "header declares " + std::to_string(size->width) + "x" +
+                                     std::to_string(size->height) + " pixels (at most " +
+                                     std::to_string(static_cast<int>(kMaxImagePixels / 1e6)) +
+                                     " million are read)");
+    }
+  }
+  try {
+    cv::imdecode(bytes_, flags, &out);
+  } catch (const cv::Exception& e) {
+    throw Error(file.string(), "cannot decode image: " + e.err);
+  }
   if (out.empty()) throw Error(file.string(), "cannot decode image (corrupt or not an image)");
 }
 

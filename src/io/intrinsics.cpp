@@ -4,7 +4,6 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
-#include <fstream>
 #include <sstream>
 
 namespace segcat::io {
@@ -27,24 +26,32 @@ IntrinsicsSpec primeSenseDefault() {
   return k;
 }
 
-namespace {
-
-IntrinsicsSpec checked(IntrinsicsSpec k, const fs::path& file) {
+IntrinsicsSpec checkedIntrinsics(IntrinsicsSpec k, const std::string& origin) {
   if (!(k.fx > 0) || !(k.fy > 0) || !std::isfinite(k.fx) || !std::isfinite(k.fy) ||
       !std::isfinite(k.cx) || !std::isfinite(k.cy)) {
-    throw Error(file.string(), "focal lengths must be positive and finite");
+    throw Error(origin, "focal lengths must be positive and finite");
   }
-  if (k.width < 0 || k.height < 0) throw Error(file.string(), "negative image size");
-  k.origin = file.string();
+  if (k.fx > kMaxIntrinsicsValue || k.fy > kMaxIntrinsicsValue ||
+      std::abs(k.cx) > kMaxIntrinsicsValue || std::abs(k.cy) > kMaxIntrinsicsValue) {
+    throw Error(origin, "focal lengths and principal point must be at most " +
+                            std::to_string(static_cast<int>(kMaxIntrinsicsValue)) + " px");
+  }
+  if (k.width < 0 || k.height < 0) throw Error(origin, "negative image size");
+  k.origin = origin;
   return k;
 }
 
+namespace {
+
+IntrinsicsSpec checked(const IntrinsicsSpec& k, const fs::path& file) {
+  return checkedIntrinsics(k, file.string());
+}
+
 IntrinsicsSpec readOpen3dJson(const fs::path& file) {
-  std::ifstream in(file);
-  if (!in) throw Error(file.string(), "cannot open for reading");
+  const std::string text = readInputFile(file.string(), kMaxIntrinsicsBytes, "intrinsics file");
   nlohmann::json j;
   try {
-    in >> j;
+    j = nlohmann::json::parse(text);
     const auto& m = j.at("intrinsic_matrix");  // column-major 3x3
     if (!m.is_array() || m.size() != 9)
       throw Error(file.string(), "intrinsic_matrix needs 9 numbers");
@@ -69,7 +76,7 @@ bool isWholeNumber(double v) {
 
 IntrinsicsSpec readIntrinsicsFile(const fs::path& file) {
   if (lower(file.extension().string()) == ".json") return readOpen3dJson(file);
-  const std::vector<double> v = readNumbers(file);
+  const std::vector<double> v = readNumbers(file, kMaxIntrinsicsBytes);
   IntrinsicsSpec k;
   if (v.size() == 4 || v.size() == 6) {
     k.fx = v[0];
@@ -109,8 +116,7 @@ std::optional<IntrinsicsSpec> chooseIntrinsics(
     k.fy = (*options.intrinsics)[1];
     k.cx = (*options.intrinsics)[2];
     k.cy = (*options.intrinsics)[3];
-    k.origin = "--intrinsics";
-    return k;
+    return checkedIntrinsics(k, "--intrinsics");
   }
   if (!options.intrinsics_file.empty()) return readIntrinsicsFile(options.intrinsics_file);
   if (!folder.empty()) {

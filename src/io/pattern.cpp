@@ -124,7 +124,7 @@ std::unique_ptr<FrameSource> openPattern(const fs::path& folder, const SourceOpt
     e.color = color.folder / color.prefix;
     e.depth = depth.folder / depth.prefix;
     for (const fs::path& f : {e.color, e.depth}) {
-      if (!fs::is_regular_file(f, ec)) throw Error(f.string(), "no such file");
+      requireRegularFile(f.string(), "image file");
     }
     entries.push_back(std::move(e));
   } else {
@@ -188,3 +188,61 @@ std::unique_ptr<FrameSource> openPattern(const fs::path& folder, const SourceOpt
 }
 
 }  // namespace segcat::io
+
+namespace segcat {
+
+FrameNumberPattern::FrameNumberPattern(const std::string& pattern, const std::string& flag) {
+  auto fail = [&](const std::string& reason) {
+    throw Error(flag, "'" + pattern + "': " + reason +
+                          " (give one frame number as %d or %0Nd, e.g. 'gt/%06d.png')");
+  };
+  std::string* part = &prefix_;
+  int numbers = 0;
+  for (std::size_t i = 0; i < pattern.size(); ++i) {
+    if (pattern[i] != '%') {
+      part->push_back(pattern[i]);
+      continue;
+    }
+    if (i + 1 < pattern.size() && pattern[i + 1] == '%') {
+      part->push_back('%');
+      ++i;
+      continue;
+    }
+    std::size_t j = i + 1;
+    int width = 0;
+    if (j < pattern.size() && pattern[j] == '0') {
+      ++j;
+      if (j >= pattern.size() || pattern[j] < '1' || pattern[j] > '9') {
+        fail("only %d or %0Nd with N from 1 to 9 is allowed");
+      }
+      width = pattern[j++] - '0';
+    }
+    if (j >= pattern.size() || pattern[j] != 'd') fail("only %d or %0Nd is allowed");
+    if (++numbers > 1) fail("more than one frame number");
+    width_ = width;
+    part = &suffix_;
+    i = j;
+  }
+  if (numbers == 0) fail("no frame number");
+  valid_ = true;
+}
+
+std::string FrameNumberPattern::escaped(const std::string& text) {
+  std::string out;
+  for (const char c : text) {
+    out.push_back(c);
+    if (c == '%') out.push_back('%');
+  }
+  return out;
+}
+
+std::string FrameNumberPattern::format(int frame) const {
+  std::string digits = std::to_string(frame < 0 ? -static_cast<long long>(frame) : frame);
+  if (static_cast<int>(digits.size()) < width_ - (frame < 0 ? 1 : 0)) {
+    digits.insert(0, static_cast<std::size_t>(width_ - (frame < 0 ? 1 : 0)) - digits.size(), '0');
+  }
+  if (frame < 0) digits.insert(0, 1, '-');
+  return prefix_ + digits + suffix_;
+}
+
+}  // namespace segcat

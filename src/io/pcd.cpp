@@ -7,9 +7,13 @@
 #include <pcl/io/pcd_io.h>
 
 #include <algorithm>
+#include <cctype>
+#include <charconv>
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <sstream>
+#include <string_view>
 
 namespace segcat::io {
 
@@ -182,9 +186,116 @@ class PcdSource final : public FrameSource {
   }
 
  private:
+  // PCL's readHeader allocates POINTS x point_step bytes as soon as it reads the POINTS line, so
+  // the sizes a header claims are checked against the file's size first, from our own reading of
+  // the header: the raw data cannot be longer than the file (binary), each ascii number takes at
+  // least two bytes, LZF expands at most ~90 times (binary_compressed).
+  static void precheckHeader(const fs::path& file, std::size_t file_size) {
+    std::ifstream in(file, std::ios::binary);
+    std::string line;
+    unsigned long long width = 0, height = 0, points = 0;
+    std::vector<unsigned long long> sizes, counts;
+    std::string data;
+    std::size_t header_bytes = 0;
+    while (header_bytes < (64u << 10) && std::getline(in, line)) {
+      header_bytes += line.size() + 1;
+      std::istringstream fields(line);
+      std::string key;
+      fields >> key;
+      unsigned long long v = 0;
+      if (key == "WIDTH") {
+        fields >> width;
+      } else if (key == "HEIGHT") {
+        fields >> height;
+      } else if (key == "POINTS") {
+        fields >> points;
+      } else if (key == "SIZE") {
+        while (fields >> v) sizes.push_back(v);
+      } else if (key == "COUNT") {
+        while (fields >> v) counts.push_back(v);
+      } else if (key == "DATA") {
+        fields >> data;
+        break;
+      }
+    }
+    if (data.empty()) return;  // PCL reports the broken header
+    const long double count_points =
+        points != 0 ? static_cast<long double>(points)
+                    : static_cast<long double>(width) * static_cast<long double>(height);
+    unsigned long long step = 0, values = 0;
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+      const unsigned long long count = i < counts.size() ? std::max(1ull, counts[i]) : 1ull;
+      step += std::min(sizes[i], 1ull << 20) * std::min(count, 1ull << 20);
+      values += std::min(count, 1ull << 20);
+    }
+    const long double claimed = count_points * static_cast<long double>(step);
+    const std::size_t body = file_size > header_bytes ? file_size - header_bytes : 0;
+    const auto claim = [&] {
+      return "cannot read PCD (header claims " + std::to_string(width) + "x" +
+             std::to_string(height) + " points of " + std::to_string(step) + " bytes, more than ";
+    };
+    if (claimed > static_cast<long double>(kMaxImageBytes)) {
+      throw Error(file.string(), claim() + byteSize(kMaxImageBytes) + ")");
+    }
+    const bool too_short = (data == "binary" && claimed > body) ||
+                           (data == "ascii" && count_points * values * 2 > body + 1.0L) ||
+                           (data == "binary_compressed" && claimed > 100.0L * body + 4096.0L);
+    if (too_short) {
+      throw Error(file.string(),
+                  claim() + "the " + std::to_string(file_size) + "-byte file can hold)");
+    }
+  }
+
+  // An ascii body must hold exactly width x height x (sum of COUNT) numbers (nan allowed): PCL
+  // reads a non-numeric field as "no reading" and a missing one as garbage.
+  void checkAsciiBody(const fs::path& file, std::size_t data_index) const {
+    const std::string text = readInputFile(file.string(), kMaxImageBytes, "PCD file");
+    std::size_t per_point = 0;
+    for (const auto& f : cloud_.fields) per_point += std::max<std::uint32_t>(f.count, 1);
+    const std::size_t expected = per_point * cloud_.width * cloud_.height;
+    std::size_t tokens = 0, line = 1;
+    std::size_t i = text.find('\n', data_index > 0 ? data_index - 1 : 0);
+    i = i == std::string::npos ? text.size() : i + 1;  // the body starts after the DATA line
+    while (i < text.size()) {
+      const char c = text[i];
+      if (c == '\n') ++line;
+      if (std::isspace(static_cast<unsigned char>(c)) != 0) {
+        ++i;
+        continue;
+      }
+      std::size_t end = i;
+      while (end < text.size() && std::isspace(static_cast<unsigned char>(text[end])) == 0) ++end;
+      const std::string_view token(text.data() + i, end - i);
+      double value = 0.0;
+      const char* first = token.data() + (token.front() == '+' ? 1 : 0);
+      const auto [ptr, err] = std::from_chars(first, token.data() + token.size(), value);
+      if (err != std::errc() || ptr != token.data() + token.size()) {  // "nan" parses as NaN
+        throw Error(file.string(), "data line " + std::to_string(line) + ": '" +
+                                       std::string(token.substr(0, 32)) + "' is not a number");
+      }
+      if (++tokens > expected) break;
+      i = end;
+    }
+    if (tokens != expected) {
+      throw Error(file.string(), "cannot read PCD (ascii data has " +
+                                     std::string(tokens > expected ? "more" : "fewer") +
+                                     " numbers than the header's " + std::to_string(expected) +
+                                     ")");
+    }
+  }
+
   void load(const fs::path& file) {
-    // PCL's reader trusts the header (a garbage file crashes it), so check the header and the
-    // data size first.
+    // PCL's reader trusts the header (a garbage file crashes it, a FIFO blocks it, a header of
+    // 20000x20000 points allocates gigabytes), so check the file, the header and the data size
+    // against the file's size first.
+    requireRegularFile(file.string(), "PCD file");
+    std::error_code ec;
+    const std::uintmax_t file_size = fs::file_size(file, ec);
+    if (ec) throw Error(file.string(), "cannot read PCD: " + ec.message());
+    if (file_size > kMaxImageBytes) {
+      throw Error(file.string(), "PCD file larger than " + byteSize(kMaxImageBytes));
+    }
+    precheckHeader(file, static_cast<std::size_t>(file_size));
     pcl::PCDReader reader;
     Eigen::Vector4f origin;
     Eigen::Quaternionf orientation;
@@ -198,7 +309,7 @@ class PcdSource final : public FrameSource {
       throw Error(file.string(), std::string("cannot read PCD: ") + e.what());
     }
     if (status < 0 || cloud_.fields.empty() || cloud_.point_step == 0 ||
-        static_cast<std::size_t>(cloud_.width) * cloud_.height == 0) {
+        static_cast<std::size_t>(cloud_.width) * cloud_.height == 0 || data_index > file_size) {
       throw Error(file.string(), "cannot read PCD (corrupted header)");
     }
     if (cloud_.height <= 1) {
@@ -207,18 +318,23 @@ class PcdSource final : public FrameSource {
     }
     const std::size_t needed =
         static_cast<std::size_t>(cloud_.width) * cloud_.height * cloud_.point_step;
-    std::error_code ec;
-    const std::size_t file_size = fs::file_size(file, ec);
-    if (data_type == 1 && file_size < data_index + needed) {  // binary
+    const std::size_t body = static_cast<std::size_t>(file_size) - data_index;
+    if (data_type == 0) {  // ascii
+      checkAsciiBody(file, data_index);
+    } else if (data_type == 1 && body < needed) {  // binary
       throw Error(file.string(), "cannot read PCD (data shorter than its header says)");
-    }
-    if (data_type == 2) {  // binary_compressed: uint32 compressed size, uint32 size, LZF data
+    } else if (data_type == 2) {  // binary_compressed: uint32 compressed size, uint32 size, LZF
       std::ifstream in(file, std::ios::binary);
       in.seekg(data_index);
       std::uint32_t sizes[2] = {0, 0};
       in.read(reinterpret_cast<char*>(sizes), sizeof sizes);
-      if (!in || file_size < data_index + 8 + std::size_t{sizes[0]} || sizes[1] < needed) {
+      if (!in || body < 8 + std::size_t{sizes[0]} || sizes[1] < needed) {
         throw Error(file.string(), "cannot read PCD (compressed data truncated)");
+      }
+      if (sizes[1] != needed) {
+        throw Error(file.string(), "cannot read PCD (uncompressed size " +
+                                       std::to_string(sizes[1]) + " differs from the header's " +
+                                       std::to_string(needed) + " bytes)");
       }
     }
     try {

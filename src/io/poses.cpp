@@ -20,6 +20,13 @@ StampedPose parseTumPose(const TableRow& row, const fs::path& file) {
   if (!std::isfinite(norm) || norm < 1e-9) {
     throw Error(file.string(), "line " + std::to_string(row.line) + ": invalid quaternion");
   }
+  if (!std::isfinite(v[0])) {
+    throw Error(file.string(), "line " + std::to_string(row.line) + ": timestamp is not finite");
+  }
+  if (!isPlausiblePosition(Eigen::Vector3d(v[1], v[2], v[3]))) {
+    throw Error(file.string(),
+                "line " + std::to_string(row.line) + ": position is not finite or beyond 1e6 m");
+  }
   q.normalize();
   StampedPose pose;
   pose.timestamp = v[0];
@@ -47,6 +54,16 @@ std::optional<Eigen::Isometry3d> readPoseMatrix(const fs::path& file) {
     for (int c = 0; c < 4; ++c) m(r, c) = v[static_cast<std::size_t>(4 * r + c)];
   }
   if (!m.allFinite()) return std::nullopt;
+  const Eigen::Matrix3d r = m.topLeftCorner<3, 3>();
+  if ((r * r.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-2 ||
+      m.row(3) != Eigen::RowVector4d(0, 0, 0, 1)) {
+    throw Error(file.string(),
+                "not a rigid transform (rotation not orthonormal or last row "
+                "not 0 0 0 1)");
+  }
+  if (!isPlausiblePosition(m.topRightCorner<3, 1>())) {
+    throw Error(file.string(), "position is beyond 1e6 m");
+  }
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
   pose.matrix() = m;
   return pose;

@@ -5,8 +5,8 @@
 #include <cctype>
 #include <charconv>
 #include <ctime>
-#include <fstream>
 #include <regex>
+#include <string_view>
 
 namespace segcat::io {
 
@@ -15,18 +15,18 @@ void Warnings::add(const std::string& message) {
   warn(message);
 }
 
-std::vector<TableRow> readTable(const fs::path& file) {
-  std::error_code ec;
-  if (!fs::exists(file, ec)) throw Error(file.string(), "no such file");
-  if (fs::is_directory(file, ec)) throw Error(file.string(), "is a folder, expected a text file");
-  std::ifstream in(file);
-  if (!in) throw Error(file.string(), "cannot open for reading");
+std::vector<TableRow> readTable(const fs::path& file, std::size_t max_bytes) {
+  const std::string text = readInputFile(file.string(), max_bytes, "text file");
   std::vector<TableRow> rows;
-  std::string line;
+  std::string_view rest(text);
   int number = 0;
-  while (std::getline(in, line)) {
+  while (!rest.empty()) {
+    const std::size_t end = rest.find('\n');
+    std::string_view line = rest.substr(0, end);
+    rest = end == std::string_view::npos ? std::string_view() : rest.substr(end + 1);
     ++number;
-    if (const auto hash = line.find('#'); hash != std::string::npos) line.resize(hash);
+    if (const auto hash = line.find('#'); hash != std::string_view::npos)
+      line = line.substr(0, hash);
     TableRow row;
     row.line = number;
     std::string field;
@@ -41,7 +41,6 @@ std::vector<TableRow> readTable(const fs::path& file) {
     if (!field.empty()) row.fields.push_back(std::move(field));
     if (!row.fields.empty()) rows.push_back(std::move(row));
   }
-  if (in.bad()) throw Error(file.string(), "read error");
   return rows;
 }
 
@@ -58,9 +57,9 @@ double parseNumber(const std::string& token, const fs::path& file, int line) {
   return value;
 }
 
-std::vector<double> readNumbers(const fs::path& file) {
+std::vector<double> readNumbers(const fs::path& file, std::size_t max_bytes) {
   std::vector<double> numbers;
-  for (const TableRow& row : readTable(file)) {
+  for (const TableRow& row : readTable(file, max_bytes)) {
     for (const std::string& field : row.fields)
       numbers.push_back(parseNumber(field, file, row.line));
   }

@@ -389,12 +389,11 @@ Scene sceneFromJson(const nlohmann::json& j, const std::string& source) {
 }
 
 Scene loadSceneJson(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error(path.string(), "cannot open scene file");
+  const std::string text = readInputFile(path.string(), kMaxConfigBytes, "scene file");
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(in);
-  } catch (const nlohmann::json::parse_error& e) {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
     throw Error(path.string(), std::string("not valid JSON: ") + e.what());
   }
   return sceneFromJson(j, path.string());

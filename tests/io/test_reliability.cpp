@@ -1,0 +1,212 @@
+// Issue 13 regressions in the readers (docs/reliability.md): frame-number patterns never reach
+// printf, headers are checked against the file before allocating, special files are refused, and
+// non-finite or absurd poses and intrinsics are errors.
+#include "io/detail.hpp"
+#include "io_test_helpers.hpp"
+#include "test_support.hpp"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include <sys/stat.h>
+
+#include <chrono>
+#include <fstream>
+
+namespace segcat {
+namespace {
+
+namespace fs = std::filesystem;
+using test::writeText;
+
+// The Error's what(), or "" when `f` did not throw.
+template <class F>
+std::string errorOf(F&& f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return {};
+}
+
+// Opens `path` and reads every frame; the Error's what() or "".
+std::string readError(const std::string& path, const SourceOptions& options = {}) {
+  return errorOf([&] {
+    auto source = openSource(path, options);
+    RgbdFrame f;
+    while (source->next(f)) {
+    }
+  });
+}
+
+TEST(FrameNumberPattern, FormatsTheDocumentedConversions) {
+  EXPECT_EQ(FrameNumberPattern("gt/%06d.png", "--gt-pattern").format(42), "gt/000042.png");
+  EXPECT_EQ(FrameNumberPattern("f%d.png", "--gt-pattern").format(1234567), "f1234567.png");
+  EXPECT_EQ(FrameNumberPattern("100%%/%03d.png", "--gt-pattern").format(7), "100%/007.png");
+  EXPECT_EQ(FrameNumberPattern("%04d", "--gt-pattern").format(-3), "-003");
+  EXPECT_EQ(FrameNumberPattern::escaped("/data/50%/x"), "/data/50%%/x");
+}
+
+TEST(FrameNumberPattern, RefusesEveryOtherConversion) {
+  for (const char* bad : {"x%s.png", "x%n.png", "%x", "%5d", "%*d", "%00d", "%010d", "%d%d",
+                          "plain.png", "%", "%ld", "%.3d"}) {
+    SCOPED_TRACE(bad);
+    const std::string what = errorOf([&] { FrameNumberPattern(bad, "--gt-pattern"); });
+    EXPECT_EQ(what.rfind("--gt-pattern: '" + std::string(bad) + "': ", 0), 0u) << what;
+  }
+  EXPECT_EQ(errorOf([] { FrameNumberPattern("x%s.png", "--gt-pattern"); }),
+            "--gt-pattern: 'x%s.png': only %d or %0Nd is allowed (give one frame number as %d or "
+            "%0Nd, e.g. 'gt/%06d.png')");
+}
+
+const char* kPcdHeader =
+    "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z rgba\nSIZE 4 4 4 4\n"
+    "TYPE F F F U\nCOUNT 1 1 1 1\n";
+
+TEST(PcdLimits, AHugeHeaderOnATinyFileIsRefusedBeforeAllocating) {
+  test::TempDir dir;
+  writeText(dir / "ascii.pcd", std::string(kPcdHeader) +
+                                   "WIDTH 20000\nHEIGHT 20000\nVIEWPOINT 0 0 0 1 0 0 0\n"
+                                   "POINTS 400000000\nDATA ascii\n1 2 3 4\n");
+  EXPECT_EQ(readError((dir / "ascii.pcd").string()),
+            (dir / "ascii.pcd").string() +
+                ": cannot read PCD (header claims 20000x20000 points of 16 bytes, more than "
+                "256 MiB)");
+  writeText(dir / "binary.pcd", std::string(kPcdHeader) +
+                                    "WIDTH 2000\nHEIGHT 2000\nVIEWPOINT 0 0 0 1 0 0 0\n"
+                                    "POINTS 4000000\nDATA binary\nxxxx");
+  EXPECT_EQ(readError((dir / "binary.pcd").string()),
+            (dir / "binary.pcd").string() +
+                ": cannot read PCD (header claims 2000x2000 points of 16 bytes, more than the " +
+                std::to_string(fs::file_size(dir / "binary.pcd")) + "-byte file can hold)");
+}
+
+TEST(PcdLimits, ACompressedSizeBeyondTheFileIsRefused) {
+  test::TempDir dir;
+  std::string text =
+      std::string(kPcdHeader) +
+      "WIDTH 2\nHEIGHT 2\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4\nDATA binary_compressed\n";
+  const std::uint32_t sizes[2] = {0xFFFFFFF0u, 64};  // 4 GB compressed, in a 200-byte file
+  text.append(reinterpret_cast<const char*>(sizes), sizeof sizes).append("abcd");
+  writeText(dir / "c.pcd", text);
+  EXPECT_EQ(readError((dir / "c.pcd").string()),
+            (dir / "c.pcd").string() + ": cannot read PCD (compressed data truncated)");
+  text = std::string(kPcdHeader) +
+         "WIDTH 2\nHEIGHT 2\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4\nDATA binary_compressed\n";
+  const std::uint32_t big[2] = {4, 0xFFFFFFF0u};  // claims 4 GB uncompressed
+  text.append(reinterpret_cast<const char*>(big), sizeof big).append("abcd");
+  writeText(dir / "u.pcd", text);
+  EXPECT_EQ(readError((dir / "u.pcd").string()),
+            (dir / "u.pcd").string() +
+                ": cannot read PCD (uncompressed size 4294967280 differs from the header's 64 "
+                "bytes)");
+}
+
+TEST(PcdLimits, NonNumericOrMissingAsciiValuesAreErrors) {
+  test::TempDir dir;
+  const std::string head = std::string(kPcdHeader) +
+                           "WIDTH 2\nHEIGHT 2\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 4\nDATA ascii\n";
+  writeText(dir / "word.pcd", head + "1 1 1 0\n1 1 one 0\nnan nan nan 0\n1 1 2 0\n");
+  EXPECT_EQ(readError((dir / "word.pcd").string()),
+            (dir / "word.pcd").string() + ": data line 2: 'one' is not a number");
+  writeText(dir / "short.pcd", head + "1 1 1 0\n1 1 1 0\n1 1 1 00000000\n");
+  EXPECT_EQ(readError((dir / "short.pcd").string()),
+            (dir / "short.pcd").string() +
+                ": cannot read PCD (ascii data has fewer numbers than the header's 16)");
+  writeText(dir / "tiny.pcd", head + "1 1 1 0\n");
+  EXPECT_EQ(readError((dir / "tiny.pcd").string()),
+            (dir / "tiny.pcd").string() +
+                ": cannot read PCD (header claims 2x2 points of 16 bytes, more than the " +
+                std::to_string(fs::file_size(dir / "tiny.pcd")) + "-byte file can hold)");
+}
+
+TEST(SpecialFiles, DevZeroAndFifosAreRefusedAtOnce) {
+  test::TempDir dir;
+  const fs::path fifo = dir / "fifo.txt";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  const auto start = std::chrono::steady_clock::now();
+  SourceOptions o;
+  o.intrinsics_file = "/dev/zero";
+  EXPECT_EQ(errorOf([&] { io::chooseIntrinsics(o, {}, std::nullopt); }),
+            "/dev/zero: is a device, expected a regular text file");
+  o.intrinsics_file = fifo.string();
+  EXPECT_EQ(errorOf([&] { io::chooseIntrinsics(o, {}, std::nullopt); }),
+            fifo.string() + ": is a FIFO (named pipe), expected a regular text file");
+  EXPECT_EQ(errorOf([] { io::readTumTrajectory("/dev/zero"); }),
+            "/dev/zero: is a device, expected a regular text file");
+  EXPECT_EQ(errorOf([&] { io::readTumTrajectory(dir.path()); }),
+            dir.path().string() + ": is a folder, expected a text file");
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
+}
+
+TEST(SpecialFiles, AnImageThatIsAFifoIsRefused) {
+  test::TempDir dir;
+  cv::imwrite((dir / "c.png").string(), cv::Mat(48, 64, CV_8UC3, cv::Scalar(1, 2, 3)));
+  ASSERT_EQ(::mkfifo((dir / "d.png").c_str(), 0600), 0);
+  SourceOptions o;
+  o.color_pattern = "c.png";
+  o.depth_pattern = "d.png";
+  o.intrinsics = std::array<double, 4>{525, 525, 319.5, 239.5};
+  EXPECT_EQ(readError(dir.path().string(), o),
+            (dir / "d.png").string() + ": is a FIFO (named pipe), expected a regular image file");
+}
+
+TEST(ImageLimits, APngDeclaringSixtyThousandSquaredIsRefusedNamingTheFile) {
+  test::TempDir dir;
+  cv::imwrite((dir / "c.png").string(), cv::Mat(48, 64, CV_8UC3, cv::Scalar(1, 2, 3)));
+  cv::imwrite((dir / "d.png").string(), cv::Mat(48, 64, CV_16U, cv::Scalar(1000)));
+  std::string png = test::readFile(dir / "d.png");
+  const unsigned char size[8] = {0, 0, 0xEA, 0x60, 0, 0, 0xEA, 0x60};  // 60000 x 60000
+  png.replace(16, 8, reinterpret_cast<const char*>(size), 8);
+  std::ofstream(dir / "d.png", std::ios::binary | std::ios::trunc) << png;
+  SourceOptions o;
+  o.color_pattern = "c.png";
+  o.depth_pattern = "d.png";
+  o.intrinsics = std::array<double, 4>{525, 525, 319.5, 239.5};
+  EXPECT_EQ(readError(dir.path().string(), o),
+            (dir / "d.png").string() +
+                ": header declares 60000x60000 pixels (at most 64 million are read)");
+}
+
+TEST(PoseLimits, NonFiniteOrAbsurdTrajectoryPositionsAreErrors) {
+  test::TempDir dir;
+  writeText(dir / "inf.txt", "1.0 0 0 0 0 0 0 1\n2.0 inf 0 0 0 0 0 1\n");
+  EXPECT_EQ(errorOf([&] { io::readTumTrajectory(dir / "inf.txt"); }),
+            (dir / "inf.txt").string() + ": line 2: position is not finite or beyond 1e6 m");
+  writeText(dir / "far.txt", "1.0 0 1e20 0 0 0 0 1\n");
+  EXPECT_EQ(errorOf([&] { io::readTumTrajectory(dir / "far.txt"); }),
+            (dir / "far.txt").string() + ": line 1: position is not finite or beyond 1e6 m");
+  writeText(dir / "time.txt", "nan 0 0 0 0 0 0 1\n");
+  EXPECT_EQ(errorOf([&] { io::readTumTrajectory(dir / "time.txt"); }),
+            (dir / "time.txt").string() + ": line 1: timestamp is not finite");
+}
+
+TEST(PoseLimits, PoseMatricesMustBeRigidAndNear) {
+  test::TempDir dir;
+  writeText(dir / "far.pose.txt", "1 0 0 1e20\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  EXPECT_EQ(errorOf([&] { io::readPoseMatrix(dir / "far.pose.txt"); }),
+            (dir / "far.pose.txt").string() + ": position is beyond 1e6 m");
+  writeText(dir / "scaled.pose.txt", "1e20 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  EXPECT_EQ(errorOf([&] { io::readPoseMatrix(dir / "scaled.pose.txt"); }),
+            (dir / "scaled.pose.txt").string() +
+                ": not a rigid transform (rotation not orthonormal or last row not 0 0 0 1)");
+  writeText(dir / "lost.pose.txt", "inf 0 0 0\n0 1 0 0\n0 0 1 0\n0 0 0 1\n");
+  EXPECT_FALSE(io::readPoseMatrix(dir / "lost.pose.txt").has_value());  // 7-Scenes: lost tracking
+}
+
+TEST(IntrinsicsLimits, FlagValuesGetTheSameChecksAsAFile) {
+  SourceOptions o;
+  o.intrinsics = std::array<double, 4>{std::numeric_limits<double>::infinity(),
+                                       std::numeric_limits<double>::infinity(), 1, 1};
+  EXPECT_EQ(errorOf([&] { io::chooseIntrinsics(o, {}, std::nullopt); }),
+            "--intrinsics: focal lengths must be positive and finite");
+  o.intrinsics = std::array<double, 4>{1e300, 1e300, 1, 1};
+  EXPECT_EQ(errorOf([&] { io::chooseIntrinsics(o, {}, std::nullopt); }),
+            "--intrinsics: focal lengths and principal point must be at most 1000000 px");
+  o.intrinsics = std::array<double, 4>{525, 525, 319.5, 239.5};
+  EXPECT_EQ(io::chooseIntrinsics(o, {}, std::nullopt)->origin, "--intrinsics");
+}
+
+}  // namespace
+}  // namespace segcat
