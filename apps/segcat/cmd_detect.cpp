@@ -152,7 +152,7 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
   auto source = openSource(o.input, o.source);
   std::unique_ptr<LiveView> view;
   if (o.view) view = std::make_unique<LiveView>();
-  OutputFolder folder(o.output, o.overwrite);
+  OutputFolder folder(o.output, o.overwrite, inputPaths(o.input, o.source, global, {o.store}));
   Pipeline pipeline(config);
   pipeline.setTemplates(store);
   ObjectMap map(config.object_map);

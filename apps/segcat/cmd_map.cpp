@@ -66,7 +66,7 @@ void runMap(const MapOptions& o, const GlobalOptions& global) {
     replaceFile(dir / "map.png",
                 [&](const fs::path& p) { return cv::imwrite(p.string(), picture); });
   } else {
-    OutputFolder folder(o.output, o.overwrite);
+    OutputFolder folder(o.output, o.overwrite, {o.detect_dir, global.config_file});
     folder.writeText("map.json", json);
     folder.writeImage("map.png", picture);
     folder.commit();

@@ -30,7 +30,8 @@ nlohmann::json timingJson(const SegmenterTiming& t) {
 void run(const SegmentOptions& options, const GlobalOptions& global) {
   const Config config = loadConfig(global.config_file);
   auto source = openSource(options.input, options.source);
-  OutputFolder out(options.output, options.overwrite);
+  OutputFolder out(options.output, options.overwrite,
+                   inputPaths(options.input, options.source, global));
   Segmenter segmenter(config.segmenter);
   Segmentation segmentation;
   StageTimes times;

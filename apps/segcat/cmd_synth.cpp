@@ -35,12 +35,15 @@ void addSynthCommand(CLI::App& app, GlobalOptions& global) {
   cmd->add_option("--scene", options->scene,
                   "preset (office-tour, tabletop-static, cabinet-orbit) or a scene .json file")
       ->capture_default_str();
-  cmd->add_option("--frames", options->frames, "number of frames (30 Hz)")->capture_default_str();
+  cmd->add_option("--frames", options->frames, "number of frames (30 Hz)")
+      ->capture_default_str()
+      ->check(inRange(1, 1 << 24));
   cmd->add_option("--seed", options->seed, "random seed of scene, path and noise")
       ->capture_default_str();
   cmd->add_option("-o,--output", options->output, "output folder")->required();
-  cmd->add_option("--width", options->width, "image width (intrinsics scale with it)");
-  cmd->add_option("--height", options->height, "image height");
+  cmd->add_option("--width", options->width, "image width (intrinsics scale with it)")
+      ->check(inRange(16, 8192));
+  cmd->add_option("--height", options->height, "image height")->check(inRange(16, 8192));
   cmd->add_flag("--no-noise", options->no_noise, "exact frames: no sensor noise or dropouts");
   cmd->add_option("--path", options->path,
                   "camera path: robot, handheld, orbit, static (default: the scene's)");
@@ -71,6 +74,7 @@ void addSynthCommand(CLI::App& app, GlobalOptions& global) {
     write.frames = options->frames;
     write.seed = options->seed;
     write.overwrite = options->overwrite;
+    write.inputs = {is_file ? options->scene : std::string(), global.config_file};
     write.path =
         synth::pathKindFromName(options->path.empty() ? scene.rig.default_path : options->path);
     ProgressBar bar("synth", static_cast<std::size_t>(options->frames), global.quiet);

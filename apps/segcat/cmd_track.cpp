@@ -8,9 +8,9 @@
 #include "segcat/output.hpp"
 #include "segcat/pipeline.hpp"
 
+#include <algorithm>
 #include <fstream>
 #include <memory>
-#include <set>
 
 namespace segcat::cli {
 namespace {
@@ -35,9 +35,11 @@ nlohmann::json timingJson(const PipelineTiming& t) {
 void runTrack(const TrackOptions& o, const GlobalOptions& global) {
   const Config config = loadCommandConfig(global);
   auto source = openSource(o.input, o.source);
-  OutputFolder folder(o.output, o.overwrite);
+  const std::vector<std::string> inputs = inputPaths(o.input, o.source, global);
+  OutputFolder folder(o.output, o.overwrite, inputs);
   std::ofstream sfv_out;
   if (!o.sfv_stream.empty()) {
+    refuseOutputOverlappingInputs(o.sfv_stream, inputs);
     sfv_out.open(o.sfv_stream, std::ios::binary | std::ios::trunc);
     if (!sfv_out) throw Error(o.sfv_stream, "cannot write the SFV stream");
   }
@@ -48,7 +50,10 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
   cv::Mat overlay;
   int frames = 0;
   std::size_t segments = 0, consistent = 0, consistent_pixels = 0, pixels = 0;
-  std::set<std::int64_t> ids;
+  // Distinct track IDs, counted without keeping them (a set grew by ~10 KB per frame): the tracker
+  // hands out new IDs in increasing order, so an ID above every earlier frame's is a new one.
+  std::size_t track_ids = 0;
+  std::int64_t highest_id = 0;
   MotionTally motion;
   while (source->next(frame)) {
     const PipelineResult& r = pipeline.process(frame);
@@ -70,9 +75,12 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
                         {"timing_ms", timing}});
     times.add(timing);
     motion.add(r.motion);
+    std::int64_t frame_highest = highest_id;
     for (std::size_t s = 0; s < r.tracked.segments.size(); ++s) {
       const int n = r.segmentation.segments[s].pixels;
-      ids.insert(r.tracked.segments[s].id);
+      const std::int64_t id = r.tracked.segments[s].id;
+      if (id > highest_id) ++track_ids;  // IDs within a frame are distinct
+      frame_highest = std::max(frame_highest, id);
       ++segments;
       pixels += static_cast<std::size_t>(n);
       if (r.tracked.segments[s].consistent) {
@@ -80,6 +88,7 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
         consistent_pixels += static_cast<std::size_t>(n);
       }
     }
+    highest_id = frame_highest;
     ++frames;
     bar.tick();
   }
@@ -96,7 +105,7 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
       {"frames", frames},
       {"timing_ms", times.summary()},
       {"segments_per_frame", static_cast<double>(segments) / frames},
-      {"track_ids", ids.size()},
+      {"track_ids", track_ids},
       {"consistent_segment_share", segments ? static_cast<double>(consistent) / segments : 0.0},
       {"consistent_pixel_share", pixels ? static_cast<double>(consistent_pixels) / pixels : 0.0},
       {"detections", nlohmann::json::object()},

@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 
 #include <string>
+#include <vector>
 
 namespace segcat::cli {
 
@@ -18,10 +19,22 @@ struct GlobalOptions {
   std::string motion;  // --motion auto|pose|odometry|none: overrides the config's motion.source
 };
 
+// Numeric flag checks with one-line messages ("must be at least 1, got '0'"); NaN and infinities
+// are refused by all of them.
+CLI::Validator atLeast(double min);
+CLI::Validator inRange(double min, double max);
+CLI::Validator positive();  // > 0
+
 // Adds --motion to a command that tracks.
 void addMotionOption(CLI::App& cmd, GlobalOptions& global);
 // The config file's parameters (defaults without --config) with the command line's --motion.
 Config loadCommandConfig(const GlobalOptions& global);
+
+// Every file or folder a stream-reading command reads (INPUT, --config, --intrinsics-file, --poses
+// and `extra`): an output must not be, contain or lie inside any of them.
+std::vector<std::string> inputPaths(const std::string& input, const SourceOptions& source,
+                                    const GlobalOptions& global,
+                                    const std::vector<std::string>& extra = {});
 
 // Adds every reader flag (SPEC §7 inputs) and --start/--count/--step to a stream-reading command.
 void addSourceOptions(CLI::App& cmd, SourceOptions& options);

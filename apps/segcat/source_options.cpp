@@ -1,15 +1,61 @@
 #include "commands.hpp"
 
+#include <cmath>
+#include <cstdio>
+#include <functional>
 #include <sstream>
 
 namespace segcat::cli {
+namespace {
+
+// "1", "0.5", "1e+06": the shortest text of a bound.
+std::string boundText(double v) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.10g", v);
+  return text;
+}
+
+// Checks that the whole text is a finite number and `ok` holds for it; else the message.
+CLI::Validator numberCheck(std::function<bool(double)> ok, std::string requirement) {
+  return CLI::Validator(
+      [ok = std::move(ok), requirement](std::string& text) -> std::string {
+        std::size_t used = 0;
+        double value = 0.0;
+        try {
+          value = std::stod(text, &used);
+        } catch (const std::exception&) {
+          used = 0;
+        }
+        if (used == 0 || used != text.size()) return "'" + text + "' is not a number";
+        if (!std::isfinite(value) || !ok(value)) {
+          return "must be " + requirement + ", got '" + text + "'";
+        }
+        return {};
+      },
+      requirement);
+}
+
+}  // namespace
+
+CLI::Validator atLeast(double min) {
+  return numberCheck([min](double v) { return v >= min; }, "at least " + boundText(min));
+}
+
+CLI::Validator inRange(double min, double max) {
+  return numberCheck([min, max](double v) { return v >= min && v <= max; },
+                     "in " + boundText(min) + ".." + boundText(max));
+}
+
+CLI::Validator positive() {
+  return numberCheck([](double v) { return v > 0; }, "positive");
+}
 
 void addSourceOptions(CLI::App& cmd, SourceOptions& o) {
   cmd.add_option("--format", o.format,
                  "input format (default: detected): tum|7scenes|pattern|pcd|openni2")
       ->check(CLI::IsMember({"", "tum", "7scenes", "pattern", "pcd", "openni2"}));
   cmd.add_option("--depth-scale", o.depth_scale, "raw depth units per metre (TUM 5000, mm 1000)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive());
   cmd.add_option_function<std::string>(
       "--intrinsics",
       [&o](const std::string& text) {
@@ -26,9 +72,9 @@ void addSourceOptions(CLI::App& cmd, SourceOptions& o) {
           } catch (const std::exception&) {
             used = 0;
           }
-          if (used == 0 || used != part.size() || !(k[i] == k[i])) {
+          if (used == 0 || used != part.size() || !std::isfinite(k[i])) {
             throw CLI::ValidationError("--intrinsics",
-                                       "'" + part + "' is not a number in '" + text + "'");
+                                       "'" + part + "' is not a finite number in '" + text + "'");
           }
         }
         if (std::getline(ss, part, ',')) {
@@ -52,9 +98,9 @@ void addSourceOptions(CLI::App& cmd, SourceOptions& o) {
                  "TUM trajectory file, one line per frame (pattern input)");
   cmd.add_option("--depth-encoding", o.depth_encoding, "dataset depth encoding: nyu-raw|sun")
       ->check(CLI::IsMember({"", "nyu-raw", "sun"}));
-  cmd.add_option("--start", o.start, "first frame index")->check(CLI::NonNegativeNumber);
-  cmd.add_option("--count", o.count, "number of frames (-1 = all)")->check(CLI::Range(-1, 1 << 30));
-  cmd.add_option("--step", o.step, "take every N-th frame")->check(CLI::PositiveNumber);
+  cmd.add_option("--start", o.start, "first frame index")->check(inRange(0, 1 << 30));
+  cmd.add_option("--count", o.count, "number of frames (-1 = all)")->check(inRange(-1, 1 << 30));
+  cmd.add_option("--step", o.step, "take every N-th frame")->check(inRange(1, 1 << 30));
 }
 
 void addMotionOption(CLI::App& cmd, GlobalOptions& global) {
@@ -63,6 +109,15 @@ void addMotionOption(CLI::App& cmd, GlobalOptions& global) {
                  "(estimated), none (image space, the thesis), auto (pose if the frames have one, "
                  "else odometry; default unless the config says otherwise)")
       ->check(CLI::IsMember({"auto", "pose", "odometry", "none"}));
+}
+
+std::vector<std::string> inputPaths(const std::string& input, const SourceOptions& source,
+                                    const GlobalOptions& global,
+                                    const std::vector<std::string>& extra) {
+  std::vector<std::string> paths = {input, global.config_file, source.intrinsics_file,
+                                    source.poses_file};
+  paths.insert(paths.end(), extra.begin(), extra.end());
+  return paths;
 }
 
 Config loadCommandConfig(const GlobalOptions& global) {

@@ -14,13 +14,19 @@
 
 namespace segcat {
 
-// One run's output folder. Everything is written into a staging folder beside `dir`; commit() moves
-// it into place, so a run that fails (bad input, crash, Ctrl-C) never leaves a half-written folder
-// and never damages the output of an earlier run.
+// One run's output folder. Everything is written into a staging folder `.NAME.partial-PID` beside
+// `dir`; commit() moves it into place, so a run that fails (bad input, crash, Ctrl-C) never leaves
+// a half-written folder and never damages the output of an earlier run. SIGINT, SIGTERM and SIGHUP
+// remove the staging folder before the process ends (a signal during commit() waits for it), and
+// staging folders left by processes that no longer run (SIGKILL) are removed by the next run into
+// the same folder (docs/reliability.md "Signals").
 class OutputFolder {
  public:
-  // Refuses an existing non-empty `dir` unless `overwrite` (then it is replaced at commit()).
-  OutputFolder(std::filesystem::path dir, bool overwrite);
+  // Refuses an existing non-empty `dir` unless `overwrite` (then it is replaced at commit()), and
+  // any `dir` that is, contains or lies inside one of `inputs` (files or folders the run reads;
+  // "" and device URIs like openni2:// are skipped), before anything is written or removed.
+  OutputFolder(std::filesystem::path dir, bool overwrite,
+               const std::vector<std::string>& inputs = {});
   ~OutputFolder();  // removes the staging folder unless committed
   OutputFolder(const OutputFolder&) = delete;
   OutputFolder& operator=(const OutputFolder&) = delete;
@@ -47,13 +53,20 @@ class OutputFolder {
 
  private:
   void writePng(const std::string& sub, int frame, const cv::Mat& image);
+  void moveIntoPlace();
   std::filesystem::path dir_;
   std::filesystem::path staging_;
   std::ofstream frames_;
   std::vector<int> png_params_;
   cv::Mat scratch16_;
   bool committed_ = false;
+  int signal_slot_ = -1;  // registration for the SIGINT/SIGTERM cleanup
 };
+
+// Throws Error(output, reason) when `output` is, contains or lies inside one of `inputs` (after
+// resolving symbolic links and `..`); "" and URIs (openni2://...) in `inputs` are skipped.
+void refuseOutputOverlappingInputs(const std::filesystem::path& output,
+                                   const std::vector<std::string>& inputs);
 
 // The file name of frame `frame` in labels/, objects/, overlay/: NNNNNN.png.
 std::string frameFileName(int frame);
@@ -69,16 +82,27 @@ cv::Vec3b idColor(std::int64_t id);
 void drawLabelOverlay(const cv::Mat& color, const cv::Mat& labels,
                       const std::vector<std::int64_t>* ids, double alpha, cv::Mat& out);
 
-// Per-stage wall times of a run: mean, median, p90 and max per stage, in ms.
+// Per-stage wall times of a run: mean, median, p90 and max per stage, in ms. Memory is bounded for
+// streams of any length: count, mean and max are exact; median and p90 are exact up to
+// kMaxSamples frames and taken from a uniform random sample of kMaxSamples frames beyond.
 class StageTimes {
  public:
+  static constexpr std::size_t kMaxSamples = 8192;  // per stage (64 KiB)
+
   void add(const std::string& stage, double ms);
   void add(const nlohmann::json& timing_ms);  // every numeric member of a frame's timing_ms
   nlohmann::json summary() const;
   double median(const std::string& stage) const;  // NaN when the stage was never timed
 
  private:
-  std::map<std::string, std::vector<double>> samples_;
+  struct Stage {
+    std::vector<double> samples;  // every value, or a reservoir sample of kMaxSamples of them
+    std::size_t count = 0;
+    double sum = 0.0;
+    double max = 0.0;
+    std::uint64_t random = 0x9E3779B97F4A7C15ull;  // reservoir choice (deterministic)
+  };
+  std::map<std::string, Stage> stages_;
 };
 
 }  // namespace segcat

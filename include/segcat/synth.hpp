@@ -294,7 +294,8 @@ struct WriteOptions {
   int frames = 300;
   std::uint32_t seed = 1;
   PathKind path = PathKind::robot;
-  bool overwrite = false;  // replace a non-empty output folder
+  bool overwrite = false;           // replace a non-empty output folder
+  std::vector<std::string> inputs;  // files read (scene .json, --config): never replaced
 };
 
 // Renders `options.frames` frames and writes a TUM RGB-D folder plus ground truth (docs/synth.md):

@@ -68,6 +68,7 @@ double pairScore(const SegmentFeatureVector& remembered, const SegmentFeatureVec
 struct TrackedSegment {
   int label = 0;            // label in the Segmentation (1..S)
   std::int64_t id = 0;      // stable track ID (≥ 1), new when the segment could not be associated
+                            // (new IDs are handed out in increasing order)
   bool consistent = false;  // mean particle lifetime > L
   float mean_lifetime = 0.0f;  // over the segment's particles this frame; 0 with no particle
   int particles = 0;           // particles that fell in the segment this frame

@@ -39,7 +39,7 @@ void writeSequence(const Scene& scene, const SynthParams& params, const WriteOpt
   const std::vector<Eigen::Isometry3d> poses =
       makeCameraPath(scene, options.path, options.frames, options.seed, params.path);
   Renderer renderer(scene, params, options.seed);
-  OutputFolder out(out_dir, options.overwrite);
+  OutputFolder out(out_dir, options.overwrite, options.inputs);
   const Intrinsics& k = renderer.intrinsics();
   std::ostringstream rgb_txt, depth_txt, gt_txt;
   rgb_txt << "# color images\n# file: '" << scene.name
@@ -98,8 +98,7 @@ GroundTruthReader::GroundTruthReader(fs::path folder) : folder_(std::move(folder
   }
   scene_ = loadSceneJson(scene_file);
   const fs::path gt_file = folder_ / "groundtruth.txt";
-  std::ifstream in(gt_file);
-  if (!in) throw Error(gt_file.string(), "cannot open");
+  std::istringstream in(readInputFile(gt_file.string(), kMaxTableBytes, "trajectory file"));
   std::string line;
   int line_no = 0;
   while (std::getline(in, line)) {

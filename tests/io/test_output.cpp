@@ -5,6 +5,10 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <csignal>
 #include <fstream>
 
 namespace segcat {
@@ -158,6 +162,135 @@ TEST(StageTimes, MedianMeanAndCount) {
   EXPECT_DOUBLE_EQ(t.median("track"), 2.0);
   EXPECT_FALSE(s.contains("note"));
   EXPECT_TRUE(std::isnan(t.median("missing")));
+}
+
+}  // namespace
+}  // namespace segcat
+
+// ---- issue 13: outputs never overlap inputs; staging folders never outlive their process ----
+
+namespace segcat {
+namespace {
+
+std::string overlapError(const fs::path& out, const std::vector<std::string>& inputs,
+                         bool overwrite = true) {
+  try {
+    OutputFolder folder(out, overwrite, inputs);
+  } catch (const Error& e) {
+    return e.what();
+  }
+  return {};
+}
+
+int countEntries(const fs::path& dir) {
+  int n = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir)) ++n;
+  return n;
+}
+
+// A process id that no longer runs: a child that has exited and been reaped.
+pid_t deadPid() {
+  const pid_t child = ::fork();
+  if (child == 0) ::_exit(0);
+  int status = 0;
+  ::waitpid(child, &status, 0);
+  return child;
+}
+
+TEST(OutputFolderInputs, AnOutputThatIsContainsOrLiesInsideAnInputIsRefusedUntouched) {
+  test::TempDir tmp;
+  const fs::path input = tmp / "rec";
+  fs::create_directories(input / "rgb");
+  std::ofstream(input / "rgb.txt") << "keep";
+  const std::string in = input.string();
+  EXPECT_EQ(overlapError(input, {in}),
+            in + ": output is the input " + in + "; refusing to replace what the run reads");
+  EXPECT_EQ(overlapError(input.string() + "/", {in}),
+            in + "/: output is the input " + in + "; refusing to replace what the run reads");
+  EXPECT_EQ(overlapError(tmp.path(), {in}), tmp.path().string() + ": output contains the input " +
+                                                in + "; refusing to replace what the run reads");
+  EXPECT_EQ(overlapError(input / "out", {in}), (input / "out").string() +
+                                                   ": output lies inside the input " + in +
+                                                   "; write it somewhere else");
+  // Through `..` and a symbolic link too.
+  fs::create_directory_symlink(input, tmp / "link");
+  EXPECT_NE(overlapError(tmp / "link", {in}).find("output is the input"), std::string::npos);
+  EXPECT_NE(overlapError(tmp / "rec" / "rgb" / "..", {in}).find("output is the input"),
+            std::string::npos);
+  // A file input inside the output (a template store, a config).
+  EXPECT_NE(overlapError(input, {(input / "rgb.txt").string()}).find("output contains the input"),
+            std::string::npos);
+  EXPECT_EQ(test::readFile(input / "rgb.txt"), "keep");
+  EXPECT_TRUE(fs::is_directory(input / "rgb"));
+  EXPECT_EQ(countEntries(tmp.path()), 2);  // rec and link: no staging folder was made
+  // Siblings, a shared prefix, empty paths and device URIs are fine.
+  EXPECT_EQ(overlapError(tmp / "rec2", {in, "", "openni2://"}), "");
+}
+
+TEST(OutputFolderSignals, SigtermRemovesTheStagingFolderAndKeepsTheOldOutput) {
+  test::TempDir tmp;
+  fs::create_directories(tmp / "run");
+  std::ofstream(tmp / "run" / "old.txt") << "old";
+  const pid_t child = ::fork();
+  if (child == 0) {
+    OutputFolder out(tmp / "run", true);
+    out.writeText("labels/000000.png", "x");
+    out.writeText("frames.jsonl", "{}\n");
+    ::raise(SIGTERM);
+    ::_exit(3);  // not reached
+  }
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  EXPECT_TRUE(WIFSIGNALED(status));
+  EXPECT_EQ(WTERMSIG(status), SIGTERM);
+  EXPECT_FALSE(fs::exists(tmp / (".run.partial-" + std::to_string(child))));
+  EXPECT_EQ(countEntries(tmp.path()), 1);
+  EXPECT_EQ(readAll(tmp / "run" / "old.txt"), "old");
+}
+
+TEST(OutputFolderSignals, StagingFoldersOfDeadProcessesAreRemovedByTheNextRun) {
+  test::TempDir tmp;
+  const pid_t dead = deadPid();
+  const fs::path stale = tmp / (".run.partial-" + std::to_string(dead));
+  fs::create_directories(stale / "labels");
+  std::ofstream(stale / "labels" / "000000.png") << "x";
+  const fs::path alive = tmp / (".run.partial-" + std::to_string(::getppid()));
+  fs::create_directories(alive);
+  const fs::path other = tmp / (".other.partial-" + std::to_string(dead));
+  fs::create_directories(other);
+  {
+    OutputFolder out(tmp / "run", false);
+    out.writeText("a.txt", "a");
+    out.commit();
+  }
+  EXPECT_FALSE(fs::exists(stale));
+  EXPECT_TRUE(fs::exists(alive));  // a running process's staging folder is left alone
+  EXPECT_TRUE(fs::exists(other));  // another output's
+  EXPECT_EQ(readAll(tmp / "run" / "a.txt"), "a");
+}
+
+TEST(OutputFolderSignals, AnInterruptedCommitsOldOutputIsPutBack) {
+  test::TempDir tmp;
+  const fs::path old = tmp / (".run.old-" + std::to_string(deadPid()));
+  fs::create_directories(old);
+  std::ofstream(old / "old.txt") << "old";
+  // The commit had moved the old output aside and died before the new one was in place.
+  EXPECT_NE(overlapError(tmp / "run", {}, false).find("output folder is not empty"),
+            std::string::npos);
+  EXPECT_EQ(readAll(tmp / "run" / "old.txt"), "old");
+  EXPECT_FALSE(fs::exists(old));
+}
+
+TEST(StageTimes, MemoryIsBoundedOnLongStreamsAndCountMeanMaxStayExact) {
+  StageTimes t;
+  const int n = 100000;
+  for (int i = 0; i < n; ++i) t.add("segment", i % 100 == 0 ? 50.0 : 10.0);
+  const auto s = t.summary()["segment"];
+  EXPECT_EQ(s["frames"].get<int>(), n);
+  EXPECT_DOUBLE_EQ(s["mean"].get<double>(), (1000 * 50.0 + 99000 * 10.0) / n);
+  EXPECT_DOUBLE_EQ(s["max"].get<double>(), 50.0);
+  EXPECT_DOUBLE_EQ(s["median"].get<double>(), 10.0);  // from the 8192-value reservoir
+  EXPECT_DOUBLE_EQ(s["p90"].get<double>(), 10.0);
 }
 
 }  // namespace
