@@ -158,8 +158,8 @@ void runFromLabels(const LearnOptions& o, const GlobalOptions& global, const Con
   if (learned == 0) {
     throw Error(o.input, "no template learned (store " + o.store + " left unchanged)");
   }
-  addToStore(result, store);
-  saveTemplateStore(store, o.store);
+  // Merged into the store as it is now, under its lock: a concurrent learn keeps its templates.
+  store = updateTemplateStore(o.store, [&result](TemplateStore& s) { addToStore(result, s); });
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -292,7 +292,12 @@ void addLearnCommand(CLI::App& app, GlobalOptions& global) {
   cmd->add_option("--category", o->categories,
                   "category name (repeat for several with --from-labels; 'all' = every "
                   "ground-truth category)")
-      ->required();
+      ->required()
+      ->check(CLI::Validator(
+          [](std::string& name) -> std::string {
+            return name.empty() ? std::string("a category name cannot be empty") : std::string();
+          },
+          "NAME"));
   cmd->add_option("-t,--templates", o->store,
                   "template store (JSON); created when missing, added to when present")
       ->required();
@@ -305,7 +310,7 @@ void addLearnCommand(CLI::App& app, GlobalOptions& global) {
   cmd->add_option("--frame", o->frame,
                   "frame of the selection (0-based, counted in the frames read; interactive: "
                   "the first frame shown)")
-      ->check(CLI::NonNegativeNumber);
+      ->check(inRange(0, 1 << 30));
   cmd->add_option_function<std::vector<std::string>>(
       "--select",
       [o](const std::vector<std::string>& v) {

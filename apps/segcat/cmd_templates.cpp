@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 namespace segcat::cli {
 namespace {
@@ -13,7 +14,7 @@ namespace {
 struct TemplatesOptions {
   std::string store;
   std::string category;
-  int template_index = -1;  // -1 = all (show) / the whole category (remove)
+  std::optional<int> template_index;  // unset = all (show) / the whole category (remove)
 };
 
 const Category& requireCategory(const TemplateStore& store, const std::string& path,
@@ -26,7 +27,7 @@ const Category& requireCategory(const TemplateStore& store, const std::string& p
 }
 
 void requireTemplate(const Category& c, const std::string& path, int index) {
-  if (index < 0 || index >= static_cast<int>(c.templates.size())) {
+  if (index >= static_cast<int>(c.templates.size())) {
     throw Error(path, "category '" + c.name + "' has no template " + std::to_string(index) +
                           " (it has " + std::to_string(c.templates.size()) + ")");
   }
@@ -99,24 +100,25 @@ void addTemplatesCommand(CLI::App& app, GlobalOptions& global) {
   auto* show_cmd = cmd->add_subcommand("show", "the statistics of a category's templates");
   show_cmd->add_option("-t,--templates", options->store, "template store (JSON)")->required();
   show_cmd->add_option("category", options->category, "category name")->required();
-  show_cmd->add_option("--template", options->template_index, "only this template (0-based)");
+  show_cmd->add_option("--template", options->template_index, "only this template (0-based)")
+      ->check(inRange(0, 1 << 30));
   show_cmd->add_flag("--json", global.json, "print the category as stored (JSON)");
   show_cmd->callback([options, &global] {
     const TemplateStore store = loadTemplateStore(options->store);
     const Category& c = requireCategory(store, options->store, options->category);
-    if (options->template_index >= 0) requireTemplate(c, options->store, options->template_index);
+    if (options->template_index) requireTemplate(c, options->store, *options->template_index);
     if (global.json) {
       TemplateStore one;
       one.categories.push_back(c);
-      if (options->template_index >= 0) {
-        one.categories[0].templates = {c.templates[options->template_index]};
+      if (options->template_index) {
+        one.categories[0].templates = {c.templates[*options->template_index]};
       }
       std::cout << templateStoreToJson(one)["categories"][0].dump(2) << '\n';
       return;
     }
     std::printf("category %s: %zu template(s)\n", c.name.c_str(), c.templates.size());
     for (int k = 0; k < static_cast<int>(c.templates.size()); ++k) {
-      if (options->template_index < 0 || options->template_index == k) {
+      if (!options->template_index || *options->template_index == k) {
         showTemplate(c.templates[k], k);
       }
     }
@@ -125,21 +127,28 @@ void addTemplatesCommand(CLI::App& app, GlobalOptions& global) {
   auto* remove_cmd = cmd->add_subcommand("remove", "remove a category or one of its templates");
   remove_cmd->add_option("-t,--templates", options->store, "template store (JSON)")->required();
   remove_cmd->add_option("category", options->category, "category name")->required();
-  remove_cmd->add_option("--template", options->template_index,
-                         "remove only this template (0-based); the category stays");
+  remove_cmd
+      ->add_option("--template", options->template_index,
+                   "remove only this template (0-based); the category stays")
+      ->check(inRange(0, 1 << 30));
   remove_cmd->callback([options] {
-    TemplateStore store = loadTemplateStore(options->store);
-    const Category& found = requireCategory(store, options->store, options->category);
-    if (options->template_index >= 0) {
-      requireTemplate(found, options->store, options->template_index);
-      Category* c = store.find(options->category);
-      c->templates.erase(c->templates.begin() + options->template_index);
-      saveTemplateStore(store, options->store);
-      std::cout << "removed template " << options->template_index << " of " << options->category
-                << " (" << c->templates.size() << " left)\n";
+    loadTemplateStore(options->store);  // a missing or broken store: its own error, never created
+    std::size_t left = 0;
+    updateTemplateStore(options->store, [&](TemplateStore& store) {
+      const Category& found = requireCategory(store, options->store, options->category);
+      if (options->template_index) {
+        requireTemplate(found, options->store, *options->template_index);
+        Category* c = store.find(options->category);
+        c->templates.erase(c->templates.begin() + *options->template_index);
+        left = c->templates.size();
+      } else {
+        store.removeCategory(options->category);
+      }
+    });
+    if (options->template_index) {
+      std::cout << "removed template " << *options->template_index << " of " << options->category
+                << " (" << left << " left)\n";
     } else {
-      store.removeCategory(options->category);
-      saveTemplateStore(store, options->store);
       std::cout << "removed category " << options->category << '\n';
     }
   });

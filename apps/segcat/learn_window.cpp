@@ -83,8 +83,10 @@ void saveLearnedTemplate(const TemplateLearner& learner, const std::string& cate
   }
   ObjectTemplate learned = learner.objectTemplate();
   learned.source = template_source;
-  store.category(category).templates.push_back(std::move(learned));
-  saveTemplateStore(store, store_path);
+  // Added to the store as it is now, under its lock: a concurrent learn keeps its templates.
+  store = updateTemplateStore(store_path, [&](TemplateStore& s) {
+    s.category(category).templates.push_back(std::move(learned));
+  });
 }
 
 std::string learnWindowHelp() {

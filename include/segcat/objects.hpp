@@ -182,8 +182,33 @@ TemplateStore loadTemplateStore(const std::string& path);
 // new store); any other problem is still an Error, so a broken store is never overwritten.
 TemplateStore loadTemplateStoreOrEmpty(const std::string& path);
 // Writes the store atomically: a temporary file in the same folder, fsync, rename over `path`,
-// fsync of the folder. On any failure the old file is untouched and an Error names the reason.
+// fsync of the folder. On any failure the old file is untouched and an Error names the reason. A
+// store that would not load back (a category with an empty or repeated name) is an Error and is
+// not written.
 void saveTemplateStore(const TemplateStore& store, const std::string& path);
+
+// An exclusive advisory lock (flock) on the store at `path`, held for the object's lifetime. It
+// is taken on the lock file `.NAME.lock` beside the store (the store itself is replaced by a
+// rename, so it cannot carry a lock); the lock file stays. Waits up to `timeout_s` for another
+// holder, then throws Error(path, "locked by another process"). Readers need no lock: the store
+// file is always either the old or the new whole file.
+class TemplateStoreLock {
+ public:
+  explicit TemplateStoreLock(const std::string& path, double timeout_s = 60.0);
+  ~TemplateStoreLock();
+  TemplateStoreLock(const TemplateStoreLock&) = delete;
+  TemplateStoreLock& operator=(const TemplateStoreLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
+// The read-modify-write every writer of a store uses: under TemplateStoreLock, loads the store at
+// `path` (empty when it does not exist yet), applies `change` and saves the result atomically; two
+// processes updating one store keep both changes. Returns the store as saved. Errors from loading,
+// from `change` or from saving leave the file as it was.
+TemplateStore updateTemplateStore(const std::string& path,
+                                  const std::function<void(TemplateStore&)>& change);
 
 // ---------------------------------------------------------------------------------------------
 // Matching (thesis 5.4, Algorithm 2)

@@ -3,15 +3,18 @@
 #include "segcat/objects.hpp"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 namespace segcat {
 namespace {
@@ -119,19 +122,6 @@ ObjectTemplate readTemplate(const Reader& r, const nlohmann::json& j, const std:
     t.edges[index] = EdgeTemplate::fromSummary(samples, f);
   }
   return t;
-}
-
-std::string readWholeFile(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw Error(path, "no such template store");
-  if (std::filesystem::is_directory(path, ec))
-    throw Error(path, "is a folder, not a template store");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error(path, std::string("cannot open template store: ") + std::strerror(errno));
-  std::stringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw Error(path, "read error");
-  return ss.str();
 }
 
 // Writes `contents` to `path` so that readers see either the old file or the whole new one.
@@ -266,11 +256,11 @@ TemplateStore templateStoreFromJson(const nlohmann::json& json, const std::strin
 }
 
 TemplateStore loadTemplateStore(const std::string& path) {
-  const std::string text = readWholeFile(path);
+  const std::string text = readInputFile(path, kMaxStoreBytes, "template store");
   nlohmann::json json;
   try {
     json = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
     throw Error(path, std::string("not valid JSON (broken template store): ") + e.what());
   }
   return templateStoreFromJson(json, path);
@@ -283,7 +273,67 @@ TemplateStore loadTemplateStoreOrEmpty(const std::string& path) {
 }
 
 void saveTemplateStore(const TemplateStore& store, const std::string& path) {
+  for (std::size_t i = 0; i < store.categories.size(); ++i) {
+    const std::string& name = store.categories[i].name;
+    if (name.empty()) {
+      throw Error(path, "a category without a name cannot be stored (the old file is untouched)");
+    }
+    for (std::size_t k = 0; k < i; ++k) {
+      if (store.categories[k].name == name) {
+        throw Error(path, "category \"" + name + "\" appears twice (the old file is untouched)");
+      }
+    }
+  }
   writeFileAtomically(path, templateStoreToJson(store).dump(2) + "\n");
+}
+
+namespace {
+
+std::string lockFileName(const std::string& path) {
+  const std::filesystem::path target(path);
+  const std::filesystem::path dir = target.has_parent_path() ? target.parent_path() : ".";
+  std::string name(1, '.');
+  name.append(target.filename().string()).append(".lock");
+  return (dir / name).string();
+}
+
+}  // namespace
+
+TemplateStoreLock::TemplateStoreLock(const std::string& path, double timeout_s) {
+  if (std::filesystem::path(path).filename().empty()) throw Error(path, "not a file name");
+  const std::string lock_path = lockFileName(path);
+  fd_ = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0644);
+  if (fd_ < 0) {
+    throw Error(path, "cannot create the lock file " + lock_path + ": " + std::strerror(errno));
+  }
+  const auto start = std::chrono::steady_clock::now();
+  while (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int error = errno;
+    if (error != EWOULDBLOCK && error != EINTR) {
+      ::close(fd_);
+      throw Error(path, "cannot lock " + lock_path + ": " + std::strerror(error));
+    }
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count() >
+        timeout_s) {
+      ::close(fd_);
+      throw Error(path, "locked by another process (" + lock_path + ") for more than " +
+                            std::to_string(static_cast<int>(timeout_s)) + " s");
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+}
+
+TemplateStoreLock::~TemplateStoreLock() {
+  ::close(fd_);  // releases the lock
+}
+
+TemplateStore updateTemplateStore(const std::string& path,
+                                  const std::function<void(TemplateStore&)>& change) {
+  const TemplateStoreLock lock(path);
+  TemplateStore store = loadTemplateStoreOrEmpty(path);
+  change(store);
+  saveTemplateStore(store, path);
+  return store;
 }
 
 }  // namespace segcat

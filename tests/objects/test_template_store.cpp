@@ -267,5 +267,76 @@ TEST(TemplateStore, SavingOntoAFolderIsAnError) {
   EXPECT_THROW(saveTemplateStore(sampleStore(), dir.path().string()), Error);
 }
 
+// ---- issue 13: a store that would not load is never written; concurrent writers lose nothing ----
+
+TEST(TemplateStore, ACategoryWithoutANameIsNeverWritten) {
+  test::TempDir dir;
+  const auto path = (dir / "t.json").string();
+  saveTemplateStore(sampleStore(), path);
+  const std::string before = test::readFile(path);
+  TemplateStore bad = sampleStore();
+  bad.category("").templates.push_back(bad.categories[0].templates[0]);
+  try {
+    saveTemplateStore(bad, path);
+    FAIL() << "expected an Error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.reason(), "a category without a name cannot be stored (the old file is untouched)");
+  }
+  EXPECT_EQ(test::readFile(path), before);
+  EXPECT_EQ(loadTemplateStore(path).categories.size(), 2u);
+}
+
+TEST(TemplateStore, ConcurrentUpdatesKeepEveryTemplate) {
+  test::TempDir dir;
+  const auto path = (dir / "t.json").string();
+  const ObjectTemplate door = sampleStore().categories[0].templates[0];
+  constexpr int kWriters = 4, kEach = 10;
+  std::vector<pid_t> children;
+  for (int w = 0; w < kWriters; ++w) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+      try {
+        for (int i = 0; i < kEach; ++i) {
+          updateTemplateStore(path, [&](TemplateStore& s) {
+            ObjectTemplate t = door;
+            t.source = "writer " + std::to_string(w) + " run " + std::to_string(i);
+            s.category("door").templates.push_back(t);
+          });
+        }
+      } catch (...) {
+        _exit(1);
+      }
+      _exit(0);
+    }
+    children.push_back(pid);
+  }
+  for (const pid_t pid : children) {
+    int status = 0;
+    waitpid(pid, &status, 0);
+    EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  }
+  const TemplateStore store = loadTemplateStore(path);
+  ASSERT_EQ(store.categories.size(), 1u);
+  EXPECT_EQ(store.categories[0].templates.size(), static_cast<std::size_t>(kWriters * kEach));
+}
+
+TEST(TemplateStore, AHeldLockMakesAWriterWaitThenGiveUp) {
+  test::TempDir dir;
+  const auto path = (dir / "t.json").string();
+  saveTemplateStore(sampleStore(), path);
+  const TemplateStoreLock held(path);
+  // flock locks belong to the open file: a second open in this process conflicts like another
+  // process would.
+  try {
+    const TemplateStoreLock second(path, 0.1);
+    FAIL() << "expected an Error";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.file(), path);
+    EXPECT_EQ(e.reason(), "locked by another process (" + (dir / ".t.json.lock").string() +
+                              ") for more than 0 s");
+  }
+  EXPECT_EQ(loadTemplateStore(path).templateCount(), 3u);  // readers need no lock
+}
+
 }  // namespace
 }  // namespace segcat
