@@ -40,4 +40,14 @@ Config configFromJson(const nlohmann::json& json, const std::string& source);
 // Reads a config file ("" gives the defaults); throws Error naming the file on any problem.
 Config loadConfig(const std::string& path);
 
+// The valid range [min, max] of every numeric parameter, by its key in configToJson()
+// ("segmenter.k"; the per-category matcher sigmas share matcher.sigma's): {"segmenter.k": [0, 1e6],
+// ...}. `segcat config --ranges` prints it; docs/reliability.md explains the choices.
+nlohmann::json parameterRanges();
+
+// Throws Error(source, "parameter 'P' must be in [min, max], got V") for the first parameter of
+// `config` outside its range (or NaN); configFromJson() calls it, so does every command that sets
+// a parameter from a flag.
+void checkParameterRanges(const Config& config, const std::string& source);
+
 }  // namespace segcat

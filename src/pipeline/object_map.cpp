@@ -88,6 +88,18 @@ ObjectMap::ObjectMap(ObjectMapParams params) : params_(params) {}
 
 void ObjectMap::addFrame(int frame, const Eigen::Isometry3d& world_from_camera,
                          std::span<const MapSighting> sightings) {
+  // Absurd coordinates would make the picture kilometres of grid lines (docs/reliability.md).
+  if (!isPlausiblePosition(world_from_camera.translation()) ||
+      !world_from_camera.linear().allFinite()) {
+    throw Error("object map",
+                "frame " + std::to_string(frame) + ": camera pose is not finite or beyond 1e6 m");
+  }
+  for (const MapSighting& s : sightings) {
+    if (!isPlausiblePosition(s.world)) {
+      throw Error("object map", "frame " + std::to_string(frame) + ": " + s.category +
+                                    " detection position is not finite or beyond 1e6 m");
+    }
+  }
   trajectory_.push_back(world_from_camera.translation());
   up_sum_ -= world_from_camera.linear().col(1);  // optical −y is up for an upright camera
   frame_claimed_.clear();
@@ -251,13 +263,17 @@ cv::Mat ObjectMap::drawTopDown() const {
     return cv::Point2d(map_w / 2.0 + (q.x - cx) * scale,
                        title_h + map_h / 2.0 - (q.y - cy) * scale);
   };
-  // 1 m grid.
+  // 1 m grid; 10 m, 100 m, ... when a 1 m grid would have more than kMaxGridLines lines (a map
+  // spanning kilometres would otherwise draw millions of lines).
+  constexpr double kMaxGridLines = 100;
+  double step = 1.0;
+  while (std::max(span_x, span_y) / step > kMaxGridLines) step *= 10.0;
   const cv::Scalar grid(215, 215, 215);
-  for (double gx = std::ceil(cx - span_x / 2); gx <= cx + span_x / 2; gx += 1.0) {
+  for (double gx = std::ceil((cx - span_x / 2) / step) * step; gx <= cx + span_x / 2; gx += step) {
     const double px = map_w / 2.0 + (gx - cx) * scale;
     cv::line(img, cv::Point2d(px, title_h), cv::Point2d(px, title_h + map_h), grid, 1);
   }
-  for (double gy = std::ceil(cy - span_y / 2); gy <= cy + span_y / 2; gy += 1.0) {
+  for (double gy = std::ceil((cy - span_y / 2) / step) * step; gy <= cy + span_y / 2; gy += step) {
     const double py = title_h + map_h / 2.0 - (gy - cy) * scale;
     cv::line(img, cv::Point2d(0, py), cv::Point2d(map_w, py), grid, 1);
   }
@@ -313,15 +329,20 @@ cv::Mat ObjectMap::drawTopDown() const {
 ObjectMap objectMapFromFrames(const std::filesystem::path& frames_jsonl,
                               const ObjectMapParams& params) {
   const std::string file = frames_jsonl.string();
-  std::ifstream in(frames_jsonl);
-  if (!in) throw Error(file, "cannot read (is this a `segcat detect` output folder?)");
+  {
+    std::error_code ec;
+    if (!std::filesystem::exists(frames_jsonl, ec)) {
+      throw Error(file, "cannot read (is this a `segcat detect` output folder?)");
+    }
+  }
+  LineReader in(file, kMaxJsonLineBytes, "frames.jsonl file");
   ObjectMap map(params);
   std::vector<MapSighting> sightings;
   std::string line;
   int line_number = 0;
   bool any_pose = false;
-  while (std::getline(in, line)) {
-    ++line_number;
+  while (in.next(line)) {
+    line_number = in.lineNumber();
     if (line.empty()) continue;
     const std::string where = "line " + std::to_string(line_number);
     try {
@@ -336,15 +357,21 @@ ObjectMap objectMapFromFrames(const std::filesystem::path& frames_jsonl,
                           .toRotationMatrix();
       pose.translation() =
           Eigen::Vector3d(t.at(0).get<double>(), t.at(1).get<double>(), t.at(2).get<double>());
+      if (!isPlausiblePosition(pose.translation()) || !pose.linear().allFinite()) {
+        throw Error(file, where + ": pose is not finite or beyond 1e6 m");
+      }
       sightings.clear();
       const int frame = j.at("frame").get<int>();
       for (const auto& d : j.at("detections")) {
         if (!d.contains("world")) continue;
         const auto& w = d.at("world");
+        const Eigen::Vector3d position(w.at(0).get<double>(), w.at(1).get<double>(),
+                                       w.at(2).get<double>());
+        if (!isPlausiblePosition(position)) {
+          throw Error(file, where + ": detection position is not finite or beyond 1e6 m");
+        }
         sightings.push_back(
-            {frame, d.at("category").get<std::string>(),
-             Eigen::Vector3d(w.at(0).get<double>(), w.at(1).get<double>(), w.at(2).get<double>()),
-             d.value("score", 0.0)});
+            {frame, d.at("category").get<std::string>(), position, d.value("score", 0.0)});
       }
       map.addFrame(frame, pose, sightings);
       any_pose = true;

@@ -5,7 +5,9 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <fstream>
+#include <limits>
 
 namespace segcat {
 namespace {
@@ -146,6 +148,29 @@ TEST(ObjectMap, ReadsFramesJsonlAndRejectsBrokenFiles) {
         << "\n";
   }
   EXPECT_THROW(objectMapFromFrames(tmp / "noposes.jsonl", {}), Error);
+}
+
+TEST(ObjectMap, AbsurdPosesAndPositionsAreErrorsAndAWideMapDrawsQuickly) {
+  ObjectMap map;
+  const MapSighting far{0, "door", Eigen::Vector3d(1e308, 0, 0), 1.0};
+  try {
+    map.addFrame(0, cameraAt(0, 0), std::span<const MapSighting>(&far, 1));
+    FAIL() << "expected an Error";
+  } catch (const Error& e) {
+    EXPECT_EQ(std::string(e.what()),
+              "object map: frame 0: door detection position is not finite or beyond 1e6 m");
+  }
+  Eigen::Isometry3d inf = cameraAt(0, 0);
+  inf.translation().x() = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(map.addFrame(1, inf, {}), Error);
+  EXPECT_TRUE(map.trajectory().empty());
+  // The largest map allowed (2000 km across) draws a coarser grid instead of 2e6 lines.
+  const MapSighting edge{2, "door", Eigen::Vector3d(1e6, 1e6, 1), 1.0};
+  map.addFrame(2, cameraAt(-1e6, -1e6), std::span<const MapSighting>(&edge, 1));
+  const auto start = std::chrono::steady_clock::now();
+  const cv::Mat picture = map.drawTopDown();
+  EXPECT_LT(std::chrono::steady_clock::now() - start, std::chrono::seconds(2));
+  EXPECT_FALSE(picture.empty());
 }
 
 }  // namespace
