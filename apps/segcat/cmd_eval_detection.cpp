@@ -349,8 +349,9 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
   auto source = openSource(dir.string(), so);
   const int n = static_cast<int>(source->size().value_or(0));
   if (n < 2) throw Error(dir.string(), "fewer than 2 frames");
-  const std::vector<cv::Rect> boxes =
-      readCubeSlamBoxes((dir / "filter_2d_obj_txts/%04d_yolo2_0.15.txt").string(), n);
+  const std::vector<cv::Rect> boxes = readCubeSlamBoxes(
+      FrameNumberPattern::escaped((dir / "filter_2d_obj_txts").string()) + "/%04d_yolo2_0.15.txt",
+      n);
   if (boxes[0].empty()) throw Error(dir.string(), "frame 0 has no 2-D box to learn from");
   Pipeline pipeline(config);
   ProgressBar bar("record cabinet", source->size(), global.quiet);
@@ -483,13 +484,13 @@ void addEvalDetectionCommand(CLI::App& eval, GlobalOptions& global) {
                   "written synthetic training folders (instead of seeds)");
   cmd->add_option("--test", o->test_dirs, "written synthetic test folders (instead of seeds)");
   cmd->add_option("--frames", o->frames, "frames per rendered sequence")
-      ->check(CLI::PositiveNumber);
+      ->check(inRange(1, 1 << 30));
   cmd->add_option("--scene", o->scene, "synthetic preset");
   cmd->add_flag("--tune", o->tune, "choose σ scale and floors on the training sequences");
   cmd->add_option("--store-out", o->store_out, "write the learned store (several templates)");
   cmd->add_option("--cabinet", o->cabinet, "tum-fr3-cabinet-cubeslam folder: real mode");
   cmd->add_option("--learn-frames", o->learn_frames, "cabinet: frames learning may use")
-      ->check(CLI::PositiveNumber);
+      ->check(inRange(1, 1 << 30));
   cmd->add_option("--detections", o->detections, "score this `segcat detect` output folder");
   cmd->add_option("--truth", o->truth, "synthetic folder with the ground truth of --detections");
   cmd->add_flag("--waive-consistency", o->waive_consistency,

@@ -258,12 +258,12 @@ void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global) {
       ->required();
   rep->add_option("--offsets", r->params.offsets, "warp frame t into t+k")
       ->delimiter(',')
-      ->check(CLI::PositiveNumber)
+      ->check(inRange(1, 1 << 20))
       ->capture_default_str();
   rep->add_option("--holes", r->params.holes,
                   "also segment every frame with depth blanked on rows and "
                   "columns every N px")
-      ->check(CLI::Range(2, 1 << 20));
+      ->check(inRange(2, 1 << 20));
   rep->add_option("--config", global.config_file, "load parameters from this JSON file first");
   rep->add_flag("--quiet", global.quiet, "no progress bar");
   rep->add_flag("--json", global.json, "print the report as JSON");

@@ -25,7 +25,7 @@ namespace fs = std::filesystem;
 struct EvalOptions {
   std::string input;
   SourceOptions source;
-  std::string gt_pattern;  // printf pattern (frame index) of ground-truth instance PNGs
+  std::string gt_pattern;  // frame-number pattern (%06d) of ground-truth instance PNGs
   std::vector<int> offsets;
   int starts = 25;
   int warmup = 10;
@@ -38,11 +38,9 @@ struct EvalOptions {
 };
 
 // The ground-truth instance image of frame `index`, or an empty Mat without a pattern.
-cv::Mat groundTruth(const EvalOptions& o, int index) {
-  if (o.gt_pattern.empty()) return {};
-  std::vector<char> name(o.gt_pattern.size() + 32);
-  std::snprintf(name.data(), name.size(), o.gt_pattern.c_str(), index);
-  fs::path path(name.data());
+cv::Mat groundTruth(const EvalOptions& o, const FrameNumberPattern& pattern, int index) {
+  if (pattern.empty()) return {};
+  fs::path path(pattern.format(index));
   if (path.is_relative()) {
     const fs::path base =
         fs::is_directory(o.input) ? fs::path(o.input) : fs::path(o.input).parent_path();
@@ -74,6 +72,9 @@ std::string cell(const Mean& m) {
 }
 
 void runConsistency(const EvalOptions& o, const GlobalOptions& global) {
+  const FrameNumberPattern gt_pattern = o.gt_pattern.empty()
+                                            ? FrameNumberPattern()
+                                            : FrameNumberPattern(o.gt_pattern, "--gt-pattern");
   const Config config = loadCommandConfig(global);
   auto source = openSource(o.input, o.source);
   Pipeline pipeline(config);
@@ -147,7 +148,7 @@ void runConsistency(const EvalOptions& o, const GlobalOptions& global) {
         consistent_share.add(r.tracked.segments[s].consistent ? 1.0 : 0.0);
       }
       segments_per_start.add(static_cast<double>(r.tracked.segments.size()));
-      const cv::Mat gt = groundTruth(o, frame.index);
+      const cv::Mat gt = groundTruth(o, gt_pattern, frame.index);
       if (!gt.empty()) {
         const ObjectSegments picks = objectSegments(r.segmentation.labels, gt, o.min_object_iou);
         st.object_labels = picks.best_label;
@@ -204,6 +205,9 @@ void runConsistency(const EvalOptions& o, const GlobalOptions& global) {
 }
 
 void runTracking(const EvalOptions& o, const GlobalOptions& global) {
+  const FrameNumberPattern gt_pattern = o.gt_pattern.empty()
+                                            ? FrameNumberPattern()
+                                            : FrameNumberPattern(o.gt_pattern, "--gt-pattern");
   const Config config = loadCommandConfig(global);
   auto source = openSource(o.input, o.source);
   Pipeline pipeline(config);
@@ -254,7 +258,7 @@ void runTracking(const EvalOptions& o, const GlobalOptions& global) {
     views.push_back(std::move(view));
     if (static_cast<int>(views.size()) > max_offset) views.pop_front();
 
-    const cv::Mat gt = groundTruth(o, frame.index);
+    const cv::Mat gt = groundTruth(o, gt_pattern, frame.index);
     if (!gt.empty()) {
       // The dominant track ID of every visible part; its extent from the GT mask's own SFV.
       Segmentation gt_seg;
@@ -358,8 +362,8 @@ void runTracking(const EvalOptions& o, const GlobalOptions& global) {
 void addCommonOptions(CLI::App& cmd, EvalOptions& o, GlobalOptions& global) {
   cmd.add_option("INPUT", o.input, "recording (any reader format)")->required();
   cmd.add_option("--gt-pattern", o.gt_pattern,
-                 "printf pattern of 16-bit ground-truth instance PNGs by frame index, relative "
-                 "to INPUT (e.g. 'gt/instances/%06d.png')");
+                 "16-bit ground-truth instance PNGs by frame index: a name with one %d or %0Nd, "
+                 "relative to INPUT (e.g. 'gt/instances/%06d.png')");
   cmd.add_option("--config", global.config_file, "load parameters from this JSON file");
   addMotionOption(cmd, global);
   cmd.add_flag("--quiet", global.quiet, "no progress bar");
@@ -377,13 +381,19 @@ void addEvalTrackingCommands(CLI::App& eval_command, GlobalOptions& global) {
       "consistency",
       "thesis Table 6.1: Jaccard of segments between frame i and i+k (static scenes)");
   addCommonOptions(*consistency, *c, global);
-  consistency->add_option("--offsets", c->offsets, "frame offsets k")->delimiter(',');
+  consistency->add_option("--offsets", c->offsets, "frame offsets k")
+      ->delimiter(',')
+      ->check(inRange(1, 1 << 20));
   consistency->add_option("--starts", c->starts, "number of start frames i")
-      ->check(CLI::PositiveNumber);
-  consistency->add_option("--warmup", c->warmup, "first start frame (the tracker warms up)");
-  consistency->add_option("--min-pixels", c->min_pixels, "smallest segment of frame i compared");
-  consistency->add_option("--min-object-iou", c->min_object_iou,
-                          "a segment stands for a GT object when their IoU is at least this");
+      ->check(inRange(1, 1 << 20));
+  consistency->add_option("--warmup", c->warmup, "first start frame (the tracker warms up)")
+      ->check(inRange(0, 1 << 30));
+  consistency->add_option("--min-pixels", c->min_pixels, "smallest segment of frame i compared")
+      ->check(inRange(1, 1 << 30));
+  consistency
+      ->add_option("--min-object-iou", c->min_object_iou,
+                   "a segment stands for a GT object when their IoU is at least this")
+      ->check(inRange(0, 1));
   consistency->add_flag("--all-segments", c->all_segments,
                         "compare with every segment of frame j, not only consistent ones");
   consistency
@@ -399,9 +409,13 @@ void addEvalTrackingCommands(CLI::App& eval_command, GlobalOptions& global) {
       "tracking",
       "thesis Table 6.2: track ID changes per GT part, and ID survival under pose warping");
   addCommonOptions(*tracking, *t, global);
-  tracking->add_option("--offsets", t->offsets, "warp frame t into t+k")->delimiter(',');
-  tracking->add_option("--min-part-pixels", t->min_part_pixels,
-                       "a GT part counts in a frame when it has this many pixels");
+  tracking->add_option("--offsets", t->offsets, "warp frame t into t+k")
+      ->delimiter(',')
+      ->check(inRange(1, 1 << 20));
+  tracking
+      ->add_option("--min-part-pixels", t->min_part_pixels,
+                   "a GT part counts in a frame when it has this many pixels")
+      ->check(inRange(1, 1 << 30));
   tracking->callback([t, &global] { runTracking(*t, global); });
 }
 
