@@ -205,7 +205,7 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
     if (frames_with_pose == 0) {
       throw Error(o.input, "--map needs camera poses and no frame has one");
     }
-    folder.writeText("map.json", map.toJson().dump(2) + "\n");
+    folder.writeText("map.json", toJsonText(map.toJson(), 2) + "\n");
     folder.writeImage("map.png", map.drawTopDown());
   }
   nlohmann::json categories = nlohmann::json::array();

@@ -333,7 +333,7 @@ void runSynthetic(const EvalDetectionOptions& o, const GlobalOptions& global) {
       printTable(title, counts, kCategories);
     }
   }
-  if (global.json) std::cout << report.dump(2) << '\n';
+  if (global.json) std::cout << toJsonText(report, 2) << '\n';
 }
 
 void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
@@ -376,7 +376,7 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
   if (runs.empty()) {
     report["error"] = "learning gave no template (fewer than min_samples samples)";
     if (global.json)
-      std::cout << report.dump(2) << '\n';
+      std::cout << toJsonText(report, 2) << '\n';
     else
       std::printf("cabinet: learning from the first box gave no template\n");
     return;
@@ -392,7 +392,7 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
   report["test_frames"] = {first_test, n - 1};
   report["table"] = countsToJson(counts);
   if (global.json) {
-    std::cout << report.dump(2) << '\n';
+    std::cout << toJsonText(report, 2) << '\n';
     return;
   }
   printTable("Table 6.3, real: tum-fr3-cabinet-cubeslam, learned on frames " +

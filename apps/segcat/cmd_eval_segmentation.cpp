@@ -157,7 +157,7 @@ void run(const EvalSegmentationOptions& options, const GlobalOptions& global) {
     }
   }
   if (global.json) {
-    std::cout << out.dump(2) << '\n';
+    std::cout << toJsonText(out, 2) << '\n';
   } else {
     std::printf("\nparameters:\n");
     for (const Method& m : methods) std::printf("  %s: %s\n", m.name.c_str(), m.params.c_str());
@@ -209,7 +209,7 @@ void runRepeatability(const RepeatabilityOptions& o, const GlobalOptions& global
       j["holes"]["every"] = o.params.holes;
       j["holes"]["segments_ratio"] = ratio;
     }
-    std::cout << j.dump(2) << '\n';
+    std::cout << toJsonText(j, 2) << '\n';
     return;
   }
   std::cout << "Segment repeatability (ideal association) on " << source->name() << ": "

@@ -184,7 +184,7 @@ void runConsistency(const EvalOptions& o, const GlobalOptions& global) {
   }
   if (!o.gt_pattern.empty()) report["object_pick_iou"] = object_iou.json();
   if (global.json) {
-    std::cout << report.dump(2) << '\n';
+    std::cout << toJsonText(report, 2) << '\n';
     return;
   }
   std::cout << "Table 6.1 (Jaccard of segments, frame i vs i+k) on " << source->name() << ": "
@@ -335,7 +335,7 @@ void runTracking(const EvalOptions& o, const GlobalOptions& global) {
                        {"changes_per_part_longer_than_0.3m", longer.json()}};
   }
   if (global.json) {
-    std::cout << report.dump(2) << '\n';
+    std::cout << toJsonText(report, 2) << '\n';
     return;
   }
   std::cout << "Tracking on " << source->name() << ": " << index << " frames (" << posed

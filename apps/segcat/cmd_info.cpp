@@ -134,7 +134,7 @@ void printJson(const InfoReport& r) {
   j["frames_with_pose"] = r.with_pose;
   if (r.frames > 0) j["time"] = {{"first", r.first_time}, {"last", r.last_time}};
   j["warnings"] = r.warnings;
-  std::cout << j.dump(2) << '\n';
+  std::cout << toJsonText(j, 2) << '\n';
 }
 
 }  // namespace

@@ -99,7 +99,7 @@ void printLabelLearning(const LabelLearningResult& r, bool json) {
       }
       out["categories"].push_back({{"category", c.name}, {"templates", templates}, {"runs", runs}});
     }
-    std::cout << out.dump(2) << '\n';
+    std::cout << toJsonText(out, 2) << '\n';
     return;
   }
   std::printf("%d frames\n", r.frames);

@@ -53,7 +53,7 @@ void runMap(const MapOptions& o, const GlobalOptions& global) {
   }
   const ObjectMap map =
       objectMapFromFrames(fs::path(o.detect_dir) / "frames.jsonl", config.object_map);
-  const std::string json = map.toJson().dump(2) + "\n";
+  const std::string json = toJsonText(map.toJson(), 2) + "\n";
   const cv::Mat picture = map.drawTopDown();
   if (o.output.empty()) {
     const fs::path dir(o.detect_dir);

@@ -44,7 +44,7 @@ void list(const TemplateStore& store, bool json) {
       }
       out.push_back({{"category", c.name}, {"templates", std::move(templates)}});
     }
-    std::cout << out.dump(2) << '\n';
+    std::cout << toJsonText(out, 2) << '\n';
     return;
   }
   if (store.categories.empty()) {
@@ -113,7 +113,7 @@ void addTemplatesCommand(CLI::App& app, GlobalOptions& global) {
       if (options->template_index) {
         one.categories[0].templates = {c.templates[*options->template_index]};
       }
-      std::cout << templateStoreToJson(one)["categories"][0].dump(2) << '\n';
+      std::cout << toJsonText(templateStoreToJson(one)["categories"][0], 2) << '\n';
       return;
     }
     std::printf("category %s: %zu template(s)\n", c.name.c_str(), c.templates.size());

@@ -3,6 +3,7 @@
 
 #include "segcat/config.hpp"
 #include "segcat/io.hpp"
+#include "segcat/json_text.hpp"
 
 #include <CLI/CLI.hpp>
 

@@ -1,4 +1,5 @@
 #include "segcat/core.hpp"
+#include "segcat/json_text.hpp"
 
 #include <algorithm>
 #include <cstdint>
@@ -24,6 +25,10 @@ Error::Error(std::string file, std::string reason)
     : std::runtime_error(file.empty() ? reason : file + ": " + reason),
       file_(std::move(file)),
       reason_(std::move(reason)) {}
+
+std::string toJsonText(const nlohmann::json& j, int indent) {
+  return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
+}
 
 void warn(const std::string& message) {
   std::cerr << "segcat: warning: " << message << '\n';

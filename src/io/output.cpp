@@ -1,6 +1,7 @@
 #include "segcat/output.hpp"
 
 #include "segcat/core.hpp"
+#include "segcat/json_text.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -338,7 +339,7 @@ void OutputFolder::appendFrame(const nlohmann::json& record) {
     frames_.open(staging_ / "frames.jsonl", std::ios::out | std::ios::trunc);
     if (!frames_) throw Error((staging_ / "frames.jsonl").string(), "cannot write");
   }
-  frames_ << record.dump() << '\n';
+  frames_ << toJsonText(record) << '\n';
   if (!frames_) throw Error((dir_ / "frames.jsonl").string(), "write failed (disk full?)");
 }
 
@@ -360,7 +361,7 @@ void OutputFolder::writeImage(const std::string& relative, const cv::Mat& image)
 }
 
 void OutputFolder::writeSummary(const nlohmann::json& summary) {
-  writeText("summary.json", summary.dump(2) + "\n");
+  writeText("summary.json", toJsonText(summary, 2) + "\n");
 }
 
 void OutputFolder::commit() {

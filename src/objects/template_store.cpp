@@ -1,5 +1,6 @@
 // The template store file (SPEC §6): versioned, human-readable JSON, written atomically.
 #include "segcat/core.hpp"
+#include "segcat/json_text.hpp"
 #include "segcat/objects.hpp"
 
 #include <fcntl.h>
@@ -284,7 +285,7 @@ void saveTemplateStore(const TemplateStore& store, const std::string& path) {
       }
     }
   }
-  writeFileAtomically(path, templateStoreToJson(store).dump(2) + "\n");
+  writeFileAtomically(path, toJsonText(templateStoreToJson(store), 2) + "\n");
 }
 
 namespace {

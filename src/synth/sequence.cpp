@@ -1,5 +1,6 @@
 // Writing a rendered sequence as a TUM RGB-D folder with ground truth, reading the ground truth
 // back, and the in-memory SynthSource.
+#include "segcat/json_text.hpp"
 #include "segcat/output.hpp"
 #include "segcat/synth.hpp"
 
@@ -82,7 +83,7 @@ void writeSequence(const Scene& scene, const SynthParams& params, const WriteOpt
                           {"seed", options.seed},
                           {"path", pathKindName(options.path)},
                           {"params", params}};
-  out.writeText("scene.json", scene_json.dump(1) + "\n");
+  out.writeText("scene.json", toJsonText(scene_json, 1) + "\n");
   char intr[160];
   std::snprintf(intr, sizeof intr, "%.6f %.6f %.6f %.6f %d %d\n", k.fx, k.fy, k.cx, k.cy, k.width,
                 k.height);

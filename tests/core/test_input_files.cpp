@@ -1,6 +1,7 @@
 // Reading input files (docs/reliability.md "Limits"): only regular files, never blocking on a FIFO,
 // never reading more than the cap, lines of bounded length.
 #include "segcat/core.hpp"
+#include "segcat/json_text.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -91,6 +92,13 @@ TEST(ByteSize, NamesWholeUnits) {
   EXPECT_EQ(byteSize(kMaxTableBytes), "32 MiB");
   EXPECT_EQ(byteSize(2048), "2 KiB");
   EXPECT_EQ(byteSize(1000), "1000 bytes");
+}
+
+TEST(JsonText, AFileNameThatIsNotUtf8IsReplacedNotAnException) {
+  const nlohmann::json j = {{"input", std::string("rec\xff")}};
+  EXPECT_THROW((void)j.dump(), nlohmann::json::type_error);
+  EXPECT_EQ(toJsonText(j), "{\"input\":\"rec\xef\xbf\xbd\"}");  // U+FFFD
+  EXPECT_EQ(toJsonText({{"a", 1}}, 2), "{\n  \"a\": 1\n}");
 }
 
 TEST(PlausiblePosition, RefusesNonFiniteAndAbsurdCoordinates) {
