@@ -197,22 +197,31 @@ class PcdSource final : public FrameSource {
     std::vector<unsigned long long> sizes, counts;
     std::string data;
     std::size_t header_bytes = 0;
+    // Every number of these lines must be a whole non-negative number ("WIDTH -3" is not).
+    const auto wholeNumber = [&file](const std::string& key, const std::string& token) {
+      unsigned long long v = 0;
+      const auto [ptr, err] = std::from_chars(token.data(), token.data() + token.size(), v);
+      if (err != std::errc() || ptr != token.data() + token.size()) {
+        throw Error(file.string(), "cannot read PCD (corrupted header: " + key + " '" +
+                                       token.substr(0, 32) + "')");
+      }
+      return v;
+    };
     while (header_bytes < (64u << 10) && std::getline(in, line)) {
       header_bytes += line.size() + 1;
       std::istringstream fields(line);
-      std::string key;
+      std::string key, token;
       fields >> key;
-      unsigned long long v = 0;
-      if (key == "WIDTH") {
-        fields >> width;
-      } else if (key == "HEIGHT") {
-        fields >> height;
-      } else if (key == "POINTS") {
-        fields >> points;
+      if (key == "WIDTH" && fields >> token) {
+        width = wholeNumber(key, token);
+      } else if (key == "HEIGHT" && fields >> token) {
+        height = wholeNumber(key, token);
+      } else if (key == "POINTS" && fields >> token) {
+        points = wholeNumber(key, token);
       } else if (key == "SIZE") {
-        while (fields >> v) sizes.push_back(v);
+        while (fields >> token) sizes.push_back(wholeNumber(key, token));
       } else if (key == "COUNT") {
-        while (fields >> v) counts.push_back(v);
+        while (fields >> token) counts.push_back(wholeNumber(key, token));
       } else if (key == "DATA") {
         fields >> data;
         break;

@@ -47,7 +47,7 @@ TEST(CliConfig, UnknownParameterIsRejected) {
 TEST(CliConfig, MissingConfigFileIsAnError) {
   const auto r = test::runSegcat("config --config /nonexistent/segcat.json");
   EXPECT_NE(r.exit_code, 0);
-  EXPECT_NE(r.err.find("/nonexistent/segcat.json: cannot open config file"), std::string::npos)
+  EXPECT_NE(r.err.find("/nonexistent/segcat.json: no such config file"), std::string::npos)
       << r.err;
 }
 

@@ -64,6 +64,19 @@ std::vector<std::pair<std::string, std::uintmax_t>> listing(const fs::path& dir)
   return files;
 }
 
+// A store with `templates` one-segment door templates at `path`; its contents.
+std::string writeDoorStore(const fs::path& path, std::size_t templates) {
+  TemplateStore store;
+  SegmentFeatureVector s;
+  s.length = 2.0f;
+  ObjectTemplate door(1);
+  const SegmentFeatureVector one[] = {s};
+  door.addSample(one);
+  store.category("door").templates.assign(templates, door);
+  saveTemplateStore(store, path.string());
+  return readFile(path);
+}
+
 TEST_F(CliReliability, APrintfConversionInGtPatternIsRefused) {
   expectOneLine("eval consistency " + seq() + " --gt-pattern 'x%s.png' --quiet",
                 "--gt-pattern: 'x%s.png': only %d or %0Nd is allowed");
@@ -92,15 +105,7 @@ TEST_F(CliReliability, AnOutputThatIsContainsOrLiesInsideTheInputIsRefusedUntouc
 TEST_F(CliReliability, ATemplateStoreInsideTheOutputIsNotReplaced) {
   const TempDir tmp;
   fs::create_directories(tmp / "out");
-  TemplateStore store;
-  SegmentFeatureVector s;
-  s.length = 2.0f;
-  ObjectTemplate door(1);
-  const SegmentFeatureVector one[] = {s};
-  door.addSample(one);
-  store.category("door").templates = {door};
-  saveTemplateStore(store, (tmp / "out" / "t.json").string());
-  const std::string before = readFile(tmp / "out" / "t.json");
+  const std::string before = writeDoorStore(tmp / "out" / "t.json", 1);
   expectOneLine("detect " + seq() + " -t " + shellQuote(tmp / "out" / "t.json") + " -o " +
                     shellQuote(tmp / "out") + " --overwrite --quiet",
                 "output contains the input");
@@ -110,15 +115,7 @@ TEST_F(CliReliability, ATemplateStoreInsideTheOutputIsNotReplaced) {
 TEST_F(CliReliability, NegativeTemplateIndexAndEmptyCategoryAreRefused) {
   const TempDir tmp;
   const std::string path = (tmp / "t.json").string();
-  TemplateStore store;
-  SegmentFeatureVector s;
-  s.length = 2.0f;
-  ObjectTemplate door(1);
-  const SegmentFeatureVector one[] = {s};
-  door.addSample(one);
-  store.category("door").templates = {door, door};
-  saveTemplateStore(store, path);
-  const std::string before = readFile(path);
+  const std::string before = writeDoorStore(path, 2);
   expectOneLine("templates remove door --template -1 -t " + shellQuote(path),
                 "--template: must be in 0..1073741824, got '-1'");
   expectOneLine("templates show door --template -1 -t " + shellQuote(path),
@@ -209,6 +206,18 @@ TEST_F(CliReliability, MapRefusesAbsurdCoordinatesInsteadOfLoopingForever) {
   expectOneLine("map " + shellQuote(tmp / "det") + " --quiet",
                 "frames.jsonl: line 1: pose is not finite or beyond 1e6 m", 5);
   EXPECT_FALSE(fs::exists(tmp / "det" / "map.json"));
+}
+
+TEST_F(CliReliability, AnInputNameThatIsNotUtf8IsWrittenWithAReplacementCharacter) {
+  const TempDir tmp;
+  const fs::path odd = tmp / "rec\xff";
+  fs::copy(sequence(), odd, fs::copy_options::recursive);
+  const CommandResult r =
+      runSegcat("segment " + shellQuote(odd) + " -o " + shellQuote(tmp / "out") + " --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto summary = nlohmann::json::parse(readFile(tmp / "out" / "summary.json"));
+  EXPECT_EQ(summary["input"], (tmp / "rec\xef\xbf\xbd").string());
+  EXPECT_EQ(summary["frames"], 3);
 }
 
 TEST_F(CliReliability, ConfigRangesArePrinted) {
