@@ -152,7 +152,7 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
   auto source = openSource(o.input, o.source);
   std::unique_ptr<LiveView> view;
   if (o.view) view = std::make_unique<LiveView>();
-  OutputFolder folder(o.output, o.overwrite);
+  OutputFolder folder(o.output, o.overwrite, inputPaths(o.input, o.source, global, {o.store}));
   Pipeline pipeline(config);
   pipeline.setTemplates(store);
   ObjectMap map(config.object_map);
@@ -205,7 +205,7 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
     if (frames_with_pose == 0) {
       throw Error(o.input, "--map needs camera poses and no frame has one");
     }
-    folder.writeText("map.json", map.toJson().dump(2) + "\n");
+    folder.writeText("map.json", toJsonText(map.toJson(), 2) + "\n");
     folder.writeImage("map.png", map.drawTopDown());
   }
   nlohmann::json categories = nlohmann::json::array();

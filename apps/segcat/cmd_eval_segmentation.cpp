@@ -157,7 +157,7 @@ void run(const EvalSegmentationOptions& options, const GlobalOptions& global) {
     }
   }
   if (global.json) {
-    std::cout << out.dump(2) << '\n';
+    std::cout << toJsonText(out, 2) << '\n';
   } else {
     std::printf("\nparameters:\n");
     for (const Method& m : methods) std::printf("  %s: %s\n", m.name.c_str(), m.params.c_str());
@@ -209,7 +209,7 @@ void runRepeatability(const RepeatabilityOptions& o, const GlobalOptions& global
       j["holes"]["every"] = o.params.holes;
       j["holes"]["segments_ratio"] = ratio;
     }
-    std::cout << j.dump(2) << '\n';
+    std::cout << toJsonText(j, 2) << '\n';
     return;
   }
   std::cout << "Segment repeatability (ideal association) on " << source->name() << ": "
@@ -258,12 +258,12 @@ void addEvalSegmentationCommand(CLI::App& eval, GlobalOptions& global) {
       ->required();
   rep->add_option("--offsets", r->params.offsets, "warp frame t into t+k")
       ->delimiter(',')
-      ->check(CLI::PositiveNumber)
+      ->check(inRange(1, 1 << 20))
       ->capture_default_str();
   rep->add_option("--holes", r->params.holes,
                   "also segment every frame with depth blanked on rows and "
                   "columns every N px")
-      ->check(CLI::Range(2, 1 << 20));
+      ->check(inRange(2, 1 << 20));
   rep->add_option("--config", global.config_file, "load parameters from this JSON file first");
   rep->add_flag("--quiet", global.quiet, "no progress bar");
   rep->add_flag("--json", global.json, "print the report as JSON");

@@ -1,5 +1,6 @@
 // Writing a rendered sequence as a TUM RGB-D folder with ground truth, reading the ground truth
 // back, and the in-memory SynthSource.
+#include "segcat/json_text.hpp"
 #include "segcat/output.hpp"
 #include "segcat/synth.hpp"
 
@@ -39,7 +40,7 @@ void writeSequence(const Scene& scene, const SynthParams& params, const WriteOpt
   const std::vector<Eigen::Isometry3d> poses =
       makeCameraPath(scene, options.path, options.frames, options.seed, params.path);
   Renderer renderer(scene, params, options.seed);
-  OutputFolder out(out_dir, options.overwrite);
+  OutputFolder out(out_dir, options.overwrite, options.inputs);
   const Intrinsics& k = renderer.intrinsics();
   std::ostringstream rgb_txt, depth_txt, gt_txt;
   rgb_txt << "# color images\n# file: '" << scene.name
@@ -82,7 +83,7 @@ void writeSequence(const Scene& scene, const SynthParams& params, const WriteOpt
                           {"seed", options.seed},
                           {"path", pathKindName(options.path)},
                           {"params", params}};
-  out.writeText("scene.json", scene_json.dump(1) + "\n");
+  out.writeText("scene.json", toJsonText(scene_json, 1) + "\n");
   char intr[160];
   std::snprintf(intr, sizeof intr, "%.6f %.6f %.6f %.6f %d %d\n", k.fx, k.fy, k.cx, k.cy, k.width,
                 k.height);
@@ -98,8 +99,7 @@ GroundTruthReader::GroundTruthReader(fs::path folder) : folder_(std::move(folder
   }
   scene_ = loadSceneJson(scene_file);
   const fs::path gt_file = folder_ / "groundtruth.txt";
-  std::ifstream in(gt_file);
-  if (!in) throw Error(gt_file.string(), "cannot open");
+  std::istringstream in(readInputFile(gt_file.string(), kMaxTableBytes, "trajectory file"));
   std::string line;
   int line_no = 0;
   while (std::getline(in, line)) {
