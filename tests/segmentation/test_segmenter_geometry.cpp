@@ -1,6 +1,6 @@
 // Exact geometric cases for the stages that bring depth into the segmentation
-// (docs/segmentation.md, "Geometry"): gap filling, the slope-aware contour filter and region
-// merging.
+// (docs/segmentation.md, "Geometry"): gap filling, the slope-aware contour filter, the crease
+// filter and region merging.
 #include "segcat/io.hpp"
 #include "segcat/segmentation.hpp"
 #include "test_support.hpp"
@@ -207,6 +207,72 @@ TEST(SegmenterGeometry, BoxInFrontOfAWallIsCutOffAndItsTwoFacesAreSeparate) {
   EXPECT_NE(front_label, side_label);
 }
 
+// Adds Gaussian depth noise of σ = coeff·z² (Kinect-like: ~3 mm at 1 m for coeff 0.003).
+void addDepthNoise(cv::Mat& depth, double coeff, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> unit(0.0f, 1.0f);
+  for (int y = 0; y < depth.rows; ++y) {
+    for (int x = 0; x < depth.cols; ++x) {
+      float& z = depth.at<float>(y, x);
+      if (z > 0.0f) z += static_cast<float>(coeff) * z * z * unit(rng);
+    }
+  }
+}
+
+// A room corner 2.5 m away: two walls at 90° to each other meeting along the image's vertical
+// centre line, both of one grey (no colour edge, no depth step), with depth noise 1 mm·z².
+std::pair<RgbdFrame, cv::Mat> roomCorner() {
+  RgbdFrame f;
+  f.intrinsics = Intrinsics{};
+  f.color.create(480, 640, CV_8UC3);
+  f.depth.create(480, 640, CV_32F);
+  const double s45 = std::sin(kPi / 4);
+  const Eigen::Vector3d left_n(s45, 0, -s45), right_n(-s45, 0, -s45), crease(0, 0, 2.5);
+  cv::Mat left(480, 640, CV_8U, cv::Scalar(0));
+  std::mt19937 rng(6);
+  std::uniform_int_distribution<int> noise(-3, 3);
+  for (int v = 0; v < 480; ++v) {
+    for (int u = 0; u < 640; ++u) {
+      const bool is_left = u < f.intrinsics.cx;
+      const Eigen::Vector3d& n = is_left ? left_n : right_n;
+      f.depth.at<float>(v, u) = planeDepth(f.intrinsics, n, n.dot(crease), u, v);
+      const int g = 140 + noise(rng);
+      f.color.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g);
+      if (is_left) left.at<std::uint8_t>(v, u) = 255;
+    }
+  }
+  addDepthNoise(f.depth, 0.001, 8);
+  return {f, left};
+}
+
+TEST(SegmenterGeometry, TwoWallsOfOneColourMeetingInACornerAreTwoSegments) {
+  auto [f, left] = roomCorner();
+  Segmentation s;
+  Segmenter().segment(f, s);
+  cv::Mat right = left == 0;
+  const auto [left_label, left_share] = dominant(s.labels, left);
+  const auto [right_label, right_share] = dominant(s.labels, right);
+  EXPECT_GT(left_share, 0.95) << s.count() << " segments";
+  EXPECT_GT(right_share, 0.95);
+  EXPECT_NE(left_label, right_label);
+  // Without the crease filter nothing separates them: one segment covers both walls.
+  SegmenterParams no_creases;
+  no_creases.crease_deg = 0.0f;
+  Segmenter(no_creases).segment(f, s);
+  EXPECT_EQ(dominant(s.labels, left).first, dominant(s.labels, right).first);
+}
+
+TEST(SegmenterGeometry, ANoisySlantedPlaneHasNoCreases) {
+  // 60° incidence, 1.5 m, depth noise 3 mm·z² (7 mm at the far edge): still one segment.
+  RgbdFrame f = slantedPlane(60.0, 1.5, 120);
+  addDepthNoise(f.depth, 0.003, 3);
+  Segmenter segmenter;
+  Segmentation s;
+  segmenter.segment(f, s);
+  cv::Mat valid = f.depth > 0.0f;
+  EXPECT_GT(dominant(s.labels, valid).second, 0.97) << s.count() << " segments";
+}
+
 // Blanks depth on every `period`-th row and column.
 void blankGrid(cv::Mat& depth, int period) {
   for (int y = 0; y < depth.rows; ++y) {
@@ -266,12 +332,13 @@ TEST(SegmenterGeometry, RealFrameWithEmptyRowsAndColumnsKeepsItsSegmentCount) {
 }
 
 TEST(SegmenterGeometry, ThesisStagesOnlyWhenTheGeometryIsOff) {
-  // fill_gap 0, depth_slope off and merge_k 0 is the thesis segmenter (tested against the
-  // reference implementation); the defaults give fewer segments on the textured plane.
+  // fill_gap 0, depth_slope off, crease_deg 0 and merge_k 0 is the thesis segmenter (tested
+  // against the reference implementation); the defaults give fewer segments on the textured plane.
   auto [f, paper] = texturedPlaneWithPaper([](int, int v) { return (v / 3) % 2 ? 70 : 130; });
   SegmenterParams off;
   off.fill_gap = 0;
   off.depth_slope = false;
+  off.crease_deg = 0.0f;
   off.merge_k = 0.0f;
   Segmentation a, b;
   Segmenter(off).segment(f, a);
@@ -288,6 +355,15 @@ TEST(SegmenterGeometry, BadGeometryParametersAreRejected) {
   EXPECT_THROW(Segmenter{p}, Error);
   p = {};
   p.merge_plane_coeff = std::nanf("");
+  EXPECT_THROW(Segmenter{p}, Error);
+  p = {};
+  p.crease_deg = 181.0f;
+  EXPECT_THROW(Segmenter{p}, Error);
+  p = {};
+  p.crease_deg = -1.0f;
+  EXPECT_THROW(Segmenter{p}, Error);
+  p = {};
+  p.normal_radius = 0;
   EXPECT_THROW(Segmenter{p}, Error);
 }
 

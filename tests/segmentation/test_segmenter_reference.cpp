@@ -183,11 +183,12 @@ void expectIdentical(const Segmentation& a, const Segmentation& b, const std::st
 }
 
 // Parameter sets covering both rules, joining on and off, fixed and adaptive depth threshold.
-// The reference covers the thesis's stages; gap filling, the slope test and region merging are
-// off here and tested by their exact properties in test_segmenter_geometry.cpp.
+// The reference covers the thesis's stages; gap filling, the slope test, the crease filter and
+// region merging are off here and tested by their exact properties in test_segmenter_geometry.cpp.
 SegmenterParams thesisStages(SegmenterParams p = {}) {
   p.fill_gap = 0;
   p.depth_slope = false;
+  p.crease_deg = 0.0f;
   p.merge_k = 0.0f;
   return p;
 }
