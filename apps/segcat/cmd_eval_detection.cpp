@@ -43,7 +43,8 @@ struct EvalDetectionOptions {
   double floor_factor = 0;         // > 0: multiplies the config's σ floors
   bool waive_consistency = false;  // treat every segment as consistent (tracker ablation)
   DetectionEvalParams eval;
-  TruthLearnParams learn;
+  int max_segments = 0;          // > 0: overrides the config's label_learning.max_segments
+  std::int64_t min_samples = 0;  // > 0: overrides the config's label_learning.min_samples
 };
 
 // The ablation of --waive-consistency: every segment counts as consistent for learning and
@@ -141,8 +142,9 @@ Recorded recordSeed(const Config& config, const EvalDetectionOptions& o, unsigne
   Pipeline pipeline(config);
   Recorded r{o.scene + " seed " + std::to_string(seed), {}};
   ProgressBar bar("record " + r.name, source.size(), global.quiet);
-  r.frames =
-      recordSequence(source, pipeline, synthSourceTruth(source, o.eval), [&bar] { bar.tick(); });
+  r.frames = recordSequence(
+      source, pipeline, synthSourceTruth(source, o.eval), [&bar] { bar.tick(); },
+      config.label_learning.border_margin);
   bar.finish();
   if (o.waive_consistency) waiveConsistency(r.frames);
   return r;
@@ -155,8 +157,9 @@ Recorded recordFolder(const Config& config, const EvalDetectionOptions& o, const
   Pipeline pipeline(config);
   Recorded r{dir, {}};
   ProgressBar bar("record " + dir, source->size(), global.quiet);
-  r.frames =
-      recordSequence(*source, pipeline, synthFolderTruth(reader, o.eval), [&bar] { bar.tick(); });
+  r.frames = recordSequence(
+      *source, pipeline, synthFolderTruth(reader, o.eval), [&bar] { bar.tick(); },
+      config.label_learning.border_margin);
   bar.finish();
   if (o.waive_consistency) waiveConsistency(r.frames);
   return r;
@@ -174,10 +177,16 @@ std::vector<Recorded> recordAll(const Config& config, const EvalDetectionOptions
   return out;
 }
 
-std::vector<LearnedRun> learnAll(const std::vector<Recorded>& seqs, const TruthLearnParams& p) {
-  std::vector<LearnedRun> runs;
+// The one learner from ground truth (as `learn --from-labels`) on each recorded sequence.
+std::vector<LearningRun> learnRecorded(const Recorded& s, const Config& config) {
+  return learnFromTruth(s.frames, kCategories, config.label_learning, config.learner,
+                        config.matcher.sigma, s.name);
+}
+
+std::vector<LearningRun> learnAll(const std::vector<Recorded>& seqs, const Config& config) {
+  std::vector<LearningRun> runs;
   for (const Recorded& s : seqs) {
-    auto r = learnFromTruth(s.frames, kCategories, p, s.name);
+    auto r = learnRecorded(s, config);
     runs.insert(runs.end(), std::make_move_iterator(r.begin()), std::make_move_iterator(r.end()));
   }
   return runs;
@@ -197,19 +206,19 @@ std::map<std::string, CategoryCounts> scoreAll(const std::vector<Recorded>& seqs
 // has nearly as many templates as the final one learned on all); with one training sequence,
 // its templates are scored on itself.
 MatcherParams tune(const std::vector<Recorded>& train, const EvalDetectionOptions& o,
-                   const MatcherParams& base, int per_category, bool global_quiet,
-                   nlohmann::json& log, nlohmann::json& chosen) {
-  std::vector<std::vector<LearnedRun>> runs_of;
-  for (const Recorded& s : train)
-    runs_of.push_back(learnFromTruth(s.frames, kCategories, o.learn, s.name));
+                   const Config& config, int per_category, bool global_quiet, nlohmann::json& log,
+                   nlohmann::json& chosen) {
+  const MatcherParams& base = config.matcher;
+  std::vector<std::vector<LearningRun>> runs_of;
+  for (const Recorded& s : train) runs_of.push_back(learnRecorded(s, config));
   std::vector<TemplateStore> store_without;  // [h]: learned on every training sequence but h
   for (std::size_t held_out = 0; held_out < train.size(); ++held_out) {
-    std::vector<LearnedRun> runs;
+    std::vector<LearningRun> runs;
     for (std::size_t s = 0; s < train.size(); ++s) {
       if (s != held_out || train.size() == 1)
         runs.insert(runs.end(), runs_of[s].begin(), runs_of[s].end());
     }
-    store_without.push_back(storeFromRuns(runs, per_category));
+    store_without.push_back(storeFromRuns(runs, config.label_learning.min_samples, per_category));
   }
   MatcherParams best = base;
   best.category_sigma.clear();
@@ -284,6 +293,8 @@ Config evalConfig(const EvalDetectionOptions& o, const GlobalOptions& global) {
     if (o.floor_factor > 0) *sigma = scaledFloors(*sigma, o.floor_factor);
     if (o.sigma_scale > 0) sigma->sigma_scale = o.sigma_scale;
   }
+  if (o.max_segments > 0) config.label_learning.max_segments = o.max_segments;
+  if (o.min_samples > 0) config.label_learning.min_samples = o.min_samples;
   return config;
 }
 
@@ -296,16 +307,16 @@ void runSynthetic(const EvalDetectionOptions& o, const GlobalOptions& global) {
                            {"consistency_waived", o.waive_consistency}};
   for (const Recorded& r : train) report["train"].push_back(r.name);
   for (const Recorded& r : test) report["test"].push_back(r.name);
-  const std::vector<LearnedRun> runs = learnAll(train, o.learn);
+  const std::vector<LearningRun> runs = learnAll(train, config);
   std::map<std::string, int> runs_per_category;
-  for (const LearnedRun& r : runs) ++runs_per_category[r.category];
+  for (const LearningRun& r : runs) ++runs_per_category[r.category];
   report["learning_runs"] = runs_per_category;
-  for (const auto& [label, per_category] :
-       std::vector<std::pair<std::string, int>>{{"one", 1}, {"several", 0}}) {
+  for (const auto& [label, per_category] : std::vector<std::pair<std::string, int>>{
+           {"one", 1}, {"several", config.label_learning.max_templates}}) {
     MatcherParams matcher = config.matcher;
     if (o.tune) {
       nlohmann::json log = nlohmann::json::array(), chosen = nlohmann::json::object();
-      matcher = tune(train, o, config.matcher, per_category, global.json, log, chosen);
+      matcher = tune(train, o, config, per_category, global.json, log, chosen);
       report["tuning"][label] = {{"chosen", matcher.sigma},
                                  {"chosen_per_category", chosen},
                                  {"category_sigma", matcher.category_sigma},
@@ -317,7 +328,8 @@ void runSynthetic(const EvalDetectionOptions& o, const GlobalOptions& global) {
           std::printf("  %s: %s\n", name.c_str(), point.dump().c_str());
       }
     }
-    const TemplateStore store = storeFromRuns(runs, per_category);
+    const TemplateStore store =
+        storeFromRuns(runs, config.label_learning.min_samples, per_category);
     if (per_category == 0 && !o.store_out.empty()) saveTemplateStore(store, o.store_out);
     const auto counts = scoreAll(test, store, matcher, o.eval);
     report["templates"][label] = {{"templates", store.templateCount()},
@@ -360,16 +372,20 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
         const std::size_t i = static_cast<std::size_t>(f.index);
         return boxTruth(i < boxes.size() ? boxes[i] : cv::Rect(), f.color.size(), "file_cabinet");
       },
-      [&bar] { bar.tick(); });
+      [&bar] { bar.tick(); }, config.label_learning.border_margin);
   bar.finish();
   if (o.waive_consistency) waiveConsistency(frames);
   // Learning: the segments inside the first box (the thesis's single selection), followed until
   // one is lost or learn_frames have passed; detection on every later frame.
-  TruthLearnParams lp = o.learn;
+  LabelLearningParams lp = config.label_learning;
   lp.require_consistent = false;  // frame 0: nothing is consistent yet, the learner warms up
   lp.max_frames = o.learn_frames;
-  const auto runs =
-      learnFromTruth(frames, {"file_cabinet"}, lp, "tum-fr3-cabinet", 0, o.learn_frames - 1);
+  lp.restart_gap = o.learn_frames;  // one run: the selection on the first box
+  const auto all_runs =
+      learnFromTruth(frames, {"file_cabinet"}, lp, config.learner, config.matcher.sigma,
+                     "tum-fr3-cabinet", 0, o.learn_frames - 1);
+  std::vector<LearningRun> runs;
+  for (int i : chooseRuns(all_runs, "file_cabinet", lp.min_samples, 1)) runs.push_back(all_runs[i]);
   nlohmann::json report = {
       {"input", dir.string()}, {"frames", n}, {"consistency_waived", o.waive_consistency}};
   if (runs.empty()) {
@@ -380,14 +396,14 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
       std::printf("cabinet: learning from the first box gave no template\n");
     return;
   }
-  const LearnedRun& run = runs.front();
+  const LearningRun& run = runs.front();
   TemplateStore store;
-  store.category("file_cabinet").templates.push_back(run.object);
+  store.category("file_cabinet").templates.push_back(run.learned);
   const int first_test = run.last_frame + 1;
   const auto counts = scoreRecorded(frames, store, config.matcher, o.eval, first_test);
-  report["learned"] = {{"frames", {run.first_frame, run.last_frame}},
-                       {"segments", run.object.segmentCount()},
-                       {"samples", run.object.samples()}};
+  report["learned"] = {{"frames", {run.selection_frame, run.last_frame}},
+                       {"segments", run.learned.segmentCount()},
+                       {"samples", run.learned.samples()}};
   report["test_frames"] = {first_test, n - 1};
   report["table"] = countsToJson(counts);
   if (global.json) {
@@ -395,9 +411,9 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
     return;
   }
   printTable("Table 6.3, real: tum-fr3-cabinet-cubeslam, learned on frames " +
-                 std::to_string(run.first_frame) + "-" + std::to_string(run.last_frame) + " (" +
-                 std::to_string(run.object.segmentCount()) + " segments, " +
-                 std::to_string(run.object.samples()) + " samples), tested on frames " +
+                 std::to_string(run.selection_frame) + "-" + std::to_string(run.last_frame) + " (" +
+                 std::to_string(run.learned.segmentCount()) + " segments, " +
+                 std::to_string(run.learned.samples()) + " samples), tested on frames " +
                  std::to_string(first_test) + "-" + std::to_string(n - 1) +
                  (o.waive_consistency ? " [consistency waived]" : ""),
              counts, {"file_cabinet"});
@@ -498,10 +514,10 @@ void addEvalDetectionCommand(CLI::App& eval, GlobalOptions& global) {
   cmd->add_option("--floor-factor", o->floor_factor, "multiply the matcher's σ floors");
   cmd->add_option("--min-pixels", o->eval.min_pixels, "in view: visible GT pixels at least");
   cmd->add_option("--max-range", o->eval.max_range, "in range: depth at most (m)");
-  cmd->add_option("--min-segment-pixels", o->learn.min_segment_pixels,
-                  "learning: smallest segment selected");
-  cmd->add_option("--max-segments", o->learn.max_segments, "learning: STs per template");
-  cmd->add_option("--min-samples", o->learn.min_samples, "learning: fewest samples of a template");
+  cmd->add_option("--max-segments", o->max_segments,
+                  "learning: STs per template (label_learning.max_segments)");
+  cmd->add_option("--min-samples", o->min_samples,
+                  "learning: fewest samples of a template (label_learning.min_samples)");
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file");
   addMotionOption(*cmd, global);
   cmd->add_flag("--quiet", global.quiet, "no progress bar");

@@ -5,6 +5,7 @@
 
 #include "segcat/core.hpp"
 #include "segcat/io.hpp"
+#include "segcat/learning.hpp"
 #include "segcat/objects.hpp"
 #include "segcat/pipeline.hpp"
 #include "segcat/synth.hpp"
@@ -143,59 +144,36 @@ struct RecordedFrame {
   // Per label l - 1: (GT instance, pixels of label l on it), instance > 0.
   std::vector<std::vector<std::pair<int, std::int64_t>>> label_overlap;
   std::vector<TruthObject> truth;
+  // Per GT instance of the frame (ascending ids): pixels, with depth, in a segment, near the
+  // border (within recordSequence's `border_margin`): what the learner's "well in view" needs.
+  std::vector<InstanceView> views;
+  cv::Size image;  // the frame's size
   std::optional<Eigen::Isometry3d> world_from_camera;
 };
 
 // Ground truth of a frame of the source being recorded.
 using TruthFunction = std::function<FrameGroundTruth(const RgbdFrame&)>;
 // Runs `pipeline` over every frame of `source` (after reset()) and records it with its ground
-// truth; `tick` is called after every frame.
+// truth; `tick` is called after every frame. `border_margin`: LabelLearningParams' (the views).
 std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipeline,
                                           const TruthFunction& truth,
-                                          const std::function<void()>& tick = {});
+                                          const std::function<void()>& tick = {},
+                                          int border_margin = LabelLearningParams{}.border_margin);
 
 // Ground truth of a synthetic source rendered in memory (SynthSource::truth() of the last frame).
 TruthFunction synthSourceTruth(const synth::SynthSource& source, DetectionEvalParams params);
 // Ground truth of a synthetic folder written by `segcat synth` (GroundTruthReader), by frame index.
 TruthFunction synthFolderTruth(const synth::GroundTruthReader& reader, DetectionEvalParams params);
 
-// Learning choices for templates taken from ground truth (selection = the segments with more than
-// select_min_fraction of their pixels on the object: selectInMask's rule).
-struct TruthLearnParams {
-  int min_segment_pixels = 300;    // px: smaller segments of the object are left out (handles,
-                                   // label cards: unstable, lost early) — our choice
-  int max_segments = 4;            // STs per template: the largest segments of the object
-  bool require_consistent = true;  // select only segments already consistent and off the border
-  int min_samples = 5;             // a learning run with fewer samples gives no template
-  int max_frames = 0;              // a run stops after this many frames; 0 = when a segment is lost
-  LearnerParams learner;           // TemplateLearner (select_min_fraction, re-association)
-};
-void to_json(nlohmann::json& j, const TruthLearnParams& p);
-void from_json(const nlohmann::json& j, TruthLearnParams& p);
-
-// One learning run: a template of one GT object learned over frames [first, last].
-struct LearnedRun {
-  std::string category;
-  std::string sequence;  // the record it was learned on (instance ids are per sequence)
-  int instance = 0;
-  int first_frame = 0, last_frame = 0;
-  ObjectTemplate object;
-};
-
-// Follows every in-view object of `categories` through the record: a TemplateLearner starts on
-// the first frame where the object is in view and its selection is non-empty, runs until it
-// stops (segment lost) and restarts on the next such frame. Frames from `first` to `last`
-// (inclusive; last < 0 = to the end) are used.
-std::vector<LearnedRun> learnFromTruth(const std::vector<RecordedFrame>& frames,
-                                       const std::vector<std::string>& categories,
-                                       const TruthLearnParams& params,
-                                       const std::string& source_name, int first = 0,
-                                       int last = -1);
-
-// A store from learning runs: `per_category` templates per category, the runs with the most
-// samples, at most one per GT instance (several = different objects of the category, as the
-// thesis's four chairs); per_category = 1 is the thesis's single training example.
-TemplateStore storeFromRuns(const std::vector<LearnedRun>& runs, int per_category);
+// Learns every instance of `categories` that the record's ground truth names, with the one
+// learner from ground truth (GroundTruthLearner, learning.hpp; the same as `learn --from-labels`)
+// over frames `first` to `last` (inclusive; last < 0 = to the end). `sequence` names the record
+// in the runs and templates. Every run is returned; storeFromRuns / chooseRuns pick the templates.
+std::vector<LearningRun> learnFromTruth(const std::vector<RecordedFrame>& frames,
+                                        const std::vector<std::string>& categories,
+                                        const LabelLearningParams& params,
+                                        const LearnerParams& learner, const TemplateParams& sigma,
+                                        const std::string& sequence, int first = 0, int last = -1);
 
 // Runs a Matcher with `params` over frames [first, last] of the record and scores it.
 std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFrame>& frames,

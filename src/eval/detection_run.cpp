@@ -8,22 +8,9 @@
 
 namespace segcat {
 
-namespace json_detail {
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TruthLearnParams, min_segment_pixels, max_segments,
-                                                require_consistent, min_samples, max_frames,
-                                                learner)
-}  // namespace json_detail
-
-void to_json(nlohmann::json& j, const TruthLearnParams& p) {
-  json_detail::to_json(j, p);
-}
-void from_json(const nlohmann::json& j, TruthLearnParams& p) {
-  json_detail::from_json(j, p);
-}
-
 std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipeline,
                                           const TruthFunction& truth,
-                                          const std::function<void()>& tick) {
+                                          const std::function<void()>& tick, int border_margin) {
   pipeline.reset();
   std::vector<RecordedFrame> out;
   RgbdFrame frame;
@@ -41,13 +28,30 @@ std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipelin
                                      " differs in size from the frame");
     t.instances.convertTo(gt, CV_32S);
     std::vector<std::map<int, std::int64_t>> overlap(rec.candidates.size());
-    for (int y = 0; y < labels.rows; ++y) {
+    std::map<int, InstanceView> views;
+    const int w = labels.cols, h = labels.rows, m = border_margin;
+    for (int y = 0; y < h; ++y) {
       const int* l = labels.ptr<int>(y);
       const int* g = gt.ptr<int>(y);
-      for (int x = 0; x < labels.cols; ++x) {
-        if (l[x] > 0 && g[x] > 0) ++overlap[static_cast<std::size_t>(l[x] - 1)][g[x]];
+      const float* depth = frame.depth.ptr<float>(y);
+      const bool edge_row = y < m || y >= h - m;
+      for (int x = 0; x < w; ++x) {
+        if (g[x] <= 0) continue;
+        InstanceView& v = views[g[x]];
+        ++v.pixels;
+        v.depth_pixels += depth[x] > 0.0f;
+        v.near_border = v.near_border || edge_row || x < m || x >= w - m;
+        if (l[x] > 0) {
+          ++overlap[static_cast<std::size_t>(l[x] - 1)][g[x]];
+          ++v.segmented;
+        }
       }
     }
+    for (auto& [instance, v] : views) {
+      v.instance = instance;
+      rec.views.push_back(v);
+    }
+    rec.image = labels.size();
     rec.label_overlap.resize(overlap.size());
     for (std::size_t i = 0; i < overlap.size(); ++i)
       rec.label_overlap[i].assign(overlap[i].begin(), overlap[i].end());
@@ -89,105 +93,31 @@ std::int64_t overlapOf(const RecordedFrame& f, std::size_t index, int instance) 
   return 0;
 }
 
-// The selection of one GT object in one frame: selectInMask's rule on the object's pixels, then
-// the learning choices (size, consistency, the largest few).
-std::vector<int> selectObject(const RecordedFrame& f, int instance, const TruthLearnParams& p) {
-  std::vector<std::pair<int, int>> picked;  // (pixels, label)
-  for (std::size_t i = 0; i < f.candidates.size(); ++i) {
-    const MatchCandidate& c = f.candidates[i];
-    if (c.pixels < std::max(p.min_segment_pixels, 1)) continue;
-    if (static_cast<double>(overlapOf(f, i, instance)) <= p.learner.select_min_fraction * c.pixels)
-      continue;
-    if (p.require_consistent && (!c.consistent || c.touches_border)) continue;
-    if (c.track_id < 0) continue;
-    picked.emplace_back(c.pixels, c.label);
-  }
-  std::sort(picked.begin(), picked.end(), std::greater<>());
-  if (p.max_segments > 0 && static_cast<int>(picked.size()) > p.max_segments)
-    picked.resize(static_cast<std::size_t>(p.max_segments));
-  std::vector<int> labels;
-  for (const auto& [pixels, label] : picked) labels.push_back(label);
-  std::sort(labels.begin(), labels.end());
-  return labels;
-}
-
 }  // namespace
 
-std::vector<LearnedRun> learnFromTruth(const std::vector<RecordedFrame>& frames,
-                                       const std::vector<std::string>& categories,
-                                       const TruthLearnParams& params,
-                                       const std::string& source_name, int first, int last) {
-  struct Active {
-    LearnedRun run;
-    TemplateLearner learner;
-  };
-  std::map<int, Active> active;  // by GT instance
-  std::vector<LearnedRun> out;
-  auto finish = [&](Active& a, int frame) {
-    a.run.last_frame = frame;
-    if (a.learner.samples() >= params.min_samples) {
-      a.run.object = a.learner.objectTemplate();
-      a.run.object.source = source_name + " frames " + std::to_string(a.run.first_frame) + "-" +
-                            std::to_string(frame) + " (ground truth instance " +
-                            std::to_string(a.run.instance) + ")";
-      out.push_back(std::move(a.run));
-    }
-  };
+std::vector<LearningRun> learnFromTruth(const std::vector<RecordedFrame>& frames,
+                                        const std::vector<std::string>& categories,
+                                        const LabelLearningParams& params,
+                                        const LearnerParams& learner, const TemplateParams& sigma,
+                                        const std::string& sequence, int first, int last) {
   const int end = last < 0 ? static_cast<int>(frames.size()) - 1
                            : std::min(last, static_cast<int>(frames.size()) - 1);
+  // The targets: every GT object of the categories seen in the frames used, by ascending id.
+  std::map<int, std::string> category_of;
+  for (int fi = std::max(first, 0); fi <= end; ++fi) {
+    for (const TruthObject& t : frames[static_cast<std::size_t>(fi)].truth) {
+      if (std::find(categories.begin(), categories.end(), t.category) != categories.end())
+        category_of.emplace(t.instance, t.category);
+    }
+  }
+  std::vector<LearningTarget> targets;
+  for (const auto& [instance, category] : category_of) targets.push_back({instance, category, {}});
+  GroundTruthLearner gt(std::move(targets), sequence, params, learner, sigma, std::max(first, 0));
   for (int fi = std::max(first, 0); fi <= end; ++fi) {
     const RecordedFrame& f = frames[static_cast<std::size_t>(fi)];
-    for (auto it = active.begin(); it != active.end();) {
-      Active& a = it->second;
-      const bool over = params.max_frames > 0 && fi - a.run.first_frame >= params.max_frames;
-      if (over || a.learner.addFrame(f.candidates, f.world_from_camera) ==
-                      TemplateLearner::Status::kStopped) {
-        finish(a, over ? fi - 1 : fi);
-        it = active.erase(it);
-      } else {
-        ++it;
-      }
-    }
-    for (const TruthObject& t : f.truth) {
-      if (!t.in_view || active.count(t.instance)) continue;
-      if (std::find(categories.begin(), categories.end(), t.category) == categories.end()) continue;
-      const std::vector<int> labels = selectObject(f, t.instance, params);
-      if (labels.empty()) continue;
-      LearnedRun run;
-      run.category = t.category;
-      run.sequence = source_name;
-      run.instance = t.instance;
-      run.first_frame = fi;
-      TemplateLearner learner(f.candidates, labels, f.world_from_camera, params.learner);
-      if (learner.status() == TemplateLearner::Status::kStopped) continue;
-      active.emplace(t.instance, Active{std::move(run), std::move(learner)});
-    }
+    gt.addFrame({f.candidates, f.label_overlap, f.views, f.image, f.world_from_camera});
   }
-  for (auto& [instance, a] : active) finish(a, end);
-  return out;
-}
-
-TemplateStore storeFromRuns(const std::vector<LearnedRun>& runs, int per_category) {
-  // Best run per (category, sequence, instance), then the best instances per category.
-  std::map<std::string, std::map<std::pair<std::string, int>, const LearnedRun*>> best;
-  for (const LearnedRun& r : runs) {
-    const LearnedRun*& b = best[r.category][{r.sequence, r.instance}];
-    if (!b || r.object.samples() > b->object.samples()) b = &r;
-  }
-  TemplateStore store;
-  for (auto& [name, by_instance] : best) {
-    std::vector<const LearnedRun*> ranked;
-    for (const auto& [instance, r] : by_instance) ranked.push_back(r);
-    std::stable_sort(ranked.begin(), ranked.end(), [](const LearnedRun* a, const LearnedRun* b) {
-      return a->object.samples() > b->object.samples();
-    });
-    Category& c = store.category(name);
-    for (const LearnedRun* r : ranked) {
-      if (per_category > 0 && static_cast<int>(c.templates.size()) >= per_category) break;
-      c.templates.push_back(r->object);
-    }
-  }
-  return store;
+  return gt.finish();
 }
 
 std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFrame>& frames,

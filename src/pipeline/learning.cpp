@@ -7,6 +7,7 @@
 #include "segcat/pipeline.hpp"
 
 #include <algorithm>
+#include <map>
 #include <optional>
 
 namespace segcat {
@@ -14,9 +15,9 @@ namespace segcat {
 namespace json_detail {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(LabelLearningParams, border_margin,
                                                 min_area_fraction, min_depth_fraction,
-                                                min_segment_share, max_segments, require_consistent,
-                                                stop_when_leaving, restart_gap, min_samples,
-                                                max_templates)
+                                                min_segment_share, max_segments, min_selected_share,
+                                                require_consistent, stop_when_leaving, restart_gap,
+                                                max_frames, min_samples, max_templates)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const LabelLearningParams& p) {
@@ -30,25 +31,6 @@ namespace {
 
 constexpr int kMaxInstanceId = 65535;
 
-// What one frame's instance mask says about one instance of interest.
-struct InstanceView {
-  int pixels = 0;        // pixels of the instance (with or without depth)
-  int depth_pixels = 0;  // of those, with a depth reading
-  int segmented = 0;     // of those, inside a segment
-  bool near_border = false;
-};
-
-// One ground-truth instance being learned.
-struct InstanceState {
-  int id = 0;
-  int category = 0;  // index into the requested categories
-  std::string name;
-  std::optional<TemplateLearner> learner;
-  int run = -1;             // index of the active run in the result
-  int next_selection = 0;   // first frame at which a new run may start
-  ObjectTemplate previous;  // the learner's statistics before the current frame
-};
-
 std::string knownCategories() {
   std::string out;
   for (int c = 1; c < synth::kCategoryCount; ++c) {
@@ -57,15 +39,194 @@ std::string knownCategories() {
   return out;
 }
 
+std::int64_t overlapOf(const LabelFrame& f, int label, int instance) {
+  if (label <= 0 || label > static_cast<int>(f.overlap.size())) return 0;
+  for (const auto& [k, n] : f.overlap[static_cast<std::size_t>(label - 1)]) {
+    if (k == instance) return n;
+  }
+  return 0;
+}
+
 void finishRun(LearningRun& run, const ObjectTemplate& learned, int reassociations,
                std::string reason) {
   run.learned = learned;
   run.samples = learned.samples();
   run.reassociations = reassociations;
   run.stop_reason = std::move(reason);
+  run.learned.source = run.sequence + " frames " + std::to_string(run.selection_frame) + "-" +
+                       std::to_string(run.last_frame) + ", ground-truth instance " +
+                       std::to_string(run.instance) + (run.instance_name.empty() ? "" : " (") +
+                       run.instance_name + (run.instance_name.empty() ? "" : ")");
 }
 
 }  // namespace
+
+GroundTruthLearner::GroundTruthLearner(std::vector<LearningTarget> targets,
+                                       const std::string& sequence, LabelLearningParams params,
+                                       LearnerParams learner, TemplateParams sigma, int first_frame)
+    : targets_(std::move(targets)),
+      sequence_(sequence),
+      params_(params),
+      learner_params_(learner),
+      sigma_(sigma),
+      learners_(targets_.size()),
+      run_of_(targets_.size(), -1),
+      next_selection_(targets_.size(), 0),
+      previous_(targets_.size()),
+      first_frame_(first_frame),
+      frame_(first_frame) {}
+
+void GroundTruthLearner::addFrame(const LabelFrame& frame) {
+  const int f = frame_++;
+  const LearnerParams& lp = learner_params_;
+  for (std::size_t t = 0; t < targets_.size(); ++t) {
+    const int id = targets_[t].instance;
+    if (learners_[t]) {
+      TemplateLearner& learner = *learners_[t];
+      previous_[t] = learner.objectTemplate();
+      const auto status = learner.addFrame(frame.candidates, frame.world_from_camera);
+      LearningRun& run = runs_[static_cast<std::size_t>(run_of_[t])];
+      run.last_frame = f;
+      std::string leaving;
+      if (status != TemplateLearner::Status::kStopped && params_.stop_when_leaving) {
+        const auto& current = learner.currentLabels();
+        for (int i = 0; i < static_cast<int>(current.size()) && leaving.empty(); ++i) {
+          const int l = current[i];
+          if (l <= 0 || l > static_cast<int>(frame.candidates.size())) continue;
+          const int pixels = frame.candidates[static_cast<std::size_t>(l - 1)].pixels;
+          if (static_cast<double>(overlapOf(frame, l, id)) <= lp.select_min_fraction * pixels) {
+            leaving = "selected segment " + std::to_string(i) + " (track ID " +
+                      std::to_string(learner.trackIds()[i]) +
+                      ") left the ground-truth instance at frame " + std::to_string(f);
+          }
+        }
+      }
+      const bool over = params_.max_frames > 0 && f - run.selection_frame + 1 >= params_.max_frames;
+      if (status == TemplateLearner::Status::kStopped || !leaving.empty() || over) {
+        if (!leaving.empty()) {  // this frame's sample (if any) belongs to another surface
+          finishRun(run, previous_[t], learner.reassociations(), leaving);
+        } else {
+          finishRun(run, learner.objectTemplate(), learner.reassociations(),
+                    status == TemplateLearner::Status::kStopped
+                        ? learner.stopReason()
+                        : "reached " + std::to_string(params_.max_frames) + " frames");
+        }
+        learners_[t].reset();
+        next_selection_[t] = f + std::max(1, params_.restart_gap);
+      }
+      continue;
+    }
+    if (f < next_selection_[t]) continue;
+    const auto view = std::find_if(frame.views.begin(), frame.views.end(),
+                                   [id](const InstanceView& v) { return v.instance == id; });
+    if (view == frame.views.end()) continue;
+    select(t, *view, frame);
+  }
+}
+
+void GroundTruthLearner::select(std::size_t t, const InstanceView& v, const LabelFrame& frame) {
+  const int id = targets_[t].instance;
+  if (v.near_border || v.pixels == 0 || v.depth_pixels < params_.min_depth_fraction * v.pixels ||
+      v.pixels < params_.min_area_fraction * static_cast<double>(frame.image.area())) {
+    return;
+  }
+  std::vector<std::pair<int, int>> picked;  // (pixels, label)
+  for (const MatchCandidate& c : frame.candidates) {
+    if (c.pixels <= 0) continue;
+    const std::int64_t inside = overlapOf(frame, c.label, id);
+    if (static_cast<double>(inside) <= learner_params_.select_min_fraction * c.pixels) continue;
+    if (inside < params_.min_segment_share * v.segmented) continue;
+    if (c.track_id < 0) continue;
+    if (params_.require_consistent && (!c.consistent || c.touches_border)) continue;
+    picked.emplace_back(c.pixels, c.label);
+  }
+  if (picked.empty()) return;
+  std::sort(picked.begin(), picked.end(), std::greater<>());
+  if (params_.max_segments > 0 && static_cast<int>(picked.size()) > params_.max_segments) {
+    picked.resize(static_cast<std::size_t>(params_.max_segments));
+  }
+  std::vector<int> labels;
+  std::int64_t covered = 0;
+  for (const auto& [pixels, label] : picked) {
+    labels.push_back(label);
+    covered += overlapOf(frame, label, id);
+  }
+  if (static_cast<double>(covered) < params_.min_selected_share * v.segmented) return;
+  std::sort(labels.begin(), labels.end());
+
+  const int f = frame_ - 1;
+  LearningRun run;
+  run.category = targets_[t].category;
+  run.sequence = sequence_;
+  run.instance = id;
+  run.instance_name = targets_[t].name;
+  run.selection_frame = f;
+  run.last_frame = f;
+  run.labels = labels;
+  run_of_[t] = static_cast<int>(runs_.size());
+  runs_.push_back(std::move(run));
+  learners_[t].emplace(frame.candidates, labels, frame.world_from_camera, learner_params_, sigma_);
+  TemplateLearner& learner = *learners_[t];
+  if (learner.status() == TemplateLearner::Status::kStopped) {
+    finishRun(runs_.back(), learner.objectTemplate(), learner.reassociations(),
+              learner.stopReason());
+    learners_[t].reset();
+    next_selection_[t] = f + std::max(1, params_.restart_gap);
+  }
+}
+
+std::vector<LearningRun> GroundTruthLearner::finish() {
+  for (std::size_t t = 0; t < targets_.size(); ++t) {
+    if (!learners_[t]) continue;
+    LearningRun& run = runs_[static_cast<std::size_t>(run_of_[t])];
+    finishRun(run, learners_[t]->objectTemplate(), learners_[t]->reassociations(),
+              "end of the sequence");
+    learners_[t].reset();
+  }
+  return std::move(runs_);
+}
+
+std::vector<int> chooseRuns(const std::vector<LearningRun>& runs, const std::string& category,
+                            std::int64_t min_samples, int max_templates) {
+  auto better = [&](int a, int b) {  // a ranks before b
+    const LearningRun& x = runs[static_cast<std::size_t>(a)];
+    const LearningRun& y = runs[static_cast<std::size_t>(b)];
+    if (x.samples != y.samples) return x.samples > y.samples;
+    if (x.sequence != y.sequence) return x.sequence < y.sequence;
+    if (x.selection_frame != y.selection_frame) return x.selection_frame < y.selection_frame;
+    return x.instance < y.instance;
+  };
+  std::map<std::pair<std::string, int>, int> best;  // per object: its best run
+  for (int i = 0; i < static_cast<int>(runs.size()); ++i) {
+    const LearningRun& r = runs[static_cast<std::size_t>(i)];
+    if (r.category != category || r.samples < std::max<std::int64_t>(1, min_samples)) continue;
+    const auto [it, inserted] = best.try_emplace({r.sequence, r.instance}, i);
+    if (!inserted && better(i, it->second)) it->second = i;
+  }
+  std::vector<int> order;
+  for (const auto& [object, i] : best) order.push_back(i);
+  std::sort(order.begin(), order.end(), better);
+  if (max_templates > 0 && static_cast<int>(order.size()) > max_templates) {
+    order.resize(static_cast<std::size_t>(max_templates));
+  }
+  return order;
+}
+
+TemplateStore storeFromRuns(const std::vector<LearningRun>& runs, std::int64_t min_samples,
+                            int max_templates) {
+  std::vector<std::string> names;
+  for (const LearningRun& r : runs) names.push_back(r.category);
+  std::sort(names.begin(), names.end());
+  names.erase(std::unique(names.begin(), names.end()), names.end());
+  TemplateStore store;
+  for (const std::string& name : names) {
+    const std::vector<int> kept = chooseRuns(runs, name, min_samples, max_templates);
+    if (kept.empty()) continue;
+    Category& c = store.category(name);
+    for (int i : kept) c.templates.push_back(runs[static_cast<std::size_t>(i)].learned);
+  }
+  return store;
+}
 
 LabelLearningResult learnFromLabels(FrameSource& source, const InstanceMaskProvider& masks,
                                     const std::vector<synth::SceneObject>& objects,
@@ -100,27 +261,28 @@ LabelLearningResult learnFromLabels(FrameSource& source, const InstanceMaskProvi
   for (int id : category_ids) result.categories.push_back({synth::categoryName(id), {}, {}});
 
   // The instances of those categories, in instance-id order (deterministic).
-  std::vector<InstanceState> instances;
+  std::vector<LearningTarget> targets;
   for (const auto& o : objects) {
     const auto it = std::find(category_ids.begin(), category_ids.end(), o.category);
     if (it == category_ids.end() || o.instance_id <= 0 || o.instance_id > kMaxInstanceId) continue;
-    InstanceState s;
-    s.id = o.instance_id;
-    s.category = static_cast<int>(it - category_ids.begin());
-    s.name = o.name;
-    instances.push_back(std::move(s));
+    targets.push_back({o.instance_id, synth::categoryName(o.category), o.name});
   }
-  std::sort(instances.begin(), instances.end(),
-            [](const InstanceState& a, const InstanceState& b) { return a.id < b.id; });
+  std::sort(targets.begin(), targets.end(), [](const LearningTarget& a, const LearningTarget& b) {
+    return a.instance < b.instance;
+  });
   std::vector<int> slot_of(kMaxInstanceId + 1, -1);
-  for (int i = 0; i < static_cast<int>(instances.size()); ++i) slot_of[instances[i].id] = i;
-  const int slots = static_cast<int>(instances.size());
+  for (int i = 0; i < static_cast<int>(targets.size()); ++i) slot_of[targets[i].instance] = i;
+  const int slots = static_cast<int>(targets.size());
+  std::vector<int> ids;
+  for (const LearningTarget& t : targets) ids.push_back(t.instance);
+  GroundTruthLearner learner(std::move(targets), source_name, p, config.learner,
+                             config.matcher.sigma);
 
   Pipeline pipeline(config);
   std::vector<MatchCandidate> candidates;
-  std::vector<InstanceView> views(instances.size());
+  std::vector<InstanceView> views(static_cast<std::size_t>(slots));
   std::vector<int> overlap;  // overlap[label * slots + slot]: pixels of the label in the instance
-  cv::Mat instance_mask;
+  std::vector<std::vector<std::pair<int, std::int64_t>>> label_overlap;
   RgbdFrame frame;
   int f = 0;
   for (; source.next(frame); ++f) {
@@ -135,7 +297,7 @@ LabelLearningResult learnFromLabels(FrameSource& source, const InstanceMaskProvi
     // One pass: each instance's extent and depth coverage, and each segment's pixels inside it.
     const cv::Mat& labels = r.segmentation.labels;
     const int label_count = r.segmentation.count();
-    std::fill(views.begin(), views.end(), InstanceView{});
+    for (int s = 0; s < slots; ++s) views[s] = InstanceView{ids[s]};
     overlap.assign(static_cast<std::size_t>(label_count + 1) * slots, 0);
     const int w = mask.cols, h = mask.rows, m = p.border_margin;
     for (int y = 0; y < h; ++y) {
@@ -156,123 +318,28 @@ LabelLearningResult learnFromLabels(FrameSource& source, const InstanceMaskProvi
         }
       }
     }
-
-    for (int s = 0; s < slots; ++s) {
-      InstanceState& st = instances[s];
-      if (st.learner) {
-        st.previous = st.learner->objectTemplate();
-        const auto status = st.learner->addFrame(candidates, frame.world_from_camera);
-        LearningRun& run = result.runs[st.run];
-        run.last_frame = f;
-        std::string leaving;
-        if (status != TemplateLearner::Status::kStopped && p.stop_when_leaving) {
-          const auto& current = st.learner->currentLabels();
-          for (int i = 0; i < static_cast<int>(current.size()) && leaving.empty(); ++i) {
-            const int l = current[i];
-            if (l <= 0 || l > label_count) continue;
-            const int pixels = r.segmentation.segments[l - 1].pixels;
-            if (overlap[l * slots + s] <= config.learner.select_min_fraction * pixels) {
-              leaving = "selected segment " + std::to_string(i) + " (track ID " +
-                        std::to_string(st.learner->trackIds()[i]) +
-                        ") left the ground-truth instance at frame " + std::to_string(f);
-            }
-          }
-        }
-        if (status == TemplateLearner::Status::kStopped || !leaving.empty()) {
-          if (leaving.empty()) {
-            finishRun(run, st.learner->objectTemplate(), st.learner->reassociations(),
-                      st.learner->stopReason());
-          } else {  // this frame's sample (if any) belongs to another surface: drop it
-            finishRun(run, st.previous, st.learner->reassociations(), leaving);
-          }
-          st.learner.reset();
-          st.next_selection = f + std::max(1, p.restart_gap);
-        }
-        continue;
-      }
-
-      // Idle: select when the instance is well in view.
-      const InstanceView& v = views[s];
-      if (f < st.next_selection || v.near_border || v.pixels == 0 ||
-          v.pixels < p.min_area_fraction * static_cast<double>(w) * h ||
-          v.depth_pixels < p.min_depth_fraction * v.pixels) {
-        continue;
-      }
-      cv::compare(mask, cv::Scalar(st.id), instance_mask, cv::CMP_EQ);
-      std::vector<int> selected;
-      try {
-        selected = selectInMask(r.segmentation, instance_mask, config.learner.select_min_fraction,
-                                source_name);
-      } catch (const Error&) {
-        continue;  // no segment mostly inside the instance in this frame
-      }
-      bool usable = true;
-      std::erase_if(selected, [&](int l) {
-        return overlap[l * slots + s] < p.min_segment_share * v.segmented;
-      });
-      for (int l : selected) {
-        const MatchCandidate& c = candidates[l - 1];
-        usable = usable && c.track_id >= 0 &&
-                 (!p.require_consistent || (c.consistent && !c.touches_border));
-      }
-      if (!usable || selected.empty() || static_cast<int>(selected.size()) > p.max_segments) {
-        continue;
-      }
-      LearningRun run;
-      run.category = result.categories[st.category].name;
-      run.instance = st.id;
-      run.instance_name = st.name;
-      run.selection_frame = f;
-      run.last_frame = f;
-      run.labels = selected;
-      st.run = static_cast<int>(result.runs.size());
-      result.categories[st.category].runs.push_back(st.run);
-      result.runs.push_back(std::move(run));
-      st.learner.emplace(candidates, selected, frame.world_from_camera, config.learner,
-                         config.matcher.sigma);
-      if (st.learner->status() == TemplateLearner::Status::kStopped) {
-        finishRun(result.runs[st.run], st.learner->objectTemplate(), st.learner->reassociations(),
-                  st.learner->stopReason());
-        st.learner.reset();
-        st.next_selection = f + std::max(1, p.restart_gap);
+    label_overlap.resize(static_cast<std::size_t>(label_count));
+    for (int l = 1; l <= label_count; ++l) {
+      auto& list = label_overlap[static_cast<std::size_t>(l - 1)];
+      list.clear();
+      for (int s = 0; s < slots; ++s) {
+        if (overlap[l * slots + s] > 0) list.emplace_back(ids[s], overlap[l * slots + s]);
       }
     }
+    learner.addFrame({candidates, label_overlap, views, mask.size(), frame.world_from_camera});
     if (progress) progress(f);
   }
   result.frames = f;
-  for (InstanceState& st : instances) {
-    if (!st.learner) continue;
-    finishRun(result.runs[st.run], st.learner->objectTemplate(), st.learner->reassociations(),
-              "end of the sequence");
-    st.learner.reset();
+  result.runs = learner.finish();
+  for (int i = 0; i < static_cast<int>(result.runs.size()); ++i) {
+    for (CategoryLearning& cat : result.categories) {
+      if (cat.name == result.runs[i].category) cat.runs.push_back(i);
+    }
   }
-
-  // Per category: the runs with enough samples, most samples first (ties: earlier selection,
-  // smaller instance id), at most max_templates of them.
   for (CategoryLearning& cat : result.categories) {
-    std::vector<int> order;
-    for (int i : cat.runs) {
-      if (result.runs[i].samples >= std::max<std::int64_t>(1, p.min_samples)) order.push_back(i);
-    }
-    std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-      const LearningRun& x = result.runs[a];
-      const LearningRun& y = result.runs[b];
-      if (x.samples != y.samples) return x.samples > y.samples;
-      if (x.selection_frame != y.selection_frame) return x.selection_frame < y.selection_frame;
-      return x.instance < y.instance;
-    });
-    if (p.max_templates >= 0 && static_cast<int>(order.size()) > p.max_templates) {
-      order.resize(static_cast<std::size_t>(p.max_templates));
-    }
-    for (int i : order) {
-      LearningRun& run = result.runs[i];
-      run.kept = true;
-      ObjectTemplate t = run.learned;
-      t.source = source_name + " frames " + std::to_string(run.selection_frame) + "-" +
-                 std::to_string(run.last_frame) + ", ground-truth instance " +
-                 std::to_string(run.instance) + (run.instance_name.empty() ? "" : " (") +
-                 run.instance_name + (run.instance_name.empty() ? "" : ")");
-      cat.templates.push_back(std::move(t));
+    for (int i : chooseRuns(result.runs, cat.name, p.min_samples, p.max_templates)) {
+      result.runs[i].kept = true;
+      cat.templates.push_back(result.runs[i].learned);
     }
   }
   return result;

@@ -247,24 +247,30 @@ namespace {
 TEST(StoreFromRuns, KeepsOneTemplatePerObjectOfEverySequence) {
   const SegmentFeatureVector door = test::panelSfv(2.0f, 0.9f, {0, 0, 3}, 20, 80, 160);
   auto run = [&](const std::string& sequence, int instance, int samples) {
-    LearnedRun r;
+    LearningRun r;
     r.category = "door";
     r.sequence = sequence;
     r.instance = instance;
-    r.object = ObjectTemplate(1);
-    for (int i = 0; i < samples; ++i) r.object.addSample(std::vector<SegmentFeatureVector>{door});
+    r.learned = ObjectTemplate(1);
+    for (int i = 0; i < samples; ++i) r.learned.addSample(std::vector<SegmentFeatureVector>{door});
+    r.samples = samples;
     return r;
   };
-  const std::vector<LearnedRun> runs = {run("seed 1", 5, 10), run("seed 1", 5, 30),
-                                        run("seed 2", 5, 20), run("seed 2", 7, 5)};
-  const TemplateStore several = storeFromRuns(runs, 0);
+  const std::vector<LearningRun> runs = {run("seed 1", 5, 10), run("seed 1", 5, 30),
+                                         run("seed 2", 5, 20), run("seed 2", 7, 5),
+                                         run("seed 2", 8, 4)};
+  const TemplateStore several = storeFromRuns(runs, 5, 0);
   ASSERT_EQ(several.categories.size(), 1u);
   const auto& templates = several.categories[0].templates;
-  ASSERT_EQ(templates.size(), 3u);  // seed 1 #5 (best of two runs), seed 2 #5, seed 2 #7
+  // seed 1 #5 (best of two runs), seed 2 #5, seed 2 #7; seed 2 #8 has fewer than 5 samples
+  ASSERT_EQ(templates.size(), 3u);
   EXPECT_EQ(templates[0].samples(), 30);
   EXPECT_EQ(templates[1].samples(), 20);
   EXPECT_EQ(templates[2].samples(), 5);
-  EXPECT_EQ(storeFromRuns(runs, 1).categories[0].templates.front().samples(), 30);
+  EXPECT_EQ(storeFromRuns(runs, 5, 1).categories[0].templates.front().samples(), 30);
+  EXPECT_EQ(storeFromRuns(runs, 5, 2).categories[0].templates.size(), 2u);
+  EXPECT_EQ(chooseRuns(runs, "door", 5, 0), (std::vector<int>{1, 2, 3}));
+  EXPECT_TRUE(chooseRuns(runs, "chair", 5, 0).empty());
 }
 
 }  // namespace

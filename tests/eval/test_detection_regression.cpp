@@ -26,12 +26,12 @@ std::vector<RecordedFrame> record(std::uint32_t seed, const DetectionEvalParams&
 TEST(DetectionRegression, CabinetOrbitLearnedFromTruthIsFoundAgain) {
   DetectionEvalParams eval;
   eval.min_pixels = 100;  // 400 px at 640×480
-  TruthLearnParams learn;
-  learn.min_segment_pixels = 75;  // 300 px at 640×480
+  const Config config;    // the one learner from ground truth, as `learn --from-labels`
   const auto frames = record(1, eval);
-  const auto runs = learnFromTruth(frames, {"file_cabinet"}, learn, "cabinet-orbit seed 1");
-  ASSERT_FALSE(runs.empty()) << "no learning run gave a template";
-  const TemplateStore store = storeFromRuns(runs, 1);
+  const auto runs = learnFromTruth(frames, {"file_cabinet"}, config.label_learning, config.learner,
+                                   config.matcher.sigma, "cabinet-orbit seed 1");
+  const TemplateStore store = storeFromRuns(runs, config.label_learning.min_samples, 1);
+  ASSERT_FALSE(store.categories.empty()) << "no learning run gave a template";
   ASSERT_EQ(store.templateCount(), 1u);
   const MatcherParams matcher;  // the σ chosen on the training tours (docs/detection.md)
   const auto counts = scoreRecorded(frames, store, matcher, eval);

@@ -1,4 +1,5 @@
 // Learning from ground-truth labels (learnFromLabels) on short rendered sequences.
+#include "objects/sfv_fixtures.hpp"
 #include "segcat/config.hpp"
 #include "segcat/learning.hpp"
 #include "segcat/synth.hpp"
@@ -39,7 +40,7 @@ TEST(LearnFromLabels, FollowsTheCabinetThroughTheOrbit) {
   EXPECT_EQ(cat.name, "file_cabinet");
   ASSERT_FALSE(cat.runs.empty());
   ASSERT_FALSE(cat.templates.empty());
-  EXPECT_LE(cat.templates.size(), static_cast<std::size_t>(config.label_learning.max_templates));
+  EXPECT_EQ(cat.templates.size(), 1u);  // one cabinet: one template (its run with most samples)
   // The first selection waits for consistent segments (the tracker's warm-up, L = 3 frames).
   EXPECT_GE(r.runs[cat.runs[0]].selection_frame, 2);
   std::int64_t previous = cat.templates.front().samples();
@@ -77,7 +78,7 @@ TEST(LearnFromLabels, IsDeterministic) {
   }
 }
 
-TEST(LearnFromLabels, RestartsAfterAStopAndKeepsTheLongestRuns) {
+TEST(LearnFromLabels, RestartsAfterAStopAndKeepsOneTemplatePerObject) {
   Config config;
   config.learner.max_samples = 6;  // every run stops after 6 samples: several runs
   config.label_learning.min_samples = 6;
@@ -96,10 +97,12 @@ TEST(LearnFromLabels, RestartsAfterAStopAndKeepsTheLongestRuns) {
       EXPECT_GT(r.runs[cat.runs[k + 1]].selection_frame, run.last_frame);  // a later frame
     }
   }
-  EXPECT_EQ(kept, 2);
-  ASSERT_EQ(cat.templates.size(), 2u);
+  // One cabinet: one template although two are allowed, from its best run; ties go to the
+  // earlier selection.
+  EXPECT_EQ(kept, 1);
+  ASSERT_EQ(cat.templates.size(), 1u);
   EXPECT_EQ(cat.templates[0].samples(), 6);
-  // Ties go to the earlier selection.
+  EXPECT_TRUE(r.runs[cat.runs[0]].kept);
   EXPECT_NE(cat.templates[0].source.find("frames " +
                                          std::to_string(r.runs[cat.runs[0]].selection_frame) + "-"),
             std::string::npos);
@@ -168,6 +171,83 @@ TEST(LearnFromLabels, AllMeansEveryObjectCategoryOfTheScene) {
   for (const auto& c : r.categories) names.push_back(c.name);
   EXPECT_EQ(names,
             (std::vector<std::string>{"door", "file_cabinet", "chair", "refrigerator", "paper"}));
+}
+
+// GroundTruthLearner on hand-made frames: instance 5 is covered by segments 1 (6000 px, track 10)
+// and 2 (3000 px, track 11); segment 3 (track 12) is the wall. Segment 2 becomes consistent on
+// frame 1.
+struct HandMadeFrames {
+  std::vector<std::vector<MatchCandidate>> candidates;
+  std::vector<std::pair<int, std::int64_t>> on1{{5, 6000}}, on2{{5, 3000}}, on3{};
+  std::vector<std::vector<std::pair<int, std::int64_t>>> overlap{on1, on2, on3};
+  std::vector<InstanceView> views{{5, 9000, 9000, 9000, false}};
+
+  explicit HandMadeFrames(int frames) {
+    for (int f = 0; f < frames; ++f) {
+      std::vector<MatchCandidate> c(3);
+      const float x = 0.01f * f;
+      c[0] = {1, test::panelSfv(1.2f, 0.5f, {x, 0, 3}, 20, 80, 120), 6000, true, false, 10};
+      c[1] = {2, test::panelSfv(0.6f, 0.5f, {x + 0.6f, 0, 3}, 20, 80, 120), 3000, f >= 1, false,
+              11};
+      c[2] = {3, test::panelSfv(3.0f, 2.5f, {x, 0, 4}, 40, 20, 200), 60000, true, true, 12};
+      candidates.push_back(std::move(c));
+    }
+  }
+  LabelFrame frame(int f) const {
+    return {candidates[static_cast<std::size_t>(f)], overlap, views, cv::Size(320, 240),
+            Eigen::Isometry3d::Identity()};
+  }
+};
+
+std::vector<LearningRun> learnHandMade(const LabelLearningParams& params, int frames = 6) {
+  const HandMadeFrames data(frames);
+  GroundTruthLearner learner({{5, "file_cabinet", "cabinet"}}, "hand-made", params, {}, {});
+  for (int f = 0; f < frames; ++f) learner.addFrame(data.frame(f));
+  EXPECT_EQ(learner.frames(), frames);
+  return learner.finish();
+}
+
+TEST(GroundTruthLearner, SelectsTheConsistentSegmentsOnceTheyCoverEnoughOfTheObject) {
+  LabelLearningParams p;
+  p.min_selected_share = 0.8;  // segment 1 alone covers 6000 / 9000: wait for segment 2
+  std::vector<LearningRun> runs = learnHandMade(p);
+  ASSERT_EQ(runs.size(), 1u);
+  EXPECT_EQ(runs[0].selection_frame, 1);
+  EXPECT_EQ(runs[0].labels, (std::vector<int>{1, 2}));
+  EXPECT_EQ(runs[0].samples, 5);  // frames 1-5
+  EXPECT_EQ(runs[0].learned.segmentCount(), 2);
+  EXPECT_EQ(runs[0].stop_reason, "end of the sequence");
+  EXPECT_EQ(runs[0].learned.source, "hand-made frames 1-5, ground-truth instance 5 (cabinet)");
+
+  p.min_selected_share = 0.5;  // segment 1 suffices on frame 0 (segment 2 is not consistent)
+  runs = learnHandMade(p);
+  ASSERT_EQ(runs.size(), 1u);
+  EXPECT_EQ(runs[0].selection_frame, 0);
+  EXPECT_EQ(runs[0].labels, (std::vector<int>{1}));
+  EXPECT_EQ(runs[0].samples, 6);
+
+  p.min_selected_share = 0.8;
+  p.max_segments = 1;  // the largest segment alone never covers 80 %
+  EXPECT_TRUE(learnHandMade(p).empty());
+}
+
+TEST(GroundTruthLearner, MaxFramesEndsARunAndTheObjectIsSelectedAgain) {
+  LabelLearningParams p;
+  p.min_selected_share = 0.8;  // selections on frame 1 and later
+  p.max_frames = 3;
+  p.restart_gap = 1;
+  const std::vector<LearningRun> runs = learnHandMade(p, 7);
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(runs[0].selection_frame, 1);
+  EXPECT_EQ(runs[0].last_frame, 3);
+  EXPECT_EQ(runs[0].stop_reason, "reached 3 frames");
+  EXPECT_EQ(runs[0].samples, 3);
+  EXPECT_EQ(runs[1].selection_frame, 4);
+  EXPECT_EQ(runs[1].last_frame, 6);
+  const TemplateStore store = storeFromRuns(runs, 3, 0);
+  ASSERT_EQ(store.templateCount(), 1u);  // one object: its best run (tie: the earlier one)
+  EXPECT_EQ(store.categories[0].templates[0].source,
+            "hand-made frames 1-3, ground-truth instance 5 (cabinet)");
 }
 
 }  // namespace
