@@ -218,11 +218,12 @@ void from_json(const nlohmann::json& j, TemplateParams& p);
 // TemplateParams with every absolute and relative σ floor multiplied by `factor`.
 TemplateParams scaledFloors(const TemplateParams& base, double factor);
 
-// Per-category σ for the thesis's five categories, chosen by `segcat eval detection --tune` on ten
-// synthetic training tours (seeds 1, 2, 5–12; leave one out; several templates per category;
-// docs/detection.md): door ×1 without hue and value, file cabinet ×2, chair ×3, refrigerator ×1
-// with 5 × the learned spread and without hue and value (× = the default floors). Paper chose the
-// global `sigma` itself.
+// Per-category σ for the thesis's five categories, chosen by `segcat eval detection --tune`
+// (leave one out, several templates per category; docs/detection.md): door ×2 without hue and
+// value and chair ×3 without hue, on two training tours (seeds 1, 5: each store learned on one
+// tour, as `make demo`); file cabinet ×2, and refrigerator ×1 with 5 × the learned spread and
+// without hue and value, on ten training tours (seeds 1, 2, 5–12) (× = the default floors). Paper
+// chose the global `sigma` itself.
 std::map<std::string, TemplateParams, std::less<>> defaultCategorySigma();
 
 struct MatcherParams {

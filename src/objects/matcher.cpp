@@ -52,9 +52,11 @@ std::map<std::string, TemplateParams, std::less<>> defaultCategorySigma() {
     p.use_hue = p.use_val = use_colour;
     return p;
   };
-  return {{"door", chosen(1.0, 1.0, false)},
+  TemplateParams chair = chosen(3.0, 1.0, false);
+  chair.use_val = true;  // hue off (chairs come in many colours), brightness on
+  return {{"door", chosen(2.0, 1.0, false)},
           {"file_cabinet", chosen(2.0, 1.0, true)},
-          {"chair", chosen(3.0, 1.0, true)},
+          {"chair", chair},
           {"refrigerator", chosen(1.0, 5.0, false)}};
 }
 
