@@ -26,24 +26,25 @@ std::vector<RecordedFrame> record(std::uint32_t seed, const DetectionEvalParams&
 TEST(DetectionRegression, CabinetOrbitLearnedFromTruthIsFoundAgain) {
   DetectionEvalParams eval;
   eval.min_pixels = 100;  // 400 px at 640×480
-  TruthLearnParams learn;
-  learn.min_segment_pixels = 75;  // 300 px at 640×480
+  const Config config;    // the one learner from ground truth, as `learn --from-labels`
   const auto frames = record(1, eval);
-  const auto runs = learnFromTruth(frames, {"file_cabinet"}, learn, "cabinet-orbit seed 1");
-  ASSERT_FALSE(runs.empty()) << "no learning run gave a template";
-  const TemplateStore store = storeFromRuns(runs, 1);
+  const auto runs = learnFromTruth(frames, {"file_cabinet"}, config.label_learning, config.learner,
+                                   config.matcher.sigma, "cabinet-orbit seed 1");
+  const TemplateStore store = storeFromRuns(runs, config.label_learning.min_samples, 1);
+  ASSERT_FALSE(store.categories.empty()) << "no learning run gave a template";
   ASSERT_EQ(store.templateCount(), 1u);
   const MatcherParams matcher;  // the σ chosen on the training tours (docs/detection.md)
   const auto counts = scoreRecorded(frames, store, matcher, eval);
   ASSERT_TRUE(counts.count("file_cabinet"));
   const CategoryCounts& c = counts.at("file_cabinet");
-  // Measured 2026-12-15 with the defaults (segmenter k 32, the file cabinet's own σ, motion auto =
-  // the poses): 40 in view, 37 trackable (33 with motion none), 7 missed (FN 0.175), 33 frames with
-  // a detection, none false (FP 0).
-  // (With segmenter k 16 and global σ floors: 17 missed, 23 frames with a detection.)
+  // Measured with the defaults (segmenter k 32, the file cabinet's own σ, motion auto = the poses,
+  // the one learner from ground truth): 40 in view, 37 trackable, 7 missed (FN 0.175), 33 frames
+  // with a detection, none false (FP 0).
   EXPECT_EQ(c.objects_in_view, 40);
   EXPECT_EQ(c.objects_trackable, 37);
-  EXPECT_GE(c.frames_with_detection, 28);
+  EXPECT_EQ(c.objects_missed, 7);
+  EXPECT_EQ(c.frames_with_detection, 33);
+  EXPECT_EQ(c.frames_with_false_detection, 0);
   EXPECT_LE(c.fnRate(), 0.25);
   EXPECT_LE(c.fpRate(), 0.10);
 }
