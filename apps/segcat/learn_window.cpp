@@ -71,11 +71,11 @@ void saveLearnedTemplate(const TemplateLearner& learner, const std::string& cate
                          const std::string& template_source, const std::string& input,
                          const std::string& store_path, TemplateStore& store) {
   std::printf(
-      "%s: %d segment(s) selected on frame %d, %lld samples over frames %d-%d, "
-      "%d re-association(s); stopped: %s\n",
-      category.c_str(), learner.objectTemplate().segmentCount(), selection_frame,
-      static_cast<long long>(learner.samples()), selection_frame, last_frame,
-      learner.reassociations(), reason.c_str());
+      "%s: %d segment(s) selected on frame %d (%d lost before the first sample and dropped), "
+      "%lld samples over frames %d-%d, %d re-association(s); stopped: %s\n",
+      category.c_str(), learner.objectTemplate().segmentCount() + learner.dropped(),
+      selection_frame, learner.dropped(), static_cast<long long>(learner.samples()),
+      selection_frame, last_frame, learner.reassociations(), reason.c_str());
   std::fflush(stdout);  // before the error line, in order on a terminal
   if (learner.samples() == 0) {
     throw Error(input,

@@ -424,6 +424,10 @@ struct LearnerParams {
   double reassociate_max_motion = 0.5;  // m: centroid displacement allowed between two frames
                                         // (after pose compensation when both frames have poses)
   int max_samples = 0;                  // stop after this many samples; 0 = no limit
+  // A selected segment lost before the first sample (a sliver of a face that turns out of view
+  // while the tracker warms up) is dropped from the selection instead of stopping, as long as
+  // one selected segment remains (ours: no sample holds it yet, so the template stays whole).
+  bool drop_lost_in_warmup = true;
 };
 void to_json(nlohmann::json& j, const LearnerParams& p);
 void from_json(const nlohmann::json& j, LearnerParams& p);
@@ -432,7 +436,8 @@ void from_json(const nlohmann::json& j, LearnerParams& p);
 // ObjectTemplate (ST i = selected segment i) in every frame where all of them are consistent and
 // none touches the border. Learning stops when a selected segment is lost: its track ID is gone
 // from the frame and (with `reassociate`) no segment of the frame is similar enough to it, and
-// close enough to where it was, to be the same surface under a new ID.
+// close enough to where it was, to be the same surface under a new ID; before the first sample a
+// lost segment is dropped instead (drop_lost_in_warmup) while another remains.
 class TemplateLearner {
  public:
   enum class Status { kWarmingUp, kSampling, kStopped };
@@ -452,6 +457,7 @@ class TemplateLearner {
   const std::vector<int>& currentLabels() const { return current_labels_; }
   const std::vector<std::int64_t>& trackIds() const { return track_ids_; }
   int reassociations() const { return reassociations_; }
+  int dropped() const { return dropped_; }  // selected segments dropped in the warm-up
 
  private:
   void process(std::span<const MatchCandidate> frame,
@@ -473,6 +479,7 @@ class TemplateLearner {
   std::string stop_reason_;
   int frames_ = 0;
   int reassociations_ = 0;
+  int dropped_ = 0;
 };
 
 }  // namespace segcat

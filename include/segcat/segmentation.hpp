@@ -199,7 +199,7 @@ class Segmenter {
   std::vector<int> region_label_;
   // Crease filter scratch, per grid cell: point (x, y, z; z = 0 without depth), box sums of the
   // horizontal and vertical 3-D gradients and their counts, unit normal (0 = none), angle scores.
-  std::vector<float> cell_point_, cell_sums_, cell_box_, cell_normal_;
+  std::vector<float> cell_point_, cell_sums_, cell_box_, cell_acc_, cell_normal_;
   std::vector<float> crease_h_, crease_v_;
   std::vector<std::uint8_t> crease_;
 };

@@ -11,7 +11,7 @@ namespace json_detail {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(LearnerParams, select_min_fraction,
                                                 max_warmup_frames, reassociate,
                                                 reassociate_min_score, reassociate_max_motion,
-                                                max_samples)
+                                                max_samples, drop_lost_in_warmup)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const LearnerParams& p) {
@@ -202,9 +202,21 @@ void TemplateLearner::process(std::span<const MatchCandidate> frame,
       if (frame[j].track_id == track_ids_[i]) found[i] = j;
     }
   }
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < static_cast<int>(track_ids_.size()); ++i) {
     if (found[i] >= 0) continue;
     const int j = params_.reassociate ? reassociate(i, frame, world_from_camera, found) : -1;
+    if (j < 0 && params_.drop_lost_in_warmup && template_.samples() == 0 && track_ids_.size() > 1) {
+      const auto at = static_cast<std::ptrdiff_t>(i);
+      track_ids_.erase(track_ids_.begin() + at);
+      current_labels_.erase(current_labels_.begin() + at);
+      last_sfv_.erase(last_sfv_.begin() + at);
+      sample_.erase(sample_.begin() + at);
+      found.erase(found.begin() + at);
+      template_ = ObjectTemplate(static_cast<int>(track_ids_.size()));
+      ++dropped_;
+      --i;
+      continue;
+    }
     if (j < 0) {
       std::fill(current_labels_.begin(), current_labels_.end(), 0);
       stop("selected segment " + std::to_string(i) + " (track ID " + std::to_string(track_ids_[i]) +
@@ -216,7 +228,7 @@ void TemplateLearner::process(std::span<const MatchCandidate> frame,
     ++reassociations_;
   }
   bool usable = true;
-  for (int i = 0; i < n; ++i) {
+  for (int i = 0; i < static_cast<int>(track_ids_.size()); ++i) {
     const MatchCandidate& c = frame[found[i]];
     current_labels_[i] = c.label;
     last_sfv_[i] = c.sfv;

@@ -150,7 +150,9 @@ constexpr Range kRanges[] = {
     {"label_learning.max_segments", 1, 1000},
     {"label_learning.restart_gap", 0, kBig},
     {"label_learning.min_samples", 0, 1e12},
-    {"label_learning.max_templates", 1, 1000},
+    {"label_learning.min_selected_share", 0, 1},
+    {"label_learning.max_frames", 0, 1e9},
+    {"label_learning.max_templates", 0, 1000},  // 0 = one per object, no cap
     // synth (synth.hpp): camera, sensor model, paths
     {"synth.fx", 1, 1e5},
     {"synth.fy", 1, 1e5},

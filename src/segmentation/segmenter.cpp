@@ -507,30 +507,37 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
       }
     }
   }
+  // Columns: one running row of sums, added and subtracted row by row (contiguous).
   cell_sums_.swap(cell_box_);
-  for (int i = 0; i < gw; ++i) {
-    float acc[8] = {};
-    for (int j = 0; j < gh + radius; ++j) {
-      if (j < gh) {
-        const float* v = cell_sums_.data() + 8 * (static_cast<std::size_t>(j) * gw + i);
-        for (int k = 0; k < 8; ++k) acc[k] += v[k];
-      }
-      if (j - 2 * radius - 1 >= 0) {
-        const float* v =
-            cell_sums_.data() + 8 * (static_cast<std::size_t>(j - 2 * radius - 1) * gw + i);
-        for (int k = 0; k < 8; ++k) acc[k] -= v[k];
-      }
-      if (j - radius >= 0) {
-        float* v = cell_box_.data() + 8 * (static_cast<std::size_t>(j - radius) * gw + i);
-        for (int k = 0; k < 8; ++k) v[k] = acc[k];
-      }
+  const std::size_t row_floats = 8 * static_cast<std::size_t>(gw);
+  cell_acc_.assign(row_floats, 0.0f);
+  float* acc = cell_acc_.data();
+  for (int j = 0; j < gh + radius; ++j) {
+    if (j < gh) {
+      const float* add = cell_sums_.data() + row_floats * static_cast<std::size_t>(j);
+      for (std::size_t k = 0; k < row_floats; ++k) acc[k] += add[k];
+    }
+    if (j - 2 * radius - 1 >= 0) {
+      const float* sub =
+          cell_sums_.data() + row_floats * static_cast<std::size_t>(j - 2 * radius - 1);
+      for (std::size_t k = 0; k < row_floats; ++k) acc[k] -= sub[k];
+    }
+    if (j - radius >= 0) {
+      std::copy(acc, acc + row_floats,
+                cell_box_.data() + row_floats * static_cast<std::size_t>(j - radius));
     }
   }
   // Normals: cross product of the summed gradients, towards the camera; a window with gradients
-  // on fewer than half of its cells in either direction has none.
-  const float min_count = 0.5f * static_cast<float>((2 * radius + 1) * (2 * radius + 1));
+  // on fewer than half of its cells in either direction has none
+  // (Of the window's cells inside the grid: the first and last row and column have none.)
+  auto inside = [radius](int i, int n) {
+    return static_cast<float>(std::min(i + radius, n - 2) - std::max(i - radius, 1) + 1);
+  };
   cell_normal_.resize(3 * cells);
   for (std::size_t c = 0; c < cells; ++c) {
+    const int i = static_cast<int>(c % static_cast<std::size_t>(gw));
+    const int j = static_cast<int>(c / static_cast<std::size_t>(gw));
+    const float min_count = 0.5f * inside(i, gw) * inside(j, gh);
     const float* b = cell_box_.data() + 8 * c;
     float* n = cell_normal_.data() + 3 * c;
     const float* p = cell_point_.data() + 3 * c;
@@ -556,20 +563,24 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
   };
   crease_h_.assign(cells, 0.0f);
   crease_v_.assign(cells, 0.0f);
-  for (int j = reach; j + reach < gh; ++j) {
-    for (int i = reach; i + reach < gw; ++i) {
+  for (int j = 0; j < gh; ++j) {
+    for (int i = 0; i < gw; ++i) {
       const std::size_t c = static_cast<std::size_t>(j) * gw + i;
-      crease_h_[c] = score(c - reach, c + reach);
-      crease_v_[c] =
-          score(c - static_cast<std::size_t>(reach) * gw, c + static_cast<std::size_t>(reach) * gw);
+      if (i >= reach && i + reach < gw) crease_h_[c] = score(c - reach, c + reach);
+      if (j >= reach && j + reach < gh) {
+        crease_v_[c] = score(c - static_cast<std::size_t>(reach) * gw,
+                             c + static_cast<std::size_t>(reach) * gw);
+      }
     }
   }
   const float threshold = 1.0f - std::cos(params_.crease_deg * 3.14159265f / 180.0f);
   crease_.assign(cells, 0);
-  // Peaks along one direction (step 1 or gw), then widened by a neighbour within 75 %.
-  auto peaks = [&](const std::vector<float>& s, std::size_t step) {
-    for (int j = 1; j + 1 < gh; ++j) {
-      for (int i = 1; i + 1 < gw; ++i) {
+  // Peaks along one direction (along rows or columns), widened by a neighbour within 75 %.
+  auto peaks = [&](const std::vector<float>& s, bool horizontal) {
+    const std::size_t step = horizontal ? 1 : static_cast<std::size_t>(gw);
+    const int di = horizontal ? 1 : 0, dj = horizontal ? 0 : 1;
+    for (int j = dj; j + dj < gh; ++j) {
+      for (int i = di; i + di < gw; ++i) {
         const std::size_t c = static_cast<std::size_t>(j) * gw + i;
         const float v = s[c];
         if (v < threshold || v < s[c - step] || v < s[c + step]) continue;
@@ -579,8 +590,8 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
       }
     }
   };
-  peaks(crease_h_, 1);
-  peaks(crease_v_, static_cast<std::size_t>(gw));
+  peaks(crease_h_, true);
+  peaks(crease_v_, false);
   // Cut every edge of a crease cell's pixels; the contour filter's histogram moves with the keys.
   std::uint32_t* count = histogram_.data();
   auto cutKey = [&](std::uint16_t& key) {

@@ -188,11 +188,8 @@ TEST_F(CliLearn, GroundTruthErrors) {
   EXPECT_FALSE(fs::exists(store));
 }
 
-// Real keyframes (TUM fr3/cabinet via CubeSLAM): the cabinet selected by its first 2-D box. The
-// measured outcome today (docs/objects.md, "Measured"): the cabinet's faces split differently on
-// every keyframe, none becomes consistent, so learning stops with 0 samples within the first
-// keyframes and the store is not written. Update the expectation when segmentation or tracking
-// keep the faces stable on this sequence.
+// Real keyframes (TUM fr3/cabinet via CubeSLAM, ~0.67 s apart): the cabinet selected by its first
+// 2-D box is learned (docs/objects.md, "Measured").
 TEST(CliLearnReal, TumCabinetByItsFirstBox) {
   SEGCAT_SHARED_DATA(dir, "tum-fr3-cabinet-cubeslam");
   std::ifstream box_file(dir / "filter_2d_obj_txts" / "0000_yolo2_0.15.txt");
@@ -211,14 +208,20 @@ TEST(CliLearnReal, TumCabinetByItsFirstBox) {
       "--depth-scale 5000 --poses truth_cam_poses.txt --intrinsics 535.4,539.2,320.1,247.6 "
       "--category file_cabinet --frame 0 --select-box " +
       box + " -t " + shellQuote(store) + " --quiet");
-  // 2 segments with the k 32 segmenter default (8 with k 16).
-  EXPECT_NE(r.out.find("file_cabinet: 2 segment(s) selected on frame 0, 0 samples"),
+  // Issue 14's acceptance: at least 10 samples. The box holds the top, the front face and a
+  // sliver of the side face; the sliver turns out of view before the tracker has made the
+  // selection consistent and is dropped, the top is followed over the keyframes.
+  EXPECT_NE(r.out.find("file_cabinet: 3 segment(s) selected on frame 0 (2 lost before the first "
+                       "sample and dropped)"),
             std::string::npos)
       << r.out;
-  EXPECT_NE(r.out.find("was lost after 1 frame(s)"), std::string::npos) << r.out;
-  EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.err.find("no sample learned"), std::string::npos) << r.err;
-  EXPECT_FALSE(fs::exists(store));
+  const std::size_t at = r.out.find(" samples over frames");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  const std::size_t from = r.out.rfind(' ', at - 1) + 1;
+  EXPECT_GE(std::stoi(r.out.substr(from, at - from)), 10) << r.out;
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  const TemplateStore learned = loadTemplateStore(store.string());
+  ASSERT_EQ(learned.templateCount(), 1u);
 }
 
 bool haveProgram(const std::string& name) {

@@ -37,13 +37,13 @@ TEST(DetectionRegression, CabinetOrbitLearnedFromTruthIsFoundAgain) {
   const auto counts = scoreRecorded(frames, store, matcher, eval);
   ASSERT_TRUE(counts.count("file_cabinet"));
   const CategoryCounts& c = counts.at("file_cabinet");
-  // Measured with the defaults (segmenter k 32, the file cabinet's own σ, motion auto = the poses,
-  // the one learner from ground truth): 40 in view, 37 trackable, 7 missed (FN 0.175), 33 frames
-  // with a detection, none false (FP 0).
+  // Measured with the defaults (segmenter k 32 with the crease filter, the file cabinet's own σ,
+  // motion auto = the poses, the one learner from ground truth): 40 in view, 37 trackable, 10
+  // missed (FN 0.25), 30 frames with a detection, none false (FP 0).
   EXPECT_EQ(c.objects_in_view, 40);
   EXPECT_EQ(c.objects_trackable, 37);
-  EXPECT_EQ(c.objects_missed, 7);
-  EXPECT_EQ(c.frames_with_detection, 33);
+  EXPECT_EQ(c.objects_missed, 10);
+  EXPECT_EQ(c.frames_with_detection, 30);
   EXPECT_EQ(c.frames_with_false_detection, 0);
   EXPECT_LE(c.fnRate(), 0.25);
   EXPECT_LE(c.fpRate(), 0.10);
