@@ -92,16 +92,22 @@ std::pair<RgbdFrame, cv::Mat> texturedPlaneWithPaper(Texture texture) {
   return {f, paper};
 }
 
+// The dominant labels inside `mask` and outside it each hold more than `share` of their pixels,
+// and differ.
+void expectSeparate(const Segmentation& s, const cv::Mat& mask, double share) {
+  cv::Mat rest = mask == 0;
+  const auto [outside_label, outside_share] = dominant(s.labels, rest);
+  const auto [inside_label, inside_share] = dominant(s.labels, mask);
+  EXPECT_GT(outside_share, share) << s.count() << " segments";
+  EXPECT_GT(inside_share, share);
+  EXPECT_NE(outside_label, inside_label);
+}
+
 void expectOnePlaneAndSeparatePaper(const RgbdFrame& f, const cv::Mat& paper) {
   Segmenter segmenter;
   Segmentation s;
   segmenter.segment(f, s);
-  cv::Mat rest = paper == 0;
-  const auto [plane_label, plane_share] = dominant(s.labels, rest);
-  const auto [paper_label, paper_share] = dominant(s.labels, paper);
-  EXPECT_GT(plane_share, 0.97) << s.count() << " segments";
-  EXPECT_GT(paper_share, 0.97);
-  EXPECT_NE(plane_label, paper_label);
+  expectSeparate(s, paper, 0.97);
 }
 
 TEST(SegmenterGeometry, ThinColourStripesOnAPlaneAreOneSegmentPaperOnItIsNot) {
@@ -249,16 +255,12 @@ TEST(SegmenterGeometry, TwoWallsOfOneColourMeetingInACornerAreTwoSegments) {
   auto [f, left] = roomCorner();
   Segmentation s;
   Segmenter().segment(f, s);
-  cv::Mat right = left == 0;
-  const auto [left_label, left_share] = dominant(s.labels, left);
-  const auto [right_label, right_share] = dominant(s.labels, right);
-  EXPECT_GT(left_share, 0.95) << s.count() << " segments";
-  EXPECT_GT(right_share, 0.95);
-  EXPECT_NE(left_label, right_label);
+  expectSeparate(s, left, 0.95);
   // Without the crease filter nothing separates them: one segment covers both walls.
   SegmenterParams no_creases;
   no_creases.crease_deg = 0.0f;
   Segmenter(no_creases).segment(f, s);
+  cv::Mat right = left == 0;
   EXPECT_EQ(dominant(s.labels, left).first, dominant(s.labels, right).first);
 }
 
