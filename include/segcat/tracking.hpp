@@ -27,12 +27,16 @@ struct TrackerParams {
   // a scene cut must not inherit IDs through votes of ~1e-30; the thesis only resets lifetimes).
   double new_id_below = 0.0;
   std::uint32_t seed = 1;  // particle placement RNG seed (runs are reproducible)
-  // Features that take part in the score (SPEC §5 default: invariant shape, colour, centroid).
-  bool use_length = true;
-  bool use_width = true;
-  bool use_area = true;
-  bool use_flatness = true;
-  bool use_elongation = true;
+  // Features that take part in the score. SPEC §5 names invariant shape, colour and centroid; on
+  // real video a segment's extent changes as the view does (partly visible, its crease pixels
+  // joining one face or the other), and σ = 5 % of the shape features turned its own votes away:
+  // colour and the motion-compensated centroid only (docs/tracking.md, "How the features were
+  // chosen"). The thesis's set: all five shape features on.
+  bool use_length = false;
+  bool use_width = false;
+  bool use_area = false;
+  bool use_flatness = false;
+  bool use_elongation = false;
   bool use_color = true;     // hue (circular, weighted by saturation), saturation, value
   bool use_centroid = true;  // x, y, z, each a feature
   bool use_normal = false;   // x, y, z of the normal, each a feature
@@ -58,6 +62,12 @@ struct TrackerParams {
 };
 void to_json(nlohmann::json& j, const TrackerParams& p);
 void from_json(const nlohmann::json& j, TrackerParams& p);
+
+// `p` with the thesis's score features (5.1): the five shape features beside colour and centroid.
+inline TrackerParams withThesisFeatures(TrackerParams p = {}) {
+  p.use_length = p.use_width = p.use_area = p.use_flatness = p.use_elongation = true;
+  return p;
+}
 
 // Score in [0, 1] of a new SFV against a remembered one: ∏ over the features that take part of
 // erfc(δ_i / (σ_i·√2)), δ_i = |μ_i − κ_i|, σ_i = max(β·|μ_i|, floor_i); μ = remembered, κ = new.

@@ -38,12 +38,12 @@ TEST(DetectionRegression, CabinetOrbitLearnedFromTruthIsFoundAgain) {
   ASSERT_TRUE(counts.count("file_cabinet"));
   const CategoryCounts& c = counts.at("file_cabinet");
   // Measured with the defaults (segmenter k 32 with the crease filter, the file cabinet's own σ,
-  // motion auto = the poses, the one learner from ground truth): 40 in view, 37 trackable, 10
-  // missed (FN 0.25), 30 frames with a detection, none false (FP 0).
+  // motion auto = the poses, the tracker scoring colour and centroid, the one learner from ground
+  // truth): 40 in view, 37 trackable, 3 missed (FN 0.075), 37 frames with a detection, none false.
   EXPECT_EQ(c.objects_in_view, 40);
   EXPECT_EQ(c.objects_trackable, 37);
-  EXPECT_EQ(c.objects_missed, 10);
-  EXPECT_EQ(c.frames_with_detection, 30);
+  EXPECT_EQ(c.objects_missed, 3);
+  EXPECT_EQ(c.frames_with_detection, 37);
   EXPECT_EQ(c.frames_with_false_detection, 0);
   EXPECT_LE(c.fnRate(), 0.25);
   EXPECT_LE(c.fpRate(), 0.10);

@@ -171,7 +171,8 @@ TEST(MotionTracker, RenderedHandheldSequenceKeepsPartIdsWithPoseMotion) {
   const std::vector<Eigen::Isometry3d> poses =
       synth::makeCameraPath(scene, synth::PathKind::handheld, 40, 2, params.path);
   synth::Renderer renderer(scene, params, 2);
-  ParticleTracker with_pose, without;
+  // The thesis's features: with the shape in the score, what keeps the IDs is the compensation.
+  ParticleTracker with_pose(withThesisFeatures()), without(withThesisFeatures());
   FeatureExtractor extractor;
   std::map<int, std::int64_t> last_pose, last_none;  // part id → its track ID last frame
   std::set<int> last_whole;
