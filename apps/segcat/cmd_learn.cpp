@@ -43,17 +43,11 @@ std::vector<int> parseInts(const std::string& text, std::size_t count, const std
   std::stringstream ss(text);
   std::string part;
   while (std::getline(ss, part, ',')) {
-    std::size_t used = 0;
-    int value = 0;
-    try {
-      value = std::stoi(part, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used == 0 || used != part.size()) {
+    const std::optional<int> value = parseWholeInt(part);
+    if (!value) {
       throw CLI::ValidationError(flag, "'" + part + "' is not an integer in '" + text + "'");
     }
-    v.push_back(value);
+    v.push_back(*value);
   }
   if (v.size() != count) {
     throw CLI::ValidationError(flag, "expected " + std::to_string(count) +

@@ -7,6 +7,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -19,6 +20,10 @@ struct GlobalOptions {
   bool json = false;        // --json where a command prints a report
   std::string motion;  // --motion auto|pose|odometry|none: overrides the config's motion.source
 };
+
+// The whole of `text` as a number ("1e3", "inf" too; "1x", "" and out-of-range are nullopt).
+std::optional<double> parseWholeDouble(const std::string& text);
+std::optional<int> parseWholeInt(const std::string& text);
 
 // Numeric flag checks with one-line messages ("must be at least 1, got '0'"); NaN and infinities
 // are refused by all of them.

@@ -15,18 +15,27 @@ std::string boundText(double v) {
   return text;
 }
 
+// `parse` (std::stod, std::stoi) over the whole text; nullopt when it stops early or throws.
+template <class T, class Parse>
+std::optional<T> parseWhole(const std::string& text, Parse parse) {
+  std::size_t used = 0;
+  T value{};
+  try {
+    value = parse(text, &used);
+  } catch (const std::exception&) {
+    return std::nullopt;
+  }
+  if (used == 0 || used != text.size()) return std::nullopt;
+  return value;
+}
+
 // Checks that the whole text is a finite number and `ok` holds for it; else the message.
 CLI::Validator numberCheck(std::function<bool(double)> ok, std::string requirement) {
   return CLI::Validator(
       [ok = std::move(ok), requirement](std::string& text) -> std::string {
-        std::size_t used = 0;
-        double value = 0.0;
-        try {
-          value = std::stod(text, &used);
-        } catch (const std::exception&) {
-          used = 0;
-        }
-        if (used == 0 || used != text.size()) return "'" + text + "' is not a number";
+        const std::optional<double> parsed = parseWholeDouble(text);
+        if (!parsed) return "'" + text + "' is not a number";
+        const double value = *parsed;
         if (!std::isfinite(value) || !ok(value)) {
           return "must be " + requirement + ", got '" + text + "'";
         }
@@ -36,6 +45,16 @@ CLI::Validator numberCheck(std::function<bool(double)> ok, std::string requireme
 }
 
 }  // namespace
+
+std::optional<double> parseWholeDouble(const std::string& text) {
+  return parseWhole<double>(
+      text, [](const std::string& t, std::size_t* used) { return std::stod(t, used); });
+}
+
+std::optional<int> parseWholeInt(const std::string& text) {
+  return parseWhole<int>(
+      text, [](const std::string& t, std::size_t* used) { return std::stoi(t, used); });
+}
 
 CLI::Validator atLeast(double min) {
   return numberCheck([min](double v) { return v >= min; }, "at least " + boundText(min));
@@ -66,13 +85,9 @@ void addSourceOptions(CLI::App& cmd, SourceOptions& o) {
           if (!std::getline(ss, part, ',')) {
             throw CLI::ValidationError("--intrinsics", "expected fx,fy,cx,cy, got '" + text + "'");
           }
-          std::size_t used = 0;
-          try {
-            k[i] = std::stod(part, &used);
-          } catch (const std::exception&) {
-            used = 0;
-          }
-          if (used == 0 || used != part.size() || !std::isfinite(k[i])) {
+          const std::optional<double> value = parseWholeDouble(part);
+          k[i] = value.value_or(0.0);
+          if (!value || !std::isfinite(k[i])) {
             throw CLI::ValidationError("--intrinsics",
                                        "'" + part + "' is not a finite number in '" + text + "'");
           }

@@ -466,6 +466,7 @@ class TemplateLearner {
                   const std::optional<Eigen::Isometry3d>& world_from_camera,
                   const std::vector<int>& found) const;
   void stop(std::string reason);
+  void dropSelected(std::size_t i);
 
   LearnerParams params_;
   TemplateParams sigma_;

@@ -192,29 +192,35 @@ int TemplateLearner::reassociate(int selected, std::span<const MatchCandidate> f
   return best;
 }
 
+// Forgets selected segment i (no sample holds it yet: the template restarts with one ST fewer).
+void TemplateLearner::dropSelected(std::size_t i) {
+  const auto at = static_cast<std::ptrdiff_t>(i);
+  track_ids_.erase(track_ids_.begin() + at);
+  current_labels_.erase(current_labels_.begin() + at);
+  last_sfv_.erase(last_sfv_.begin() + at);
+  sample_.erase(sample_.begin() + at);
+  template_ = ObjectTemplate(static_cast<int>(track_ids_.size()));
+  ++dropped_;
+}
+
 void TemplateLearner::process(std::span<const MatchCandidate> frame,
                               const std::optional<Eigen::Isometry3d>& world_from_camera) {
   ++frames_;
-  const int n = static_cast<int>(track_ids_.size());
-  std::vector<int> found(static_cast<std::size_t>(n), -1);
+  std::vector<int> found(track_ids_.size(), -1);
   for (int j = 0; j < static_cast<int>(frame.size()); ++j) {
-    for (int i = 0; i < n; ++i) {
+    for (std::size_t i = 0; i < track_ids_.size(); ++i) {
       if (frame[j].track_id == track_ids_[i]) found[i] = j;
     }
   }
-  for (int i = 0; i < static_cast<int>(track_ids_.size()); ++i) {
-    if (found[i] >= 0) continue;
+  for (int i = 0; i < static_cast<int>(track_ids_.size());) {
+    if (found[i] >= 0) {
+      ++i;
+      continue;
+    }
     const int j = params_.reassociate ? reassociate(i, frame, world_from_camera, found) : -1;
     if (j < 0 && params_.drop_lost_in_warmup && template_.samples() == 0 && track_ids_.size() > 1) {
-      const auto at = static_cast<std::ptrdiff_t>(i);
-      track_ids_.erase(track_ids_.begin() + at);
-      current_labels_.erase(current_labels_.begin() + at);
-      last_sfv_.erase(last_sfv_.begin() + at);
-      sample_.erase(sample_.begin() + at);
-      found.erase(found.begin() + at);
-      template_ = ObjectTemplate(static_cast<int>(track_ids_.size()));
-      ++dropped_;
-      --i;
+      dropSelected(static_cast<std::size_t>(i));
+      found.erase(found.begin() + i);
       continue;
     }
     if (j < 0) {
@@ -226,6 +232,7 @@ void TemplateLearner::process(std::span<const MatchCandidate> frame,
     track_ids_[i] = frame[j].track_id;
     found[i] = j;
     ++reassociations_;
+    ++i;
   }
   bool usable = true;
   for (int i = 0; i < static_cast<int>(track_ids_.size()); ++i) {

@@ -95,6 +95,34 @@ void parallelRows(int rows, int threads, Fn fn) {
 
 constexpr std::uint16_t kAbsentKey = 0xFFFF;  // == Segmenter::kAbsent
 
+// The contour filter's threshold, max(fixed, coeff·z̄²) m for the mean depth z̄ of a step.
+struct DepthThreshold {
+  float fixed;
+  float coeff;  // 1/m; 0 = fixed only
+  float at(float mean_z) const { return std::max(fixed, coeff * mean_z * mean_z); }
+};
+DepthThreshold depthThreshold(const SegmenterParams& p) {
+  return p.depth_adaptive ? DepthThreshold{p.depth_threshold_min, p.depth_noise_coeff}
+                          : DepthThreshold{p.depth_threshold, 0.0f};
+}
+
+// Box sums of radius r along one axis: `n` blocks of `block` floats, block i at in + i·block;
+// out[i] = Σ in[i − r .. i + r] (clipped to the axis), by a running sum in `acc` (block floats).
+void boxSums(const float* in, float* out, int n, std::size_t block, int r, float* acc) {
+  std::fill(acc, acc + block, 0.0f);
+  for (int i = 0; i < n + r; ++i) {
+    if (i < n) {
+      const float* add = in + block * static_cast<std::size_t>(i);
+      for (std::size_t k = 0; k < block; ++k) acc[k] += add[k];
+    }
+    if (i - 2 * r - 1 >= 0) {
+      const float* sub = in + block * static_cast<std::size_t>(i - 2 * r - 1);
+      for (std::size_t k = 0; k < block; ++k) acc[k] -= sub[k];
+    }
+    if (i - r >= 0) std::copy(acc, acc + block, out + block * static_cast<std::size_t>(i - r));
+  }
+}
+
 // Depth 0, NaN and inf are no reading.
 inline bool validDepth(float z) {
   return z > 0.0f && z < 1e30f;
@@ -367,9 +395,9 @@ void Segmenter::buildGraph(const cv::Mat& color) {
 void Segmenter::contourFilter(const cv::Mat& depth) {
   const int w = width_;
   // Adaptive: max(min, c·z_mean²) = max(min, c/4·(z_a + z_b)²); coefficient 0 = fixed only.
-  const float fixed =
-      params_.depth_adaptive ? params_.depth_threshold_min : params_.depth_threshold;
-  const float coeff = params_.depth_adaptive ? params_.depth_noise_coeff * 0.25f : 0.0f;
+  const DepthThreshold threshold = depthThreshold(params_);
+  const float fixed = threshold.fixed;
+  const float coeff = threshold.coeff * 0.25f;
   const int bins = bins_;
   const std::size_t keys = static_cast<std::size_t>(2) * bins_;
   histogram_.resize((keys + 1) * static_cast<std::size_t>(params_.threads));
@@ -447,13 +475,7 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
   // Gradients over ±1 cell: (gx, gy, gz of the horizontal, of the vertical, count h, count v).
   const int bins = bins_;
   auto cut = [&](std::uint16_t key) { return key != kAbsent && key >= bins; };
-  const float fixed =
-      params_.depth_adaptive ? params_.depth_threshold_min : params_.depth_threshold;
-  const float coeff = params_.depth_adaptive ? params_.depth_noise_coeff * 0.25f : 0.0f;
-  auto p_mid = [&](std::size_t c) {
-    const float z = cell_point_[3 * c + 2];
-    return z > 0.0f ? z : 0.0f;
-  };
+  const DepthThreshold step_threshold = depthThreshold(params_);
   cell_sums_.assign(8 * cells, 0.0f);
   for (int j = 1; j + 1 < gh; ++j) {
     for (int i = 1; i + 1 < gw; ++i) {
@@ -466,8 +488,7 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
       const int y = j * cell, x = i * cell;
       // A gradient spans a discontinuity when an edge under it is depth-cut, or (where the
       // contour filter saw no depth: holes) when it rises faster than the threshold per pixel.
-      const float jump =
-          static_cast<float>(2 * cell) * std::max(fixed, coeff * 4.0f * p_mid(c) * p_mid(c));
+      const float jump = static_cast<float>(2 * cell) * step_threshold.at(cell_point_[3 * c + 2]);
       if (left[2] > 0.0f && right[2] > 0.0f && std::abs(right[2] - left[2]) <= jump) {
         bool broken = false;
         const std::size_t row = static_cast<std::size_t>(y) * w;
@@ -489,69 +510,41 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
       }
     }
   }
-  // Box sums over (2·radius + 1)² cells: rows, then columns (running sums).
-  cell_box_.assign(8 * cells, 0.0f);
-  for (int j = 0; j < gh; ++j) {
-    const float* in_row = cell_sums_.data() + 8 * static_cast<std::size_t>(j) * gw;
-    float* out_row = cell_box_.data() + 8 * static_cast<std::size_t>(j) * gw;
-    float acc[8] = {};
-    for (int i = 0; i < gw + radius; ++i) {
-      if (i < gw) {
-        for (int k = 0; k < 8; ++k) acc[k] += in_row[8 * i + k];
-      }
-      if (i - 2 * radius - 1 >= 0) {
-        for (int k = 0; k < 8; ++k) acc[k] -= in_row[8 * (i - 2 * radius - 1) + k];
-      }
-      if (i - radius >= 0) {
-        for (int k = 0; k < 8; ++k) out_row[8 * (i - radius) + k] = acc[k];
-      }
-    }
-  }
-  // Columns: one running row of sums, added and subtracted row by row (contiguous).
-  cell_sums_.swap(cell_box_);
+  // Box sums over (2·radius + 1)² cells: along each row, then down the columns (a running row).
+  cell_box_.resize(8 * cells);
+  cell_acc_.resize(8 * static_cast<std::size_t>(gw));
   const std::size_t row_floats = 8 * static_cast<std::size_t>(gw);
-  cell_acc_.assign(row_floats, 0.0f);
-  float* acc = cell_acc_.data();
-  for (int j = 0; j < gh + radius; ++j) {
-    if (j < gh) {
-      const float* add = cell_sums_.data() + row_floats * static_cast<std::size_t>(j);
-      for (std::size_t k = 0; k < row_floats; ++k) acc[k] += add[k];
-    }
-    if (j - 2 * radius - 1 >= 0) {
-      const float* sub =
-          cell_sums_.data() + row_floats * static_cast<std::size_t>(j - 2 * radius - 1);
-      for (std::size_t k = 0; k < row_floats; ++k) acc[k] -= sub[k];
-    }
-    if (j - radius >= 0) {
-      std::copy(acc, acc + row_floats,
-                cell_box_.data() + row_floats * static_cast<std::size_t>(j - radius));
-    }
+  for (int j = 0; j < gh; ++j) {
+    boxSums(cell_sums_.data() + row_floats * j, cell_box_.data() + row_floats * j, gw, 8, radius,
+            cell_acc_.data());
   }
-  // Normals: cross product of the summed gradients, towards the camera; a window with gradients
-  // on fewer than half of its cells in either direction has none
-  // (Of the window's cells inside the grid: the first and last row and column have none.)
+  boxSums(cell_box_.data(), cell_sums_.data(), gh, row_floats, radius, cell_acc_.data());
+  cell_box_.swap(cell_sums_);
+  // Normals: cross product of the summed gradients, towards the camera; a window with gradients on
+  // fewer than half of its cells inside the grid (whose first and last rows and columns have
+  // none) in either direction has none.
   auto inside = [radius](int i, int n) {
     return static_cast<float>(std::min(i + radius, n - 2) - std::max(i - radius, 1) + 1);
   };
-  cell_normal_.resize(3 * cells);
-  for (std::size_t c = 0; c < cells; ++c) {
-    const int i = static_cast<int>(c % static_cast<std::size_t>(gw));
-    const int j = static_cast<int>(c / static_cast<std::size_t>(gw));
-    const float min_count = 0.5f * inside(i, gw) * inside(j, gh);
-    const float* b = cell_box_.data() + 8 * c;
-    float* n = cell_normal_.data() + 3 * c;
-    const float* p = cell_point_.data() + 3 * c;
-    n[0] = n[1] = n[2] = 0.0f;
-    if (b[6] < min_count || b[7] < min_count || p[2] <= 0.0f) continue;
-    const float nx = b[1] * b[5] - b[2] * b[4];
-    const float ny = b[2] * b[3] - b[0] * b[5];
-    const float nz = b[0] * b[4] - b[1] * b[3];
-    const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
-    if (!(len > 0.0f)) continue;
-    const float sign = nx * p[0] + ny * p[1] + nz * p[2] > 0.0f ? -1.0f : 1.0f;
-    n[0] = sign * nx / len;
-    n[1] = sign * ny / len;
-    n[2] = sign * nz / len;
+  cell_normal_.assign(3 * cells, 0.0f);
+  for (int j = 0; j < gh; ++j) {
+    for (int i = 0; i < gw; ++i) {
+      const std::size_t c = static_cast<std::size_t>(j) * gw + i;
+      const float min_count = 0.5f * inside(i, gw) * inside(j, gh);
+      const float* b = cell_box_.data() + 8 * c;
+      const float* p = cell_point_.data() + 3 * c;
+      if (b[6] < min_count || b[7] < min_count || p[2] <= 0.0f) continue;
+      const float nx = b[1] * b[5] - b[2] * b[4];
+      const float ny = b[2] * b[3] - b[0] * b[5];
+      const float nz = b[0] * b[4] - b[1] * b[3];
+      const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
+      if (!(len > 0.0f)) continue;
+      const float scale = (nx * p[0] + ny * p[1] + nz * p[2] > 0.0f ? -1.0f : 1.0f) / len;
+      float* n = cell_normal_.data() + 3 * c;
+      n[0] = scale * nx;
+      n[1] = scale * ny;
+      n[2] = scale * nz;
+    }
   }
   // Angle scores (1 − cos) across each cell, 0 where a side has no normal.
   auto score = [&](std::size_t a, std::size_t b) {
@@ -872,12 +865,9 @@ namespace segcat {
 const cv::Mat& Segmenter::fillDepth(const cv::Mat& depth) {
   const int gap = params_.fill_gap;
   if (gap <= 0) return depth;
-  const float fixed =
-      params_.depth_adaptive ? params_.depth_threshold_min : params_.depth_threshold;
-  const float coeff = params_.depth_adaptive ? params_.depth_noise_coeff : 0.0f;
+  const DepthThreshold threshold = depthThreshold(params_);
   auto joinable = [&](float a, float b, int distance) {
-    const float mean = 0.5f * (a + b);
-    return std::fabs(a - b) <= static_cast<float>(distance) * std::max(fixed, coeff * mean * mean);
+    return std::fabs(a - b) <= static_cast<float>(distance) * threshold.at(0.5f * (a + b));
   };
   depth.copyTo(filled_depth_);
   const int w = width_, h = height_;

@@ -84,16 +84,10 @@ TrackedFrame trackOne(ParticleTracker& tracker, const Frame& f) {
 TEST(PairScore, IsOneForEqualAndFallsWithTheDifference) {
   const Frame f = render(office());
   const TrackerParams params = withThesisFeatures();  // length takes part
-  EXPECT_EQ(pairScore(
-                f.sfvs[2],
-                [&] {
-                  SegmentFeatureVector longer = f.sfvs[2];
-                  longer.length *= 2.0f;
-                  return longer;
-                }(),
-                TrackerParams{}),
-            1.0);  // the defaults leave the shape out
   const SegmentFeatureVector& a = f.sfvs[2];
+  SegmentFeatureVector longer = a;
+  longer.length *= 2.0f;
+  EXPECT_EQ(pairScore(a, longer, TrackerParams{}), 1.0);  // the defaults leave the shape out
   EXPECT_DOUBLE_EQ(pairScore(a, a, params), 1.0);
   SegmentFeatureVector b = a;
   double last = 1.0;
