@@ -80,6 +80,7 @@ void printLabelLearning(const LabelLearningResult& r, bool json) {
                         {"name", run.instance_name},
                         {"selection_frame", run.selection_frame},
                         {"last_frame", run.last_frame},
+                        {"in_view_last", run.in_view_last},
                         {"segments", run.labels.size()},
                         {"samples", run.samples},
                         {"reassociations", run.reassociations},
@@ -91,7 +92,13 @@ void printLabelLearning(const LabelLearningResult& r, bool json) {
         templates.push_back(
             {{"segments", t.segmentCount()}, {"samples", t.samples()}, {"source", t.source}});
       }
-      out["categories"].push_back({{"category", c.name}, {"templates", templates}, {"runs", runs}});
+      const FollowSummary follow = followSummary(r.runs, c.runs);
+      out["categories"].push_back({{"category", c.name},
+                                   {"templates", templates},
+                                   {"runs", runs},
+                                   {"runs_followed_while_in_view", follow.runs_followed},
+                                   {"frames_in_view", follow.frames_in_view},
+                                   {"frames_followed", follow.frames_followed}});
     }
     std::cout << toJsonText(out, 2) << '\n';
     return;
@@ -109,10 +116,18 @@ void printLabelLearning(const LabelLearningResult& r, bool json) {
     if (c.runs.empty()) std::printf("  no selection: no instance was well in view\n");
     for (int i : c.runs) {
       const LearningRun& run = r.runs[i];
-      std::printf("  %s instance %d%s%s frames %d-%d: %zu segment(s), %lld samples: %s\n",
-                  run.kept ? "kept" : "    ", run.instance, run.instance_name.empty() ? "" : " ",
-                  run.instance_name.c_str(), run.selection_frame, run.last_frame, run.labels.size(),
-                  static_cast<long long>(run.samples), run.stop_reason.c_str());
+      std::printf(
+          "  %s instance %d%s%s frames %d-%d (well in view until %d): %zu segment(s), %lld "
+          "samples: %s\n",
+          run.kept ? "kept" : "    ", run.instance, run.instance_name.empty() ? "" : " ",
+          run.instance_name.c_str(), run.selection_frame, run.last_frame, run.in_view_last,
+          run.labels.size(), static_cast<long long>(run.samples), run.stop_reason.c_str());
+    }
+    if (!c.runs.empty()) {
+      const FollowSummary follow = followSummary(r.runs, c.runs);
+      std::printf("  followed while in view: %d of %d run(s), %lld of %lld in-view frame(s)\n",
+                  follow.runs_followed, follow.runs, static_cast<long long>(follow.frames_followed),
+                  static_cast<long long>(follow.frames_in_view));
     }
   }
 }

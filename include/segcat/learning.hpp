@@ -60,12 +60,14 @@ struct LearningRun {
   std::string instance_name;  // scene.json's object name
   int selection_frame = 0;    // position in the stream (0-based) of the selection
   int last_frame = 0;         // last frame the run processed
-  std::vector<int> labels;    // selected segment labels in the selection frame
-  std::int64_t samples = 0;   // samples gathered
-  int reassociations = 0;     // lost track IDs re-found by the learner
-  std::string stop_reason;    // why it ended ("end of the sequence" when it did not stop)
-  bool kept = false;          // became one of the category's templates
-  ObjectTemplate learned;     // the statistics of this run (`source` filled in)
+  int in_view_last = 0;       // last frame of the unbroken stretch from the selection in which
+                         // the instance stayed well in view (followed fully: last_frame ≥ it)
+  std::vector<int> labels;   // selected segment labels in the selection frame
+  std::int64_t samples = 0;  // samples gathered
+  int reassociations = 0;    // lost track IDs re-found by the learner
+  std::string stop_reason;   // why it ended ("end of the sequence" when it did not stop)
+  bool kept = false;         // became one of the category's templates
+  ObjectTemplate learned;    // the statistics of this run (`source` filled in)
 };
 
 struct CategoryLearning {
@@ -129,6 +131,7 @@ class GroundTruthLearner {
 
  private:
   void select(std::size_t target, const InstanceView& view, const LabelFrame& frame);
+  bool wellInView(const InstanceView& view, cv::Size image) const;
 
   std::vector<LearningTarget> targets_;
   std::string sequence_;
@@ -140,9 +143,19 @@ class GroundTruthLearner {
   std::vector<int> next_selection_;                       // per target
   std::vector<ObjectTemplate> previous_;  // per target: the statistics before the current frame
   std::vector<LearningRun> runs_;
+  std::vector<int> in_view_open_;  // runs whose instance has stayed well in view since selection
   int first_frame_ = 0;
   int frame_ = 0;  // stream position of the next frame
 };
+
+// How long runs followed their instance while it stayed well in view (LearningRun::in_view_last).
+struct FollowSummary {
+  int runs = 0;                      // runs counted
+  int runs_followed = 0;             // of those, followed until the instance left view (or later)
+  std::int64_t frames_in_view = 0;   // Σ frames from selection to in_view_last
+  std::int64_t frames_followed = 0;  // Σ of those frames in which the run was still following
+};
+FollowSummary followSummary(const std::vector<LearningRun>& runs, std::span<const int> indices);
 
 // The runs of `category` that become templates: per object (sequence, instance) its run with
 // most samples if it has ≥ min_samples, ranked by samples (ties: sequence, earlier selection,

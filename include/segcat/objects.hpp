@@ -424,6 +424,10 @@ struct LearnerParams {
   double reassociate_max_motion = 0.5;  // m: centroid displacement allowed between two frames
                                         // (after pose compensation when both frames have poses)
   int max_samples = 0;                  // stop after this many samples; 0 = no limit
+  int max_missing_frames = 3;           // frames in a row a selected segment may be missing (not
+                                        // found, not re-associated: an occlusion, a frame where it
+                                        // is split or merged) before learning stops; those frames
+                                        // give no sample (0 = the thesis: stop at once)
   // A selected segment lost before the first sample (a sliver of a face that turns out of view
   // while the tracker warms up) is dropped from the selection instead of stopping, as long as
   // one selected segment remains (ours: no sample holds it yet, so the template stays whole).
@@ -474,8 +478,9 @@ class TemplateLearner {
   std::vector<std::int64_t> track_ids_;
   std::vector<int> current_labels_;
   std::vector<SegmentFeatureVector> last_sfv_;  // last observation of each selected segment
+  std::vector<std::optional<Eigen::Isometry3d>> last_seen_pose_;  // camera pose of last_sfv_
+  std::vector<int> missing_;  // frames in a row each selected segment is missing
   std::vector<SegmentFeatureVector> sample_;
-  std::optional<Eigen::Isometry3d> last_pose_;
   Status status_ = Status::kWarmingUp;
   std::string stop_reason_;
   int frames_ = 0;

@@ -11,7 +11,8 @@ namespace json_detail {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(LearnerParams, select_min_fraction,
                                                 max_warmup_frames, reassociate,
                                                 reassociate_min_score, reassociate_max_motion,
-                                                max_samples, drop_lost_in_warmup)
+                                                max_samples, max_missing_frames,
+                                                drop_lost_in_warmup)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const LearnerParams& p) {
@@ -134,7 +135,8 @@ TemplateLearner::TemplateLearner(std::span<const MatchCandidate> frame, std::spa
   template_ = ObjectTemplate(static_cast<int>(track_ids_.size()));
   current_labels_.assign(track_ids_.size(), 0);
   sample_.resize(track_ids_.size());
-  last_pose_ = world_from_camera;
+  last_seen_pose_.assign(track_ids_.size(), world_from_camera);
+  missing_.assign(track_ids_.size(), 0);
   process(frame, world_from_camera);
 }
 
@@ -153,11 +155,12 @@ void TemplateLearner::stop(std::string reason) {
 int TemplateLearner::reassociate(int selected, std::span<const MatchCandidate> frame,
                                  const std::optional<Eigen::Isometry3d>& world_from_camera,
                                  const std::vector<int>& found) const {
-  // Where the lost segment should be now: its last centroid, moved by the camera motion when
-  // both frames have poses.
+  // Where the lost segment should be now: its last centroid, moved by the camera motion since it
+  // was seen when both frames have poses.
   Eigen::Vector3d predicted = last_sfv_[selected].centroid.cast<double>();
-  if (last_pose_ && world_from_camera) {
-    predicted = world_from_camera->inverse() * (*last_pose_ * predicted);
+  const std::optional<Eigen::Isometry3d>& seen_from = last_seen_pose_[selected];
+  if (seen_from && world_from_camera) {
+    predicted = world_from_camera->inverse() * (*seen_from * predicted);
   }
   // Compare against the last observation and against the statistics gathered so far.
   ObjectTemplate last(static_cast<int>(last_sfv_.size()));
@@ -198,6 +201,8 @@ void TemplateLearner::dropSelected(std::size_t i) {
   track_ids_.erase(track_ids_.begin() + at);
   current_labels_.erase(current_labels_.begin() + at);
   last_sfv_.erase(last_sfv_.begin() + at);
+  last_seen_pose_.erase(last_seen_pose_.begin() + at);
+  missing_.erase(missing_.begin() + at);
   sample_.erase(sample_.begin() + at);
   template_ = ObjectTemplate(static_cast<int>(track_ids_.size()));
   ++dropped_;
@@ -212,37 +217,45 @@ void TemplateLearner::process(std::span<const MatchCandidate> frame,
       if (frame[j].track_id == track_ids_[i]) found[i] = j;
     }
   }
+  bool usable = true;
   for (int i = 0; i < static_cast<int>(track_ids_.size());) {
-    if (found[i] >= 0) {
-      ++i;
-      continue;
+    if (found[i] < 0 && params_.reassociate) {
+      found[i] = reassociate(i, frame, world_from_camera, found);
+      if (found[i] >= 0) {
+        track_ids_[i] = frame[found[i]].track_id;
+        ++reassociations_;
+      }
     }
-    const int j = params_.reassociate ? reassociate(i, frame, world_from_camera, found) : -1;
-    if (j < 0 && params_.drop_lost_in_warmup && template_.samples() == 0 && track_ids_.size() > 1) {
+    if (found[i] < 0 && params_.drop_lost_in_warmup && template_.samples() == 0 &&
+        track_ids_.size() > 1) {
       dropSelected(static_cast<std::size_t>(i));
       found.erase(found.begin() + i);
       continue;
     }
-    if (j < 0) {
-      std::fill(current_labels_.begin(), current_labels_.end(), 0);
-      stop("selected segment " + std::to_string(i) + " (track ID " + std::to_string(track_ids_[i]) +
-           ") was lost after " + std::to_string(frames_ - 1) + " frame(s)");
-      return;
+    if (found[i] < 0) {
+      current_labels_[i] = 0;
+      usable = false;
+      if (++missing_[i] > params_.max_missing_frames) {
+        std::fill(current_labels_.begin(), current_labels_.end(), 0);
+        stop("selected segment " + std::to_string(i) + " (track ID " +
+             std::to_string(track_ids_[i]) + ") was lost after " +
+             std::to_string(frames_ - missing_[i]) + " frame(s)" +
+             (missing_[i] > 1 ? " (missing " + std::to_string(missing_[i]) + " frames in a row)"
+                              : std::string()));
+        return;
+      }
+      ++i;
+      continue;
     }
-    track_ids_[i] = frame[j].track_id;
-    found[i] = j;
-    ++reassociations_;
-    ++i;
-  }
-  bool usable = true;
-  for (int i = 0; i < static_cast<int>(track_ids_.size()); ++i) {
     const MatchCandidate& c = frame[found[i]];
+    missing_[i] = 0;
     current_labels_[i] = c.label;
     last_sfv_[i] = c.sfv;
+    last_seen_pose_[i] = world_from_camera;
     sample_[i] = c.sfv;
     usable = usable && c.consistent && !c.touches_border;
+    ++i;
   }
-  last_pose_ = world_from_camera;
   if (usable) {
     template_.addSample(sample_);
     status_ = Status::kSampling;

@@ -137,6 +137,7 @@ constexpr Range kRanges[] = {
     {"learner.max_warmup_frames", 0, kBig},
     {"learner.reassociate_min_score", 0, 1},
     {"learner.reassociate_max_motion", 0, 1000},
+    {"learner.max_missing_frames", 0, kBig},
     {"learner.max_samples", 0, 1e12},
     // object_map (object_map.hpp)
     {"object_map.merge_radius", 0, 1000},

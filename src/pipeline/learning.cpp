@@ -79,6 +79,15 @@ GroundTruthLearner::GroundTruthLearner(std::vector<LearningTarget> targets,
 void GroundTruthLearner::addFrame(const LabelFrame& frame) {
   const int f = frame_++;
   const LearnerParams& lp = learner_params_;
+  std::erase_if(in_view_open_, [&](int r) {
+    LearningRun& run = runs_[static_cast<std::size_t>(r)];
+    const auto view =
+        std::find_if(frame.views.begin(), frame.views.end(),
+                     [&](const InstanceView& v) { return v.instance == run.instance; });
+    if (view == frame.views.end() || !wellInView(*view, frame.image)) return true;
+    run.in_view_last = f;
+    return false;
+  });
   for (std::size_t t = 0; t < targets_.size(); ++t) {
     const int id = targets_[t].instance;
     if (learners_[t]) {
@@ -124,12 +133,15 @@ void GroundTruthLearner::addFrame(const LabelFrame& frame) {
   }
 }
 
+bool GroundTruthLearner::wellInView(const InstanceView& v, cv::Size image) const {
+  return !v.near_border && v.pixels > 0 &&
+         v.depth_pixels >= params_.min_depth_fraction * v.pixels &&
+         v.pixels >= params_.min_area_fraction * static_cast<double>(image.area());
+}
+
 void GroundTruthLearner::select(std::size_t t, const InstanceView& v, const LabelFrame& frame) {
   const int id = targets_[t].instance;
-  if (v.near_border || v.pixels == 0 || v.depth_pixels < params_.min_depth_fraction * v.pixels ||
-      v.pixels < params_.min_area_fraction * static_cast<double>(frame.image.area())) {
-    return;
-  }
+  if (!wellInView(v, frame.image)) return;
   std::vector<std::pair<int, int>> picked;  // (pixels, label)
   for (const MatchCandidate& c : frame.candidates) {
     if (c.pixels <= 0) continue;
@@ -162,8 +174,10 @@ void GroundTruthLearner::select(std::size_t t, const InstanceView& v, const Labe
   run.instance_name = targets_[t].name;
   run.selection_frame = f;
   run.last_frame = f;
+  run.in_view_last = f;
   run.labels = labels;
   run_of_[t] = static_cast<int>(runs_.size());
+  in_view_open_.push_back(run_of_[t]);
   runs_.push_back(std::move(run));
   learners_[t].emplace(frame.candidates, labels, frame.world_from_camera, learner_params_, sigma_);
   TemplateLearner& learner = *learners_[t];
@@ -183,7 +197,20 @@ std::vector<LearningRun> GroundTruthLearner::finish() {
               "end of the sequence");
     learners_[t].reset();
   }
+  in_view_open_.clear();
   return std::move(runs_);
+}
+
+FollowSummary followSummary(const std::vector<LearningRun>& runs, std::span<const int> indices) {
+  FollowSummary s;
+  for (int i : indices) {
+    const LearningRun& run = runs[static_cast<std::size_t>(i)];
+    ++s.runs;
+    s.frames_in_view += run.in_view_last - run.selection_frame + 1;
+    s.frames_followed += std::min(run.last_frame, run.in_view_last) - run.selection_frame + 1;
+    if (run.last_frame >= run.in_view_last) ++s.runs_followed;
+  }
+  return s;
 }
 
 std::vector<int> chooseRuns(const std::vector<LearningRun>& runs, const std::string& category,

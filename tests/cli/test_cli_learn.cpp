@@ -210,7 +210,8 @@ TEST(CliLearnReal, TumCabinetByItsFirstBox) {
       box + " -t " + shellQuote(store) + " --quiet");
   // Issue 14's acceptance: at least 10 samples. The box holds the top, the front face and a
   // sliver of the side face; the sliver turns out of view before the tracker has made the
-  // selection consistent and is dropped, the top is followed over the keyframes.
+  // selection consistent and is dropped, the top is followed over all keyframes (29 samples
+  // measured; a segment missing for up to 3 keyframes is waited for).
   EXPECT_NE(r.out.find("file_cabinet: 3 segment(s) selected on frame 0 (2 lost before the first "
                        "sample and dropped)"),
             std::string::npos)
@@ -219,6 +220,8 @@ TEST(CliLearnReal, TumCabinetByItsFirstBox) {
   ASSERT_NE(at, std::string::npos) << r.out;
   const std::size_t from = r.out.rfind(' ', at - 1) + 1;
   EXPECT_GE(std::stoi(r.out.substr(from, at - from)), 10) << r.out;
+  EXPECT_NE(r.out.find(" samples over frames 0-57"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("stopped: end of the sequence"), std::string::npos) << r.out;
   EXPECT_EQ(r.exit_code, 0) << r.err;
   const TemplateStore learned = loadTemplateStore(store.string());
   ASSERT_EQ(learned.templateCount(), 1u);

@@ -27,9 +27,16 @@ std::vector<MatchCandidate> cabinetFrame(float z, float l, bool consistent, bool
           seg(3, 9, panel(1.5f, 1.0f, {1, 0, z + 1}), true)};
 }
 
+// The thesis's rule: a selected segment missing from a frame stops learning at once.
+LearnerParams stopAtOnce() {
+  LearnerParams p;
+  p.max_missing_frames = 0;
+  return p;
+}
+
 TEST(TemplateLearner, WarmsUpThenSamplesUntilASegmentIsLost) {
   const int selected[] = {1, 2};
-  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, false), selected, std::nullopt, {},
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, false), selected, std::nullopt, stopAtOnce(),
                           unitFloors());
   EXPECT_EQ(learner.status(), TemplateLearner::Status::kWarmingUp);
   EXPECT_EQ(learner.trackIds(), (std::vector<std::int64_t>{7, 8}));
@@ -60,7 +67,8 @@ TEST(TemplateLearner, WarmsUpThenSamplesUntilASegmentIsLost) {
 
 TEST(TemplateLearner, ANewTrackIdOfTheSameSurfaceIsFollowed) {
   const int selected[] = {1, 2};
-  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, {}, unitFloors());
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, stopAtOnce(),
+                          unitFloors());
   EXPECT_EQ(learner.samples(), 1);
   // Sparse keyframe: the tracker re-labelled drawer 0 (track 7 → 40), which moved 0.2 m.
   learner.addFrame(cabinetFrame(2.2f, 0.5f, true, false, 40, 8), std::nullopt);
@@ -69,7 +77,7 @@ TEST(TemplateLearner, ANewTrackIdOfTheSameSurfaceIsFollowed) {
   EXPECT_EQ(learner.reassociations(), 1);
   EXPECT_EQ(learner.trackIds(), (std::vector<std::int64_t>{40, 8}));
 
-  LearnerParams strict;
+  LearnerParams strict = stopAtOnce();
   strict.reassociate = false;
   TemplateLearner plain(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, strict,
                         unitFloors());
@@ -80,12 +88,14 @@ TEST(TemplateLearner, ANewTrackIdOfTheSameSurfaceIsFollowed) {
 TEST(TemplateLearner, ReassociationNeedsSimilarShapeAndPlausibleMotion) {
   const int selected[] = {1, 2};
   // The re-labelled segment is twice as long: not the same drawer.
-  TemplateLearner a(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, {}, unitFloors());
+  TemplateLearner a(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, stopAtOnce(),
+                    unitFloors());
   std::vector<MatchCandidate> frame = cabinetFrame(2.0f, 0.5f, true, false, 40, 8);
   frame[0].sfv = panel(1.0f, 0.3f, {0, 0, 2.0f});
   EXPECT_EQ(a.addFrame(frame, std::nullopt), TemplateLearner::Status::kStopped);
   // Same shape but 2 m away, without poses: too far.
-  TemplateLearner b(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, {}, unitFloors());
+  TemplateLearner b(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, stopAtOnce(),
+                    unitFloors());
   frame = cabinetFrame(2.0f, 0.5f, true, false, 40, 8);
   frame[0].sfv.centroid = {2, 0, 2};
   EXPECT_EQ(b.addFrame(frame, std::nullopt), TemplateLearner::Status::kStopped);
@@ -99,6 +109,54 @@ TEST(TemplateLearner, ReassociationNeedsSimilarShapeAndPlausibleMotion) {
   for (auto& s : frame) s.sfv.centroid.x() += 2.0f;
   EXPECT_EQ(c.addFrame(frame, moved), TemplateLearner::Status::kSampling);
   EXPECT_EQ(c.reassociations(), 2);
+}
+
+TEST(TemplateLearner, AMissingSegmentIsWaitedForUpToMaxMissingFrames) {
+  const int selected[] = {1, 2};
+  LearnerParams p;
+  p.max_missing_frames = 2;
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, p, unitFloors());
+  std::vector<MatchCandidate> without_drawer_1 = cabinetFrame(2.0f, 0.5f, true);
+  without_drawer_1.erase(without_drawer_1.begin() + 1);
+  // Missing for one frame (occluded): no sample, no stop; it comes back under its track ID.
+  EXPECT_EQ(learner.addFrame(without_drawer_1, std::nullopt), TemplateLearner::Status::kSampling);
+  EXPECT_EQ(learner.samples(), 1);
+  EXPECT_EQ(learner.currentLabels(), (std::vector<int>{1, 0}));
+  learner.addFrame(cabinetFrame(2.0f, 0.5f, true), std::nullopt);
+  EXPECT_EQ(learner.samples(), 2);
+  EXPECT_EQ(learner.currentLabels(), (std::vector<int>{1, 2}));
+  // Missing two frames in a row is still waited for; the third stops learning.
+  EXPECT_EQ(learner.addFrame(without_drawer_1, std::nullopt), TemplateLearner::Status::kSampling);
+  EXPECT_EQ(learner.addFrame(without_drawer_1, std::nullopt), TemplateLearner::Status::kSampling);
+  EXPECT_EQ(learner.addFrame(without_drawer_1, std::nullopt), TemplateLearner::Status::kStopped);
+  EXPECT_NE(learner.stopReason().find("track ID 8) was lost after 3 frame(s) (missing 3 frames"),
+            std::string::npos)
+      << learner.stopReason();
+  EXPECT_EQ(learner.samples(), 2);
+}
+
+TEST(TemplateLearner, AMissingSegmentIsReFoundWhereItWasLastSeen) {
+  // The camera moves 2 m left per frame; drawer 1 is hidden in frame 1 and comes back in frame 2
+  // under a new track ID, 4 m to the right in the camera frame: its position is predicted from
+  // the pose it was last seen in, not from the previous frame's.
+  const int selected[] = {1, 2};
+  LearnerParams p;
+  p.max_missing_frames = 1;
+  Eigen::Isometry3d pose[3];
+  for (int i = 0; i < 3; ++i) {
+    pose[i] = Eigen::Isometry3d::Identity();
+    pose[i].translation() = Eigen::Vector3d(-2.0 * i, 0, 0);
+  }
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, true), selected, pose[0], p, unitFloors());
+  std::vector<MatchCandidate> hidden = cabinetFrame(2.0f, 0.5f, true);
+  hidden.erase(hidden.begin() + 1);
+  for (auto& s : hidden) s.sfv.centroid.x() += 2.0f;
+  EXPECT_EQ(learner.addFrame(hidden, pose[1]), TemplateLearner::Status::kSampling);
+  std::vector<MatchCandidate> back = cabinetFrame(2.0f, 0.5f, true, false, 7, 81);
+  for (auto& s : back) s.sfv.centroid.x() += 4.0f;
+  EXPECT_EQ(learner.addFrame(back, pose[2]), TemplateLearner::Status::kSampling);
+  EXPECT_EQ(learner.trackIds(), (std::vector<std::int64_t>{7, 81}));
+  EXPECT_EQ(learner.samples(), 2);
 }
 
 TEST(TemplateLearner, StopsWhenTheSelectionNeverBecomesConsistent) {

@@ -250,5 +250,34 @@ TEST(GroundTruthLearner, MaxFramesEndsARunAndTheObjectIsSelectedAgain) {
             "hand-made frames 1-3, ground-truth instance 5 (cabinet)");
 }
 
+TEST(GroundTruthLearner, RecordsHowLongTheObjectStayedInViewAfterEachSelection) {
+  // Runs end after 2 frames; the object reaches the image border from frame 5 on.
+  LabelLearningParams p;
+  p.min_selected_share = 0.8;  // selections on frame 1 and later
+  p.max_frames = 2;
+  const HandMadeFrames data(7);
+  const std::vector<InstanceView> at_border{{5, 9000, 9000, 9000, true}};
+  GroundTruthLearner learner({{5, "file_cabinet", "cabinet"}}, "hand-made", p, {}, {});
+  for (int f = 0; f < 7; ++f) {
+    LabelFrame frame = data.frame(f);
+    if (f >= 5) frame.views = at_border;
+    learner.addFrame(frame);
+  }
+  const std::vector<LearningRun> runs = learner.finish();
+  ASSERT_EQ(runs.size(), 2u);
+  EXPECT_EQ(runs[0].selection_frame, 1);
+  EXPECT_EQ(runs[0].last_frame, 2);
+  EXPECT_EQ(runs[0].in_view_last, 4);  // still in view after its run ended
+  EXPECT_EQ(runs[1].selection_frame, 3);
+  EXPECT_EQ(runs[1].last_frame, 4);
+  EXPECT_EQ(runs[1].in_view_last, 4);
+  const int both[] = {0, 1};
+  const FollowSummary s = followSummary(runs, both);
+  EXPECT_EQ(s.runs, 2);
+  EXPECT_EQ(s.runs_followed, 1);
+  EXPECT_EQ(s.frames_in_view, 4 + 2);
+  EXPECT_EQ(s.frames_followed, 2 + 2);
+}
+
 }  // namespace
 }  // namespace segcat
