@@ -83,6 +83,7 @@ void printLabelLearning(const LabelLearningResult& r, bool json) {
                         {"segments", run.labels.size()},
                         {"samples", run.samples},
                         {"reassociations", run.reassociations},
+                        {"dropped_segments", run.dropped_segments},
                         {"kept", run.kept},
                         {"stop_reason", run.stop_reason}});
       }
@@ -109,10 +110,14 @@ void printLabelLearning(const LabelLearningResult& r, bool json) {
     if (c.runs.empty()) std::printf("  no selection: no instance was well in view\n");
     for (int i : c.runs) {
       const LearningRun& run = r.runs[i];
-      std::printf("  %s instance %d%s%s frames %d-%d: %zu segment(s), %lld samples: %s\n",
+      const std::string dropped =
+          run.dropped_segments > 0
+              ? " (" + std::to_string(run.dropped_segments) + " unsteady left out)"
+              : std::string();
+      std::printf("  %s instance %d%s%s frames %d-%d: %zu segment(s)%s, %lld samples: %s\n",
                   run.kept ? "kept" : "    ", run.instance, run.instance_name.empty() ? "" : " ",
                   run.instance_name.c_str(), run.selection_frame, run.last_frame, run.labels.size(),
-                  static_cast<long long>(run.samples), run.stop_reason.c_str());
+                  dropped.c_str(), static_cast<long long>(run.samples), run.stop_reason.c_str());
     }
   }
 }

@@ -35,6 +35,11 @@ struct LabelLearningParams {
                                      // segmented pixels (drops slivers that the tracker soon
                                      // loses; also for `learn --select-box/--select-mask`)
   int max_segments = 4;              // STs per template: the largest selectable segments
+  double max_area_spread = 0.5;      // a finished run's ST whose area varied by more than this
+                                     // (std / mean) over the samples stood for different surfaces
+                                     // (splits, merges, re-associations) and is left out of the
+                                     // template, while a steadier ST remains (0 = keep every ST;
+                                     // unstableSegments)
   double min_selected_share = 0.0;   // the selected segments cover ≥ this share of the instance's
                                      // segmented pixels, else wait for a later frame (0 = off: on
                                      // the demo tours 0.5 gave two-part chair templates that
@@ -63,6 +68,7 @@ struct LearningRun {
   std::vector<int> labels;    // selected segment labels in the selection frame
   std::int64_t samples = 0;   // samples gathered
   int reassociations = 0;     // lost track IDs re-found by the learner
+  int dropped_segments = 0;   // unsteady STs left out of `learned` (max_area_spread)
   std::string stop_reason;    // why it ended ("end of the sequence" when it did not stop)
   bool kept = false;          // became one of the category's templates
   ObjectTemplate learned;     // the statistics of this run (`source` filled in)
@@ -143,6 +149,14 @@ class GroundTruthLearner {
   int first_frame_ = 0;
   int frame_ = 0;  // stream position of the next frame
 };
+
+// The STs of `learned` whose area's relative spread (std / |mean|) exceeds `max_area_spread`
+// (ascending indices); none when max_area_spread ≤ 0 or when every ST is that unsteady (the
+// template is then kept whole).
+std::vector<int> unstableSegments(const ObjectTemplate& learned, double max_area_spread);
+// `learned` without the STs listed in `drop` (ascending) and without their ETs; samples and the
+// other STs' statistics unchanged.
+ObjectTemplate withoutSegments(const ObjectTemplate& learned, const std::vector<int>& drop);
 
 // The runs of `category` that become templates: per object (sequence, instance) its run with
 // most samples if it has ≥ min_samples, ranked by samples (ties: sequence, earlier selection,

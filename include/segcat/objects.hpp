@@ -254,7 +254,12 @@ std::map<std::string, TemplateParams, std::less<>> defaultCategorySigma();
 struct MatcherParams {
   double segment_match_threshold = 0.25;  // SegmentMatch score must exceed this (thesis 5.4.1)
   double edge_match_threshold = 0.75;     // EdgeMatch score must exceed this (thesis 5.4.2)
-  TemplateParams sigma;                   // σ floors and scale of every category not named below
+  // One object seen as several instances (a refrigerator's front and side face each matching a
+  // one-ST template): an instance whose centroid lies within this × the template's extent (its
+  // largest ST's mean length; the larger of the two templates') of an accepted detection of the
+  // same category joins that detection instead of becoming a second one. 0 = off (the thesis).
+  double same_object_fraction = 0.5;
+  TemplateParams sigma;  // σ floors and scale of every category not named below
   // Per category name: σ floors, scale and feature use replacing `sigma` for that category (how
   // far a category's members differ from the examples seen is a property of the category: door
   // panels come in many colours, refrigerators in few). Chosen per category by `segcat eval
@@ -349,7 +354,8 @@ class Matcher {
     int template_index = 0;
     int first_segment = 0;  // into segments_
     int segment_count = 0;
-    int first_edge = 0;  // into edges_
+    int first_edge = 0;   // into edges_
+    float extent = 0.0f;  // m: the largest ST's mean length (same_object_fraction)
   };
   struct Hit {    // a candidate segment in an ST's set
     int segment;  // index into the frame's candidates
@@ -392,6 +398,8 @@ class Matcher {
   std::vector<int> order_;
   std::vector<int> claimed_;  // per candidate: claimed by an accepted detection
   std::vector<Detection> detections_;
+  std::vector<double> detection_pixels_;  // per detection: its pixels (centroid weights)
+  std::vector<float> detection_extent_;   // per detection: its template's extent
   std::size_t detection_count_ = 0;
   std::vector<std::uint16_t> instance_of_label_;
 };

@@ -20,7 +20,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TemplateParams, sigma_scale, len
                                                 distance_relative_floor, normal_dot_floor, use_hue,
                                                 use_sat, use_val)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(MatcherParams, segment_match_threshold,
-                                                edge_match_threshold, sigma, category_sigma)
+                                                edge_match_threshold, same_object_fraction, sigma,
+                                                category_sigma)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const TemplateParams& p) {
@@ -176,6 +177,7 @@ Matcher::Matcher(const TemplateStore& store, MatcherParams params) : params_(par
       ct.segment_count = t.segmentCount();
       ct.first_edge = static_cast<int>(edges_.size());
       for (const SegmentTemplate& st : t.segments) {
+        ct.extent = std::max(ct.extent, static_cast<float>(st.mean(kLength)));
         CompiledSegment cs;
         for (int f = 0; f < kSegmentFeatureCount; ++f) {
           const double sigma = segmentSigma(st, f, sigma_params);
@@ -402,31 +404,70 @@ std::span<const Detection> Matcher::match(
     for (int m = 0; m < f.member_count && free; ++m)
       free = claimed_[members_[f.first_member + m]] == 0;
     if (!free) continue;
-    if (produced == detections_.size()) detections_.emplace_back();
-    Detection& d = detections_[produced++];
     const CompiledTemplate& ct = templates_[f.compiled_template];
+    Eigen::Vector3d weighted = Eigen::Vector3d::Zero();
+    Eigen::Vector3d plain = Eigen::Vector3d::Zero();
+    double pixels = 0.0;
+    for (int m = 0; m < f.member_count; ++m) {
+      const MatchCandidate& s = segments[members_[f.first_member + m]];
+      const Eigen::Vector3d c = s.sfv.centroid.cast<double>();
+      weighted += static_cast<double>(s.pixels) * c;
+      plain += c;
+      pixels += s.pixels;
+    }
+    const Eigen::Vector3d centroid =
+        pixels > 0 ? Eigen::Vector3d(weighted / pixels)
+                   : Eigen::Vector3d(plain / static_cast<double>(f.member_count));
+
+    // The same object as an accepted detection of this category: join it (the nearest one).
+    std::size_t join = produced;
+    if (params_.same_object_fraction > 0.0) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (std::size_t k = 0; k < produced; ++k) {
+        const Detection& d = detections_[k];
+        if (d.category_index != ct.category) continue;
+        const double reach =
+            params_.same_object_fraction * std::max(ct.extent, detection_extent_[k]);
+        const double distance = (d.centroid - centroid).norm();
+        if (distance <= reach && distance < nearest) {
+          nearest = distance;
+          join = k;
+        }
+      }
+    }
+    for (int m = 0; m < f.member_count; ++m) claimed_[members_[f.first_member + m]] = 1;
+    if (join < produced) {
+      Detection& d = detections_[join];
+      for (int m = 0; m < f.member_count; ++m)
+        d.labels.push_back(segments[members_[f.first_member + m]].label);
+      std::sort(d.labels.begin(), d.labels.end());
+      const double total = detection_pixels_[join] + pixels;
+      if (total > 0)
+        d.centroid = (detection_pixels_[join] * d.centroid + pixels * centroid) / total;
+      detection_pixels_[join] = total;
+      if (world_from_camera) d.world = *world_from_camera * d.centroid;
+      continue;
+    }
+
+    if (produced == detections_.size()) {
+      detections_.emplace_back();
+      detection_pixels_.push_back(0.0);
+      detection_extent_.push_back(0.0f);
+    }
+    Detection& d = detections_[produced];
+    detection_pixels_[produced] = pixels;
+    detection_extent_[produced] = ct.extent;
+    ++produced;
     d.category = category_names_[ct.category];
     d.category_index = ct.category;
     d.template_index = ct.template_index;
     d.instance = static_cast<int>(produced);
     d.score = f.score;
     d.labels.clear();
-    Eigen::Vector3d weighted = Eigen::Vector3d::Zero();
-    Eigen::Vector3d plain = Eigen::Vector3d::Zero();
-    double pixels = 0.0;
-    for (int m = 0; m < f.member_count; ++m) {
-      const int i = members_[f.first_member + m];
-      claimed_[i] = 1;
-      const MatchCandidate& s = segments[i];
-      d.labels.push_back(s.label);
-      const Eigen::Vector3d c = s.sfv.centroid.cast<double>();
-      weighted += static_cast<double>(s.pixels) * c;
-      plain += c;
-      pixels += s.pixels;
-    }
+    for (int m = 0; m < f.member_count; ++m)
+      d.labels.push_back(segments[members_[f.first_member + m]].label);
     std::sort(d.labels.begin(), d.labels.end());
-    d.centroid = pixels > 0 ? Eigen::Vector3d(weighted / pixels)
-                            : Eigen::Vector3d(plain / static_cast<double>(f.member_count));
+    d.centroid = centroid;
     if (world_from_camera) {
       d.world = *world_from_camera * d.centroid;
     } else {

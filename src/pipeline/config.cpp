@@ -119,6 +119,7 @@ constexpr Range kRanges[] = {
     // matcher (objects.hpp); matcher.category_sigma.NAME.* use matcher.sigma.*
     {"matcher.segment_match_threshold", 0, 1},
     {"matcher.edge_match_threshold", 0, 1},
+    {"matcher.same_object_fraction", 0, 100},
     {"matcher.sigma.sigma_scale", 0, kBig},
     {"matcher.sigma.length_floor", 0, kBig},
     {"matcher.sigma.width_floor", 0, kBig},
@@ -148,6 +149,7 @@ constexpr Range kRanges[] = {
     {"label_learning.min_depth_fraction", 0, 1},
     {"label_learning.min_segment_share", 0, 1},
     {"label_learning.max_segments", 1, 1000},
+    {"label_learning.max_area_spread", 0, 1000},
     {"label_learning.restart_gap", 0, kBig},
     {"label_learning.min_samples", 0, 1e12},
     {"label_learning.min_selected_share", 0, 1},

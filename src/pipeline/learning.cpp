@@ -15,9 +15,10 @@ namespace segcat {
 namespace json_detail {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(LabelLearningParams, border_margin,
                                                 min_area_fraction, min_depth_fraction,
-                                                min_segment_share, max_segments, min_selected_share,
-                                                require_consistent, stop_when_leaving, restart_gap,
-                                                max_frames, min_samples, max_templates)
+                                                min_segment_share, max_segments, max_area_spread,
+                                                min_selected_share, require_consistent,
+                                                stop_when_leaving, restart_gap, max_frames,
+                                                min_samples, max_templates)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const LabelLearningParams& p) {
@@ -48,8 +49,10 @@ std::int64_t overlapOf(const LabelFrame& f, int label, int instance) {
 }
 
 void finishRun(LearningRun& run, const ObjectTemplate& learned, int reassociations,
-               std::string reason) {
-  run.learned = learned;
+               std::string reason, double max_area_spread) {
+  const std::vector<int> unstable = unstableSegments(learned, max_area_spread);
+  run.learned = unstable.empty() ? learned : withoutSegments(learned, unstable);
+  run.dropped_segments = static_cast<int>(unstable.size());
   run.samples = learned.samples();
   run.reassociations = reassociations;
   run.stop_reason = std::move(reason);
@@ -60,6 +63,35 @@ void finishRun(LearningRun& run, const ObjectTemplate& learned, int reassociatio
 }
 
 }  // namespace
+
+std::vector<int> unstableSegments(const ObjectTemplate& learned, double max_area_spread) {
+  std::vector<int> out;
+  if (max_area_spread <= 0.0 || learned.samples() < 2) return out;
+  for (int i = 0; i < learned.segmentCount(); ++i) {
+    const SegmentTemplate& st = learned.segments[static_cast<std::size_t>(i)];
+    const double mean = std::abs(st.mean(kArea));
+    if (st.stddev(kArea) > max_area_spread * mean) out.push_back(i);
+  }
+  if (static_cast<int>(out.size()) == learned.segmentCount()) out.clear();
+  return out;
+}
+
+ObjectTemplate withoutSegments(const ObjectTemplate& learned, const std::vector<int>& drop) {
+  const int n = learned.segmentCount();
+  std::vector<int> keep;
+  for (int i = 0; i < n; ++i) {
+    if (!std::binary_search(drop.begin(), drop.end(), i)) keep.push_back(i);
+  }
+  ObjectTemplate out;
+  out.source = learned.source;
+  for (int i : keep) out.segments.push_back(learned.segments[static_cast<std::size_t>(i)]);
+  for (std::size_t a = 0; a < keep.size(); ++a) {
+    for (std::size_t b = a + 1; b < keep.size(); ++b) {
+      out.edges.push_back(learned.edge(keep[a], keep[b]));
+    }
+  }
+  return out;
+}
 
 GroundTruthLearner::GroundTruthLearner(std::vector<LearningTarget> targets,
                                        const std::string& sequence, LabelLearningParams params,
@@ -104,12 +136,13 @@ void GroundTruthLearner::addFrame(const LabelFrame& frame) {
       const bool over = params_.max_frames > 0 && f - run.selection_frame + 1 >= params_.max_frames;
       if (status == TemplateLearner::Status::kStopped || !leaving.empty() || over) {
         if (!leaving.empty()) {  // this frame's sample (if any) belongs to another surface
-          finishRun(run, previous_[t], learner.reassociations(), leaving);
+          finishRun(run, previous_[t], learner.reassociations(), leaving, params_.max_area_spread);
         } else {
           finishRun(run, learner.objectTemplate(), learner.reassociations(),
                     status == TemplateLearner::Status::kStopped
                         ? learner.stopReason()
-                        : "reached " + std::to_string(params_.max_frames) + " frames");
+                        : "reached " + std::to_string(params_.max_frames) + " frames",
+                    params_.max_area_spread);
         }
         learners_[t].reset();
         next_selection_[t] = f + std::max(1, params_.restart_gap);
@@ -169,7 +202,7 @@ void GroundTruthLearner::select(std::size_t t, const InstanceView& v, const Labe
   TemplateLearner& learner = *learners_[t];
   if (learner.status() == TemplateLearner::Status::kStopped) {
     finishRun(runs_.back(), learner.objectTemplate(), learner.reassociations(),
-              learner.stopReason());
+              learner.stopReason(), params_.max_area_spread);
     learners_[t].reset();
     next_selection_[t] = f + std::max(1, params_.restart_gap);
   }
@@ -180,7 +213,7 @@ std::vector<LearningRun> GroundTruthLearner::finish() {
     if (!learners_[t]) continue;
     LearningRun& run = runs_[static_cast<std::size_t>(run_of_[t])];
     finishRun(run, learners_[t]->objectTemplate(), learners_[t]->reassociations(),
-              "end of the sequence");
+              "end of the sequence", params_.max_area_spread);
     learners_[t].reset();
   }
   return std::move(runs_);

@@ -217,6 +217,33 @@ TEST(Matcher, TwoInstancesGiveTwoDetections) {
     EXPECT_EQ(found[i].instance, static_cast<int>(i) + 1);
 }
 
+// A refrigerator's front and side face both match its one-ST template: one object, one detection
+// (same_object_fraction × the template's length); a second refrigerator 2 m away stays apart.
+TEST(Matcher, InstancesOfOneObjectJoinIntoOneDetection) {
+  TemplateStore store;
+  const SegmentFeatureVector face = makeSfv(1.6f, 0.65f, 128, kFacing, {0, 0, 2.6f});
+  store.category("refrigerator").templates.push_back(learnFrom({face}));
+  SegmentFeatureVector front = face, side = face, other = face;
+  front.centroid = {-0.1f, 0.33f, 2.60f};
+  side.centroid = {-0.54f, 0.14f, 2.63f};  // 0.48 m from the front, within 0.5 × 1.6 m
+  other.centroid = {2.0f, 0.3f, 2.6f};
+  const std::vector<MatchCandidate> frame = {candidate(1, front, 3000), candidate(2, side, 1000),
+                                             candidate(3, other, 1000)};
+  MatcherParams params = unitMatcherParams();
+  Matcher matcher(store, params);
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 2u);
+  EXPECT_EQ(found[0].labels, (std::vector<int>{1, 2}));
+  EXPECT_EQ(found[0].instance, 1);
+  EXPECT_NEAR(found[0].centroid.x(), (3000 * -0.1 + 1000 * -0.54) / 4000.0, 1e-6);
+  EXPECT_EQ(found[1].labels, std::vector<int>{3});
+  EXPECT_EQ(found[1].instance, 2);
+
+  params.same_object_fraction = 0.0;  // the thesis: every matching segment its own instance
+  Matcher plain(store, params);
+  EXPECT_EQ(plain.match(frame, std::nullopt).size(), 3u);
+}
+
 TEST(Matcher, CentroidIsPixelWeightedAndWorldUsesThePose) {
   Matcher matcher(paperAndChair(), unitMatcherParams());
   const std::vector<MatchCandidate> frame = {candidate(1, seat({0, 0.3f, 2.0f}), 3000),
@@ -282,11 +309,13 @@ TEST(Matcher, ResultsDoNotDependOnPreviousFrames) {
 TEST(MatcherParams, JsonRoundTrip) {
   MatcherParams p;
   p.edge_match_threshold = 0.6;
+  p.same_object_fraction = 0.25;
   p.sigma.hue_floor = 3.0;
   p.sigma.use_val = false;
   const nlohmann::json j = p;
   const MatcherParams q = j.get<MatcherParams>();
   EXPECT_DOUBLE_EQ(q.edge_match_threshold, 0.6);
+  EXPECT_DOUBLE_EQ(q.same_object_fraction, 0.25);
   EXPECT_DOUBLE_EQ(q.sigma.hue_floor, 3.0);
   EXPECT_FALSE(q.sigma.use_val);
   EXPECT_DOUBLE_EQ(q.segment_match_threshold, 0.25);
