@@ -84,6 +84,7 @@ void printLabelLearning(const LabelLearningResult& r, bool json) {
                         {"segments", run.labels.size()},
                         {"samples", run.samples},
                         {"reassociations", run.reassociations},
+                        {"dropped_segments", run.dropped_segments},
                         {"kept", run.kept},
                         {"stop_reason", run.stop_reason}});
       }
@@ -116,12 +117,17 @@ void printLabelLearning(const LabelLearningResult& r, bool json) {
     if (c.runs.empty()) std::printf("  no selection: no instance was well in view\n");
     for (int i : c.runs) {
       const LearningRun& run = r.runs[i];
+      const std::string dropped =
+          run.dropped_segments > 0
+              ? " (" + std::to_string(run.dropped_segments) + " unsteady left out)"
+              : std::string();
       std::printf(
-          "  %s instance %d%s%s frames %d-%d (well in view until %d): %zu segment(s), %lld "
+          "  %s instance %d%s%s frames %d-%d (well in view until %d): %zu segment(s)%s, %lld "
           "samples: %s\n",
           run.kept ? "kept" : "    ", run.instance, run.instance_name.empty() ? "" : " ",
           run.instance_name.c_str(), run.selection_frame, run.last_frame, run.in_view_last,
-          run.labels.size(), static_cast<long long>(run.samples), run.stop_reason.c_str());
+          run.labels.size(), dropped.c_str(), static_cast<long long>(run.samples),
+          run.stop_reason.c_str());
     }
     if (!c.runs.empty()) {
       const FollowSummary follow = followSummary(r.runs, c.runs);
