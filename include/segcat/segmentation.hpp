@@ -197,11 +197,17 @@ class Segmenter {
   std::vector<int> region_parent_;
   std::vector<float> region_threshold_;
   std::vector<int> region_label_;
-  // Crease filter scratch, per grid cell: point (x, y, z; z = 0 without depth), box sums of the
-  // horizontal and vertical 3-D gradients and their counts, unit normal (0 = none), angle scores.
-  std::vector<float> cell_point_, cell_sums_, cell_box_, cell_acc_, cell_normal_;
+  // Crease filter scratch: per grid cell, planes of the points (x, y, z; z = 0 without depth) and
+  // of the unit normals (0 = none), the angle scores and the peak flags; per row of cells, the 8
+  // planes of the gradients (horizontal, vertical, their counts), a ring of the last
+  // 2·normal_radius + 2 rows of their row box sums, the running column sum, and which gradients
+  // span a depth-cut edge.
+  std::vector<float> cell_point_, cell_normal_, cell_grad_, cell_ring_, cell_acc_;
   std::vector<float> crease_h_, crease_v_;
-  std::vector<std::uint8_t> crease_;
+  std::vector<std::uint8_t> crease_, cell_broken_;
+  // One byte per pixel of a row (+ 8 zero bytes): cut edges (crease filter), no depth (gap
+  // filling), label boundaries (region merging).
+  std::vector<std::uint8_t> row_flags_;
 };
 
 }  // namespace segcat

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <thread>
 
 #include <time.h>
@@ -104,23 +105,6 @@ struct DepthThreshold {
 DepthThreshold depthThreshold(const SegmenterParams& p) {
   return p.depth_adaptive ? DepthThreshold{p.depth_threshold_min, p.depth_noise_coeff}
                           : DepthThreshold{p.depth_threshold, 0.0f};
-}
-
-// Box sums of radius r along one axis: `n` blocks of `block` floats, block i at in + i·block;
-// out[i] = Σ in[i − r .. i + r] (clipped to the axis), by a running sum in `acc` (block floats).
-void boxSums(const float* in, float* out, int n, std::size_t block, int r, float* acc) {
-  std::fill(acc, acc + block, 0.0f);
-  for (int i = 0; i < n + r; ++i) {
-    if (i < n) {
-      const float* add = in + block * static_cast<std::size_t>(i);
-      for (std::size_t k = 0; k < block; ++k) acc[k] += add[k];
-    }
-    if (i - 2 * r - 1 >= 0) {
-      const float* sub = in + block * static_cast<std::size_t>(i - 2 * r - 1);
-      for (std::size_t k = 0; k < block; ++k) acc[k] -= sub[k];
-    }
-    if (i - r >= 0) std::copy(acc, acc + block, out + block * static_cast<std::size_t>(i - r));
-  }
 }
 
 // Depth 0, NaN and inf are no reading.
@@ -439,12 +423,152 @@ void Segmenter::contourFilter(const cv::Mat& depth) {
   });
 }
 
+namespace {
+
+// Crease filter kernels. Each is branch-free over a row of cells held as planes (one array per
+// channel), so that it vectorises; each does exactly the float operations of the plain per-cell
+// code, in the same order (no FMA: see SEGCAT_CLONES), so the normals are bit-identical to it.
+
+// 3-D points (x, y, z; all 0 without depth) of the cells of one row: the first pixel of each.
+SEGCAT_CLONES void cellPointRow(const float* __restrict z, int gw, int cell, float cx, float fx,
+                                float ry, float* __restrict px, float* __restrict py,
+                                float* __restrict pz) {
+  for (int i = 0; i < gw; ++i) {
+    const float zz = z[i * cell];
+    const bool ok = (zz > 0.0f) & (zz < 1e30f);  // validDepth
+    px[i] = ok ? (static_cast<float>(i * cell) - cx) / fx * zz : 0.0f;
+    py[i] = ok ? ry * zz : 0.0f;
+    pz[i] = ok ? zz : 0.0f;
+  }
+}
+
+// The gradients over ±1 cell of cells 1..gw−2 of one row into planes g[0..7] (`stride` floats
+// apart): horizontal gx, gy, gz, vertical gx, gy, gz, then the horizontal and vertical counts
+// (1 or 0). A gradient is left out (0) where a side has no depth, where it rises by more than
+// `jump_scale`·threshold(z of the cell), or where `broken` says a depth-cut edge lies under it.
+struct CellRows {  // planes x, y, z of one row of cell points
+  const float* x;
+  const float* y;
+  const float* z;
+};
+SEGCAT_CLONES void cellGradientRow(CellRows up, CellRows mid, CellRows down,
+                                   const std::uint8_t* __restrict broken_h,
+                                   const std::uint8_t* __restrict broken_v, int gw, float fixed,
+                                   float coeff, float jump_scale, float* __restrict g,
+                                   std::size_t stride) {
+  float* __restrict hx = g;
+  float* __restrict hy = g + stride;
+  float* __restrict hz = g + 2 * stride;
+  float* __restrict vx = g + 3 * stride;
+  float* __restrict vy = g + 4 * stride;
+  float* __restrict vz = g + 5 * stride;
+  float* __restrict hn = g + 6 * stride;
+  float* __restrict vn = g + 7 * stride;
+  for (int i = 1; i + 1 < gw; ++i) {
+    const float zc = mid.z[i];
+    const float jump = jump_scale * std::max(fixed, coeff * zc * zc);
+    const float lz = mid.z[i - 1], rz = mid.z[i + 1];
+    const bool ok_h = (lz > 0.0f) & (rz > 0.0f) & (std::fabs(rz - lz) <= jump) & (broken_h[i] == 0);
+    hx[i] = ok_h ? mid.x[i + 1] - mid.x[i - 1] : 0.0f;
+    hy[i] = ok_h ? mid.y[i + 1] - mid.y[i - 1] : 0.0f;
+    hz[i] = ok_h ? rz - lz : 0.0f;
+    hn[i] = ok_h ? 1.0f : 0.0f;
+    const float uz = up.z[i], dz = down.z[i];
+    const bool ok_v = (uz > 0.0f) & (dz > 0.0f) & (std::fabs(dz - uz) <= jump) & (broken_v[i] == 0);
+    vx[i] = ok_v ? down.x[i] - up.x[i] : 0.0f;
+    vy[i] = ok_v ? down.y[i] - up.y[i] : 0.0f;
+    vz[i] = ok_v ? dz - uz : 0.0f;
+    vn[i] = ok_v ? 1.0f : 0.0f;
+  }
+}
+
+// Box sums of radius r along a row of n cells, for the 8 planes at once (independent running
+// sums, so they overlap): out[i] = Σ in[i − r .. i + r] clipped to the row, as a running sum
+// (add in[i], subtract in[i − 2r − 1]): the column sums below continue the same running form.
+void rowBoxSums8(const float* __restrict in, float* __restrict out, int n, std::size_t stride,
+                 int r) {
+  float acc[8] = {};
+  for (int i = 0; i < n + r; ++i) {
+    if (i < n) {
+      for (int k = 0; k < 8; ++k) acc[k] += in[k * stride + i];
+    }
+    if (i - 2 * r - 1 >= 0) {
+      for (int k = 0; k < 8; ++k) acc[k] -= in[k * stride + (i - 2 * r - 1)];
+    }
+    if (i - r >= 0) {
+      for (int k = 0; k < 8; ++k) out[k * stride + (i - r)] = acc[k];
+    }
+  }
+}
+
+SEGCAT_CLONES void addTo(float* __restrict acc, const float* __restrict in, std::size_t n) {
+  for (std::size_t k = 0; k < n; ++k) acc[k] += in[k];
+}
+SEGCAT_CLONES void subtractFrom(float* __restrict acc, const float* __restrict in, std::size_t n) {
+  for (std::size_t k = 0; k < n; ++k) acc[k] -= in[k];
+}
+
+// Normals of one row of cells from the box-summed gradients b[0..7] (planes `stride` apart): the
+// cross product of the two sums, towards the camera, unit length; (0, 0, 0) where the window has
+// gradients on fewer than min_count cells in either direction, where the cell has no depth or the
+// cross product vanishes. inside_j: rows of the window inside the grid's inner rows.
+SEGCAT_CLONES void cellNormalRow(const float* __restrict b, std::size_t stride, CellRows p, int gw,
+                                 int radius, float inside_j, float* __restrict nx_out,
+                                 float* __restrict ny_out, float* __restrict nz_out) {
+  for (int i = 0; i < gw; ++i) {
+    const float inside_i =
+        static_cast<float>(std::min(i + radius, gw - 2) - std::max(i - radius, 1) + 1);
+    const float min_count = 0.5f * inside_i * inside_j;
+    const float b0 = b[i], b1 = b[stride + i], b2 = b[2 * stride + i];
+    const float b3 = b[3 * stride + i], b4 = b[4 * stride + i], b5 = b[5 * stride + i];
+    const float count_h = b[6 * stride + i], count_v = b[7 * stride + i];
+    const float nx = b1 * b5 - b2 * b4;
+    const float ny = b2 * b3 - b0 * b5;
+    const float nz = b0 * b4 - b1 * b3;
+    const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
+    const bool ok =
+        (count_h >= min_count) & (count_v >= min_count) & (p.z[i] > 0.0f) & (len > 0.0f);
+    const float scale = (nx * p.x[i] + ny * p.y[i] + nz * p.z[i] > 0.0f ? -1.0f : 1.0f) / len;
+    nx_out[i] = ok ? scale * nx : 0.0f;
+    ny_out[i] = ok ? scale * ny : 0.0f;
+    nz_out[i] = ok ? scale * nz : 0.0f;
+  }
+}
+
+// Angle scores 1 − cos between the normals a[i] and b[i] (planes x, y, z), 0 where either has
+// none (a unit normal is never (0, 0, 0)).
+SEGCAT_CLONES void creaseScoreRow(CellRows a, CellRows b, int count, float* __restrict out) {
+  for (int i = 0; i < count; ++i) {
+    const bool has_a = !((a.z[i] == 0.0f) & (a.x[i] == 0.0f) & (a.y[i] == 0.0f));
+    const bool has_b = !((b.z[i] == 0.0f) & (b.x[i] == 0.0f) & (b.y[i] == 0.0f));
+    const float dot = a.x[i] * b.x[i] + a.y[i] * b.y[i] + a.z[i] * b.z[i];
+    out[i] = has_a & has_b ? 1.0f - dot : 0.0f;
+  }
+}
+
+// out[i] |= bit where s[i] is a peak: ≥ threshold, ≥ before[i] and ≥ after[i].
+SEGCAT_CLONES void creasePeakRow(const float* __restrict s, const float* __restrict before,
+                                 const float* __restrict after, int count, float threshold,
+                                 std::uint8_t bit, std::uint8_t* __restrict out) {
+  for (int i = 0; i < count; ++i) {
+    const float v = s[i];
+    const bool peak = !((v < threshold) | (v < before[i]) | (v < after[i]));
+    out[i] |= peak ? bit : std::uint8_t{0};
+  }
+}
+
+}  // namespace
+
 // Creases: normals on a grid of cells from box-averaged 3-D gradients (the integral-image normals
 // of PCL's AVERAGE_3D_GRADIENT, on a coarser grid); gradients spanning a depth-cut edge are left
 // out, so an object's outline does not bend its normals. A cell is a crease where the normals of
 // the windows just left and right of it (or above and below) differ by more than crease_deg, at a
 // local maximum of that angle along the direction (widened by a neighbour within 75 % of it, so
 // that a diagonal crease leaves no 4-connected gap). Its pixels' edges are cut.
+// One pass down the cell rows: gradients of row j, their row box sums into a ring of the last
+// 2·radius + 2 rows, the running column sum, and from it the normals of row j − radius (the
+// separable box sum of the whole grid, same operations in the same order, without its 2.4 MB
+// intermediate arrays).
 void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics) {
   const int w = width_, h = height_;
   const double length_scale =
@@ -459,151 +583,161 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
   const auto fy = static_cast<float>(in.fy > 0 ? in.fy : 525.0);
   const auto cx = static_cast<float>(in.cx), cy = static_cast<float>(in.cy);
   const auto cells = static_cast<std::size_t>(gw) * gh;
+  const auto row_cells = static_cast<std::size_t>(gw);
+  // Planes of the whole grid: points x, y, z and normals x, y, z.
   cell_point_.resize(3 * cells);
+  cell_normal_.resize(3 * cells);
+  auto points = [&](int j) {
+    const std::size_t c = static_cast<std::size_t>(j) * gw;
+    return CellRows{cell_point_.data() + c, cell_point_.data() + cells + c,
+                    cell_point_.data() + 2 * cells + c};
+  };
+  auto normals = [&](int j) {
+    const std::size_t c = static_cast<std::size_t>(j) * gw;
+    return CellRows{cell_normal_.data() + c, cell_normal_.data() + cells + c,
+                    cell_normal_.data() + 2 * cells + c};
+  };
   for (int j = 0; j < gh; ++j) {
-    const float* z = depth.ptr<float>(j * cell);
     const float ry = (static_cast<float>(j * cell) - cy) / fy;
-    float* p = cell_point_.data() + 3 * static_cast<std::size_t>(j) * gw;
-    for (int i = 0; i < gw; ++i, p += 3) {
-      const float zz = z[i * cell];
-      const bool ok = validDepth(zz);
-      p[0] = ok ? (static_cast<float>(i * cell) - cx) / fx * zz : 0.0f;
-      p[1] = ok ? ry * zz : 0.0f;
-      p[2] = ok ? zz : 0.0f;
-    }
+    float* px = cell_point_.data() + static_cast<std::size_t>(j) * gw;
+    cellPointRow(depth.ptr<float>(j * cell), gw, cell, cx, fx, ry, px, px + cells, px + 2 * cells);
   }
-  // Gradients over ±1 cell: (gx, gy, gz of the horizontal, of the vertical, count h, count v).
+
   const int bins = bins_;
-  auto cut = [&](std::uint16_t key) { return key != kAbsent && key >= bins; };
+  auto cut = [bins](std::uint16_t key) { return key != kAbsent && key >= bins; };
   const DepthThreshold step_threshold = depthThreshold(params_);
-  cell_sums_.assign(8 * cells, 0.0f);
-  for (int j = 1; j + 1 < gh; ++j) {
-    for (int i = 1; i + 1 < gw; ++i) {
-      const std::size_t c = static_cast<std::size_t>(j) * gw + i;
-      float* g = cell_sums_.data() + 8 * c;
-      const float* left = cell_point_.data() + 3 * (c - 1);
-      const float* right = cell_point_.data() + 3 * (c + 1);
-      const float* up = cell_point_.data() + 3 * (c - static_cast<std::size_t>(gw));
-      const float* down = cell_point_.data() + 3 * (c + static_cast<std::size_t>(gw));
-      const int y = j * cell, x = i * cell;
-      // A gradient spans a discontinuity when an edge under it is depth-cut, or (where the
-      // contour filter saw no depth: holes) when it rises faster than the threshold per pixel.
-      const float jump = static_cast<float>(2 * cell) * step_threshold.at(cell_point_[3 * c + 2]);
-      if (left[2] > 0.0f && right[2] > 0.0f && std::abs(right[2] - left[2]) <= jump) {
-        bool broken = false;
-        const std::size_t row = static_cast<std::size_t>(y) * w;
-        for (int u = x - cell; u < x + cell && !broken; ++u) broken = cut(weight_right_[row + u]);
-        if (!broken) {
-          for (int k = 0; k < 3; ++k) g[k] = right[k] - left[k];
-          g[6] = 1.0f;
+  const float jump_scale = static_cast<float>(2 * cell);
+  const std::size_t row_floats = 8 * row_cells;  // 8 planes of one cell row
+  const int slots = 2 * radius + 2;              // rows i and i − 2·radius − 1 both held
+  cell_grad_.assign(row_floats, 0.0f);           // cells 0 and gw − 1 stay 0
+  cell_ring_.resize(row_floats * static_cast<std::size_t>(slots));
+  cell_acc_.assign(row_floats, 0.0f);
+  cell_broken_.resize(2 * row_cells);
+  row_flags_.resize(static_cast<std::size_t>(w) + 8);
+  std::uint8_t* broken_h = cell_broken_.data();
+  std::uint8_t* broken_v = broken_h + gw;
+  std::uint8_t* edge_cut = row_flags_.data();
+  for (int j = 0; j < gh + radius; ++j) {
+    if (j < gh) {
+      float* g = cell_grad_.data();
+      if (j >= 1 && j + 1 < gh) {
+        // A gradient spans a discontinuity when an edge under it is depth-cut, or (where the
+        // contour filter saw no depth: holes) when it rises faster than the threshold per pixel.
+        const int y = j * cell;
+        const std::uint16_t* kr = weight_right_.data() + static_cast<std::size_t>(y) * w;
+        for (int x = 0; x < w; ++x) edge_cut[x] = cut(kr[x]) ? 1 : 0;
+        if (cell == 2) {  // 640×480: a fixed window of 4 edges, so that the loop vectorises
+          for (int i = 1; i + 1 < gw; ++i) {
+            broken_h[i] =
+                edge_cut[2 * i - 2] | edge_cut[2 * i - 1] | edge_cut[2 * i] | edge_cut[2 * i + 1];
+          }
+        } else {
+          for (int i = 1; i + 1 < gw; ++i) {
+            std::uint8_t any = 0;
+            for (int u = (i - 1) * cell; u < (i + 1) * cell; ++u) any |= edge_cut[u];
+            broken_h[i] = any;
+          }
         }
+        std::fill_n(edge_cut, w, std::uint8_t{0});
+        for (int v = y - cell; v < y + cell; ++v) {
+          const std::uint16_t* kd = weight_down_.data() + static_cast<std::size_t>(v) * w;
+          for (int x = 0; x < w; ++x) edge_cut[x] |= cut(kd[x]) ? 1 : 0;
+        }
+        for (int i = 1; i + 1 < gw; ++i) broken_v[i] = edge_cut[i * cell];
+        cellGradientRow(points(j - 1), points(j), points(j + 1), broken_h, broken_v, gw,
+                        step_threshold.fixed, step_threshold.coeff, jump_scale, g, row_cells);
+      } else {
+        std::fill_n(g, row_floats, 0.0f);  // the first and last rows have no gradients
       }
-      if (up[2] > 0.0f && down[2] > 0.0f && std::abs(down[2] - up[2]) <= jump) {
-        bool broken = false;
-        for (int v = y - cell; v < y + cell && !broken; ++v) {
-          broken = cut(weight_down_[static_cast<std::size_t>(v) * w + x]);
-        }
-        if (!broken) {
-          for (int k = 0; k < 3; ++k) g[3 + k] = down[k] - up[k];
-          g[7] = 1.0f;
-        }
-      }
+      float* slot = cell_ring_.data() + row_floats * static_cast<std::size_t>(j % slots);
+      rowBoxSums8(g, slot, gw, row_cells, radius);
+      addTo(cell_acc_.data(), slot, row_floats);
+    }
+    if (j - 2 * radius - 1 >= 0) {
+      subtractFrom(cell_acc_.data(),
+                   cell_ring_.data() + row_floats * static_cast<std::size_t>((j + 1) % slots),
+                   row_floats);
+    }
+    const int jn = j - radius;  // the acc now holds the window sums of row jn
+    if (jn >= 0) {
+      const float inside_j =
+          static_cast<float>(std::min(jn + radius, gh - 2) - std::max(jn - radius, 1) + 1);
+      float* normal_x = cell_normal_.data() + static_cast<std::size_t>(jn) * gw;
+      cellNormalRow(cell_acc_.data(), row_cells, points(jn), gw, radius, inside_j, normal_x,
+                    normal_x + cells, normal_x + 2 * cells);
     }
   }
-  // Box sums over (2·radius + 1)² cells: along each row, then down the columns (a running row).
-  cell_box_.resize(8 * cells);
-  cell_acc_.resize(8 * static_cast<std::size_t>(gw));
-  const std::size_t row_floats = 8 * static_cast<std::size_t>(gw);
-  for (int j = 0; j < gh; ++j) {
-    boxSums(cell_sums_.data() + row_floats * j, cell_box_.data() + row_floats * j, gw, 8, radius,
-            cell_acc_.data());
-  }
-  boxSums(cell_box_.data(), cell_sums_.data(), gh, row_floats, radius, cell_acc_.data());
-  cell_box_.swap(cell_sums_);
-  // Normals: cross product of the summed gradients, towards the camera; a window with gradients on
-  // fewer than half of its cells inside the grid (whose first and last rows and columns have
-  // none) in either direction has none.
-  auto inside = [radius](int i, int n) {
-    return static_cast<float>(std::min(i + radius, n - 2) - std::max(i - radius, 1) + 1);
-  };
-  cell_normal_.assign(3 * cells, 0.0f);
-  for (int j = 0; j < gh; ++j) {
-    for (int i = 0; i < gw; ++i) {
-      const std::size_t c = static_cast<std::size_t>(j) * gw + i;
-      const float min_count = 0.5f * inside(i, gw) * inside(j, gh);
-      const float* b = cell_box_.data() + 8 * c;
-      const float* p = cell_point_.data() + 3 * c;
-      if (b[6] < min_count || b[7] < min_count || p[2] <= 0.0f) continue;
-      const float nx = b[1] * b[5] - b[2] * b[4];
-      const float ny = b[2] * b[3] - b[0] * b[5];
-      const float nz = b[0] * b[4] - b[1] * b[3];
-      const float len = std::sqrt(nx * nx + ny * ny + nz * nz);
-      if (!(len > 0.0f)) continue;
-      const float scale = (nx * p[0] + ny * p[1] + nz * p[2] > 0.0f ? -1.0f : 1.0f) / len;
-      float* n = cell_normal_.data() + 3 * c;
-      n[0] = scale * nx;
-      n[1] = scale * ny;
-      n[2] = scale * nz;
-    }
-  }
-  // Angle scores (1 − cos) across each cell, 0 where a side has no normal.
-  auto score = [&](std::size_t a, std::size_t b) {
-    const float* na = cell_normal_.data() + 3 * a;
-    const float* nb = cell_normal_.data() + 3 * b;
-    if (na[2] == 0.0f && na[0] == 0.0f && na[1] == 0.0f) return 0.0f;
-    if (nb[2] == 0.0f && nb[0] == 0.0f && nb[1] == 0.0f) return 0.0f;
-    return 1.0f - (na[0] * nb[0] + na[1] * nb[1] + na[2] * nb[2]);
-  };
+  // Angle scores (1 − cos) across each cell, 0 where a side has no normal or is off the grid.
   crease_h_.assign(cells, 0.0f);
   crease_v_.assign(cells, 0.0f);
   for (int j = 0; j < gh; ++j) {
-    for (int i = 0; i < gw; ++i) {
-      const std::size_t c = static_cast<std::size_t>(j) * gw + i;
-      if (i >= reach && i + reach < gw) crease_h_[c] = score(c - reach, c + reach);
-      if (j >= reach && j + reach < gh) {
-        crease_v_[c] = score(c - static_cast<std::size_t>(reach) * gw,
-                             c + static_cast<std::size_t>(reach) * gw);
-      }
+    const CellRows row = normals(j);
+    const std::size_t c = static_cast<std::size_t>(j) * gw;
+    creaseScoreRow(row, CellRows{row.x + 2 * reach, row.y + 2 * reach, row.z + 2 * reach},
+                   gw - 2 * reach, crease_h_.data() + c + reach);
+    if (j >= reach && j + reach < gh) {
+      creaseScoreRow(normals(j - reach), normals(j + reach), gw, crease_v_.data() + c);
     }
   }
   const float threshold = 1.0f - std::cos(params_.crease_deg * 3.14159265f / 180.0f);
-  crease_.assign(cells, 0);
-  // Peaks along one direction (along rows or columns), widened by a neighbour within 75 %.
-  auto peaks = [&](const std::vector<float>& s, bool horizontal) {
-    const std::size_t step = horizontal ? 1 : static_cast<std::size_t>(gw);
-    const int di = horizontal ? 1 : 0, dj = horizontal ? 0 : 1;
-    for (int j = dj; j + dj < gh; ++j) {
-      for (int i = di; i + di < gw; ++i) {
-        const std::size_t c = static_cast<std::size_t>(j) * gw + i;
-        const float v = s[c];
-        if (v < threshold || v < s[c - step] || v < s[c + step]) continue;
-        crease_[c] |= 1;
-        if (s[c - step] >= 0.75f * v) crease_[c - step] |= 2;
-        if (s[c + step] >= 0.75f * v) crease_[c + step] |= 2;
+  // Peaks along rows (bit 1) and along columns (bit 2), then each widened by a neighbour within
+  // 75 % of the peak (bit 4); peaks are few, so only they are visited for the widening.
+  crease_.assign(cells + 8, 0);  // zero tail: whole 8-byte words
+  std::uint8_t* crease = crease_.data();
+  const float* score_h = crease_h_.data();
+  const float* score_v = crease_v_.data();
+  for (int j = 0; j < gh; ++j) {
+    const std::size_t c = static_cast<std::size_t>(j) * gw;
+    creasePeakRow(score_h + c + 1, score_h + c, score_h + c + 2, gw - 2, threshold, 1,
+                  crease + c + 1);
+    if (j >= 1 && j + 1 < gh) {
+      creasePeakRow(score_v + c, score_v + c - gw, score_v + c + gw, gw, threshold, 2, crease + c);
+    }
+  }
+  for (std::size_t c0 = 0; c0 < cells; c0 += 8) {
+    std::uint64_t word;
+    std::memcpy(&word, crease + c0, sizeof word);
+    word &= 0x0303030303030303ull;  // the peak bits, not the widening written meanwhile
+    while (word != 0) {
+      const int byte = __builtin_ctzll(word) / 8;
+      word &= ~(std::uint64_t{0xFF} << (8 * byte));
+      const std::size_t c = c0 + static_cast<std::size_t>(byte);
+      const std::uint8_t peak = crease[c];
+      if (peak & 1) {
+        const float v = score_h[c];
+        if (score_h[c - 1] >= 0.75f * v) crease[c - 1] |= 4;
+        if (score_h[c + 1] >= 0.75f * v) crease[c + 1] |= 4;
+      }
+      if (peak & 2) {
+        const float v = score_v[c];
+        if (score_v[c - gw] >= 0.75f * v) crease[c - gw] |= 4;
+        if (score_v[c + gw] >= 0.75f * v) crease[c + gw] |= 4;
       }
     }
-  };
-  peaks(crease_h_, true);
-  peaks(crease_v_, false);
-  // Cut every edge of a crease cell's pixels; the contour filter's histogram moves with the keys.
+  }
+  // Cut every edge of a crease cell's pixels: the right edges of the cell's columns and the one
+  // before it, the lower edges of its rows and the one above. The contour filter's histogram
+  // moves with the keys (kAbsent and already cut keys stay; absent ones count in the spare slot).
   std::uint32_t* count = histogram_.data();
-  auto cutKey = [&](std::uint16_t& key) {
-    if (key == kAbsent || key >= bins) return;
-    --count[key];
-    key = static_cast<std::uint16_t>(key + bins);
-    ++count[key];
+  const auto keys = static_cast<std::uint32_t>(2 * bins);
+  auto cutKey = [count, keys, bins](std::uint16_t& key) {
+    const std::uint32_t moves = key < bins ? 1u : 0u;
+    count[std::min<std::uint32_t>(key, keys)] -= moves;
+    key = static_cast<std::uint16_t>(key + moves * static_cast<std::uint32_t>(bins));
+    count[std::min<std::uint32_t>(key, keys)] += moves;
   };
   for (int j = 0; j < gh; ++j) {
+    const std::uint8_t* crease_row = crease + static_cast<std::size_t>(j) * gw;
     for (int i = 0; i < gw; ++i) {
-      if (crease_[static_cast<std::size_t>(j) * gw + i] == 0) continue;
-      for (int y = j * cell; y < (j + 1) * cell; ++y) {
-        const std::size_t row = static_cast<std::size_t>(y) * w;
-        for (int x = i * cell; x < (i + 1) * cell; ++x) {
-          cutKey(weight_right_[row + x]);
-          cutKey(weight_down_[row + x]);
-          if (x > 0) cutKey(weight_right_[row + x - 1]);
-          if (y > 0) cutKey(weight_down_[row - w + x]);
-        }
+      if (crease_row[i] == 0) continue;
+      const int x0 = i * cell, y0 = j * cell;
+      for (int y = y0; y < y0 + cell; ++y) {
+        std::uint16_t* kr = weight_right_.data() + static_cast<std::size_t>(y) * w;
+        for (int x = std::max(x0 - 1, 0); x < x0 + cell; ++x) cutKey(kr[x]);
+      }
+      for (int y = std::max(y0 - 1, 0); y < y0 + cell; ++y) {
+        std::uint16_t* kd = weight_down_.data() + static_cast<std::size_t>(y) * w;
+        for (int x = x0; x < x0 + cell; ++x) cutKey(kd[x]);
       }
     }
   }
@@ -859,6 +993,41 @@ void Segmenter::cleanup(Segmentation& out) {
 
 namespace segcat {
 
+namespace {
+
+// no_depth[x] = 1 where z[x] is no reading, else 0.
+SEGCAT_CLONES void noDepthRow(const float* __restrict z, int w, std::uint8_t* __restrict no_depth) {
+  for (int x = 0; x < w; ++x) no_depth[x] = (z[x] > 0.0f) & (z[x] < 1e30f) ? 0 : 1;
+}
+
+// last[x] = y where row y has a reading at x.
+SEGCAT_CLONES void lastReadingRow(const std::uint8_t* __restrict no_depth, int w, int y,
+                                  int* __restrict last) {
+  for (int x = 0; x < w; ++x) last[x] = no_depth[x] ? last[x] : y;
+}
+
+// The first x in [from, w) with flags[x] set (nextSet) or clear (nextClear), w if none; flags are
+// 0/1 bytes followed by 8 zero bytes.
+int nextSet(const std::uint8_t* flags, int from, int w) {
+  for (int x = from; x < w; x += 8) {
+    std::uint64_t word;
+    std::memcpy(&word, flags + x, sizeof word);
+    if (word != 0) return std::min(w, x + __builtin_ctzll(word) / 8);
+  }
+  return w;
+}
+int nextClear(const std::uint8_t* flags, int from, int w) {
+  for (int x = from; x < w; x += 8) {
+    std::uint64_t word;
+    std::memcpy(&word, flags + x, sizeof word);
+    word ^= 0x0101010101010101ull;
+    if (word != 0) return std::min(w, x + __builtin_ctzll(word) / 8);
+  }
+  return w;
+}
+
+}  // namespace
+
 // Gap filling: a run of at most fill_gap pixels without depth along a row, then along a column
 // (of the row-filled depth, never of its own fills), whose two ends would not be cut apart by the
 // contour filter (per pixel of distance), gets the linear interpolation of its ends.
@@ -871,28 +1040,31 @@ const cv::Mat& Segmenter::fillDepth(const cv::Mat& depth) {
   };
   depth.copyTo(filled_depth_);
   const int w = width_, h = height_;
+  // Most pixels have depth: per row a byte per pixel marks those without (computed without
+  // branches), and only they are visited, 8 bytes at a time.
+  row_flags_.assign(static_cast<std::size_t>(w) + 8, 0);  // zero tail: whole 8-byte words
+  std::uint8_t* no_depth = row_flags_.data();
   for (int y = 0; y < h; ++y) {
     float* z = filled_depth_.ptr<float>(y);
-    int last = -1;  // last pixel with depth
-    for (int x = 0; x < w; ++x) {
-      if (!validDepth(z[x])) continue;
-      const int run = x - last - 1;
-      if (last >= 0 && run > 0 && run <= gap && joinable(z[last], z[x], run + 1)) {
-        const float a = z[last], step = (z[x] - a) / static_cast<float>(run + 1);
+    noDepthRow(z, w, no_depth);
+    // Each maximal run [start, end) without depth, between readings at start − 1 and end.
+    for (int x = nextSet(no_depth, 0, w); x < w; x = nextSet(no_depth, x, w)) {
+      const int start = x, end = nextClear(no_depth, x, w), run = end - start;
+      x = end;
+      if (start > 0 && end < w && run <= gap && joinable(z[start - 1], z[end], run + 1)) {
+        const int last = start - 1;
+        const float a = z[last], step = (z[end] - a) / static_cast<float>(run + 1);
         for (int i = 1; i <= run; ++i) z[last + i] = a + step * static_cast<float>(i);
       }
-      last = x;
     }
   }
   // Columns, row by row: the pixel above a gap is the last row-filled reading of that column.
   column_last_.assign(static_cast<std::size_t>(w), -1);
   for (int y = 0; y < h; ++y) {
     float* z = filled_depth_.ptr<float>(y);
-    for (int x = 0; x < w; ++x) {
-      if (validDepth(z[x])) {
-        column_last_[static_cast<std::size_t>(x)] = y;
-        continue;
-      }
+    noDepthRow(z, w, no_depth);
+    lastReadingRow(no_depth, w, y, column_last_.data());
+    for (int x = nextSet(no_depth, 0, w); x < w; x = nextSet(no_depth, x + 1, w)) {
       const int above = column_last_[static_cast<std::size_t>(x)];
       if (above < 0 || y - above > gap) continue;
       const float a = filled_depth_.ptr<float>(above)[x];
@@ -930,6 +1102,20 @@ bool planeOf(double w, const double* p, const double* pp, double& lambda, Eigen:
   return true;
 }
 
+// Per pixel of one row: 1 when the right neighbour's label differs, | 2 when the lower one's
+// does (`below` null: the last row).
+SEGCAT_CLONES void labelBoundaryRow(const int* __restrict labels, const int* __restrict below,
+                                    int w, std::uint8_t* __restrict boundary) {
+  for (int x = 0; x + 1 < w; ++x) boundary[x] = labels[x + 1] != labels[x] ? 1 : 0;
+  boundary[w - 1] = 0;
+  if (below == nullptr) return;
+  for (int x = 0; x < w; ++x) boundary[x] |= below[x] != labels[x] ? 2 : 0;
+}
+
+SEGCAT_CLONES void relabelRow(int* __restrict labels, int w, const int* __restrict new_label) {
+  for (int x = 0; x < w; ++x) labels[x] = new_label[labels[x]];
+}
+
 }  // namespace
 
 // Region merging: the region adjacency graph of the cleaned-up segments, its edges weighted by
@@ -956,10 +1142,19 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out) {
     const float* z = depth.ptr<float>(y);
     const std::size_t row = static_cast<std::size_t>(y) * w;
     const double ry = (y - cy) / fy;
+    // The sums of the current run of one label are kept in `r` (a copy, stored back when the
+    // label changes): the same additions in the same order, without a round trip through memory
+    // between the samples of a run.
+    int run_label = 0;
+    RegionStats r{};
     for (int x = 0; x < w; x += 2) {
       const int l = labels[x];
+      if (l != run_label) {
+        if (run_label != 0) region_stats_[static_cast<std::size_t>(run_label)] = r;
+        run_label = l;
+        if (l != 0) r = region_stats_[static_cast<std::size_t>(l)];
+      }
       if (l == 0) continue;
-      RegionStats& r = region_stats_[static_cast<std::size_t>(l)];
       r.n += 1;
       r.c[0] += cone_x_[row + x];
       r.c[1] += cone_y_[row + x];
@@ -978,6 +1173,7 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out) {
       r.pp[4] += yy * zz;
       r.pp[5] += zz * zz;
     }
+    if (run_label != 0) region_stats_[static_cast<std::size_t>(run_label)] = r;
   }
 
   // 2. Adjacent pairs with their pixel-edge and cut-edge counts (open addressing).
@@ -1008,23 +1204,36 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out) {
   };
   region_perimeter_.assign(regions, 0);
   int* perimeter = region_perimeter_.data();
+  // Per row, a byte per pixel says whether its label differs from the right (1) and the lower
+  // (2) neighbour's, computed without branches; the pixels are then visited in raster order only
+  // where those bytes are nonzero, 8 at a time (most of a row is inside a segment).
+  row_flags_.assign(static_cast<std::size_t>(w) + 8, 0);  // zero tail: whole 8-byte words
+  std::uint8_t* boundary = row_flags_.data();
   for (int y = 0; y < h && pairs * 2 < table; ++y) {
     const int* labels = out.labels.ptr<int>(y);
     const int* below = y + 1 < h ? out.labels.ptr<int>(y + 1) : nullptr;
     const std::size_t row = static_cast<std::size_t>(y) * w;
-    for (int x = 0; x < w; ++x) {
-      const int a = labels[x];
-      if (x + 1 < w && labels[x + 1] != a) {
-        const int b = labels[x + 1];
-        ++perimeter[a];
-        ++perimeter[b];
-        if (a != 0 && b != 0) add(a, b, weight_right_[row + x]);
-      }
-      if (below && below[x] != a) {
-        const int b = below[x];
-        ++perimeter[a];
-        ++perimeter[b];
-        if (a != 0 && b != 0) add(a, b, weight_down_[row + x]);
+    labelBoundaryRow(labels, below, w, boundary);
+    for (int x0 = 0; x0 < w; x0 += 8) {
+      std::uint64_t word;
+      std::memcpy(&word, boundary + x0, sizeof word);
+      while (word != 0) {
+        const int byte = __builtin_ctzll(word) / 8;
+        word &= ~(std::uint64_t{0xFF} << (8 * byte));
+        const int x = x0 + byte;
+        const int a = labels[x];
+        if (boundary[x] & 1) {
+          const int b = labels[x + 1];
+          ++perimeter[a];
+          ++perimeter[b];
+          if (a != 0 && b != 0) add(a, b, weight_right_[row + x]);
+        }
+        if (boundary[x] & 2) {
+          const int b = below[x];
+          ++perimeter[a];
+          ++perimeter[b];
+          if (a != 0 && b != 0) add(a, b, weight_down_[row + x]);
+        }
       }
     }
   }
@@ -1156,7 +1365,7 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out) {
   out.segments.swap(merged_segments_);
   for (int y = 0; y < h; ++y) {
     int* labels = out.labels.ptr<int>(y);
-    for (int x = 0; x < w; ++x) labels[x] = region_label_[static_cast<std::size_t>(labels[x])];
+    relabelRow(labels, w, region_label_.data());
   }
 }
 
