@@ -2,8 +2,8 @@
 # `make demo`: the main job on the embedded default. Renders a training office tour and a test tour of
 # another seed (segcat synth), learns door, file cabinet, chair, refrigerator and paper from the
 # training ground truth (segcat learn --from-labels), detects them on the test tour with the whole
-# pipeline (segcat detect --map), and scores the detections against the test ground truth
-# (segcat eval detection): the per-category FP/FN table of thesis Table 6.3.
+# pipeline (segcat detect --map, and the overlay video detect.mp4), and scores the detections against
+# the test ground truth (segcat eval detection): the per-category FP/FN table of thesis Table 6.3.
 set -euo pipefail
 segcat=${1:-build/bin/segcat}
 out=${2:-out/demo}
@@ -26,13 +26,16 @@ rm -f "$store"
 "$segcat" templates list -t "$store"
 
 # The main job: segment, track, match every frame of the unseen tour; map the detections.
-"$segcat" detect "$out/test-tour" -t "$store" -o "$out/detect" --map --overwrite
+"$segcat" detect "$out/test-tour" -t "$store" -o "$out/detect" --map --overwrite \
+  --video "$out/detect.mp4"
 python3 - "$out/detect/summary.json" <<'PY' || cat "$out/detect/summary.json"
 import json, sys
 s = json.load(open(sys.argv[1]))
 print("demo: detect ran on", s.get("frames"), "frames; median ms per stage:")
 for stage, t in sorted(s.get("timing_ms", {}).items()):
     print(f"  {stage:10s} {t['median']:8.2f}")
+v = s.get("video", {})
+print(f"demo: watch the run: {v.get('file')} ({v.get('frames')} frames at {v.get('fps'):g} fps, {v.get('fourcc')})")
 PY
 
 # Thesis Table 6.3 on the test tour: FP and FN rate per category.
@@ -44,6 +47,8 @@ cat > "$out/README.md" <<MD
   parts/, scene.json); train-tour-sheet.png shows a few training frames with their ground truth
 - templates.json: the template store learned from the training tour's ground truth (segcat templates list)
 - detect/objects/NNNNNN.png: 16-bit object masks of the test tour (0 background, else the instance number)
+- detect.mp4: the whole test tour as a video of the detect overlays (H.264, the tour's 30 fps) -
+  watch this first (segcat detect --video)
 - detect/overlay/NNNNNN.png: each detected object in its category's colour, with its name
 - detect/labels/NNNNNN.png: 16-bit segment labels per frame (0 = no depth)
 - detect/frames.jsonl: per frame, every segment (track id, consistent, SFV), the detections and timing_ms

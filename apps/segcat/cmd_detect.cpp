@@ -36,6 +36,7 @@ struct DetectOptions {
   bool view = false;
   bool map = false;
   SourceOptions source;
+  VideoOptions video;
 };
 
 // The store's categories named by --category (all when none is named). Every failure names the
@@ -152,7 +153,12 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
   auto source = openSource(o.input, o.source);
   std::unique_ptr<LiveView> view;
   if (o.view) view = std::make_unique<LiveView>();
-  OutputFolder folder(o.output, o.overwrite, inputPaths(o.input, o.source, global, {o.store}));
+  const std::vector<std::string> inputs = inputPaths(o.input, o.source, global, {o.store});
+  OutputFolder folder(o.output, o.overwrite, inputs);
+  std::unique_ptr<VideoOutput> video;
+  if (!o.video.file.empty()) {
+    video = std::make_unique<VideoOutput>(o.video.file, o.video.fps, o.overwrite, inputs, &folder);
+  }
   Pipeline pipeline(config);
   pipeline.setTemplates(store);
   ObjectMap map(config.object_map);
@@ -170,8 +176,9 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
     const PipelineResult& r = pipeline.process(frame);
     folder.writeLabels(frames, r.segmentation.labels);
     folder.writeObjects(frames, r.objects);
-    if (!o.no_overlay || view) drawDetectionOverlay(frame.color, r, overlay);
+    if (!o.no_overlay || view || video) drawDetectionOverlay(frame.color, r, overlay);
     if (!o.no_overlay) folder.writeOverlay(frames, overlay);
+    if (video) video->add(overlay, frame.timestamp);
     const nlohmann::json timing = timingToJson(r.timing_ms, true);
     nlohmann::json record = {
         {"frame", frames}, {"name", frame.name}, {"timestamp", frame.timestamp}};
@@ -225,8 +232,13 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
                             {"motion", motion.json(config.motion)},
                             {"config", configToJson(config)}};
   if (o.map) summary["map"] = {{"objects", map.mappedObjectCount()}};
+  if (video) {
+    video->finish();
+    summary["video"] = videoJson(*video);
+  }
   folder.writeSummary(summary);
   folder.commit();
+  if (video) video->commit();
 }
 
 }  // namespace
@@ -246,6 +258,7 @@ void addDetectCommand(CLI::App& app, GlobalOptions& global) {
   cmd->add_flag("--map", o->map, "also fuse detections into map.json and map.png (needs poses)");
   cmd->add_flag("--overwrite", o->overwrite, "replace an existing output folder");
   cmd->add_flag("--no-overlay", o->no_overlay, "do not write overlay/ images");
+  addVideoOptions(*cmd, o->video);
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file");
   addMotionOption(*cmd, global);
   cmd->add_flag("--quiet", global.quiet, "no progress bar");

@@ -7,6 +7,8 @@
 #include "segcat/segmentation.hpp"
 
 #include <memory>
+#include <string>
+#include <vector>
 
 namespace segcat::cli {
 namespace {
@@ -17,6 +19,7 @@ struct SegmentOptions {
   bool overwrite = false;
   bool overlay = true;
   SourceOptions source;
+  VideoOptions video;
 };
 
 nlohmann::json timingJson(const SegmenterTiming& t) {
@@ -30,8 +33,13 @@ nlohmann::json timingJson(const SegmenterTiming& t) {
 void run(const SegmentOptions& options, const GlobalOptions& global) {
   const Config config = loadConfig(global.config_file);
   auto source = openSource(options.input, options.source);
-  OutputFolder out(options.output, options.overwrite,
-                   inputPaths(options.input, options.source, global));
+  const std::vector<std::string> inputs = inputPaths(options.input, options.source, global);
+  OutputFolder out(options.output, options.overwrite, inputs);
+  std::unique_ptr<VideoOutput> video;
+  if (!options.video.file.empty()) {
+    video = std::make_unique<VideoOutput>(options.video.file, options.video.fps, options.overwrite,
+                                          inputs, &out);
+  }
   Segmenter segmenter(config.segmenter);
   Segmentation segmentation;
   StageTimes times;
@@ -43,11 +51,12 @@ void run(const SegmentOptions& options, const GlobalOptions& global) {
     segmenter.segment(frame, segmentation);
     const int index = static_cast<int>(frames);
     out.writeLabels(index, segmentation.labels);
-    if (options.overlay) {
+    if (options.overlay || video) {
       drawLabelOverlay(frame.color, segmentation.labels, nullptr, 0.5, overlay);
       segmenter.depthCutMask(cuts);
       overlay.setTo(cv::Scalar(255, 255, 255), cuts);
-      out.writeOverlay(index, overlay);
+      if (options.overlay) out.writeOverlay(index, overlay);
+      if (video) video->add(overlay, frame.timestamp);
     }
     nlohmann::json record;
     record["frame"] = index;
@@ -75,8 +84,13 @@ void run(const SegmentOptions& options, const GlobalOptions& global) {
   summary["mean_segments"] = static_cast<double>(segments) / static_cast<double>(frames);
   summary["timing_ms"] = times.summary();
   summary["segmenter"] = config.segmenter;
+  if (video) {
+    video->finish();
+    summary["video"] = videoJson(*video);
+  }
   out.writeSummary(summary);
   out.commit();
+  if (video) video->commit();
 }
 
 }  // namespace
@@ -90,6 +104,7 @@ void addSegmentCommand(CLI::App& app, GlobalOptions& global) {
   cmd->add_option("-o,--output", options->output, "output folder")->required();
   cmd->add_flag("--overwrite", options->overwrite, "replace an existing output folder");
   cmd->add_flag("!--no-overlay", options->overlay, "do not write overlay/ pictures");
+  addVideoOptions(*cmd, options->video);
   addSourceOptions(*cmd, options->source);
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file first");
   cmd->add_flag("--quiet", global.quiet, "no progress bar");

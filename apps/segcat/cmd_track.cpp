@@ -22,6 +22,7 @@ struct TrackOptions {
   bool no_overlay = false;
   std::string sfv_stream;  // optional: SFVs in the framed 47-byte stream format
   SourceOptions source;
+  VideoOptions video;
 };
 
 nlohmann::json timingJson(const PipelineTiming& t) {
@@ -37,6 +38,10 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
   auto source = openSource(o.input, o.source);
   const std::vector<std::string> inputs = inputPaths(o.input, o.source, global);
   OutputFolder folder(o.output, o.overwrite, inputs);
+  std::unique_ptr<VideoOutput> video;
+  if (!o.video.file.empty()) {
+    video = std::make_unique<VideoOutput>(o.video.file, o.video.fps, o.overwrite, inputs, &folder);
+  }
   std::ofstream sfv_out;
   if (!o.sfv_stream.empty()) {
     refuseOutputOverlappingInputs(o.sfv_stream, inputs);
@@ -58,10 +63,9 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
   while (source->next(frame)) {
     const PipelineResult& r = pipeline.process(frame);
     folder.writeLabels(frames, r.segmentation.labels);
-    if (!o.no_overlay) {
-      drawTrackOverlay(frame.color, r, overlay);
-      folder.writeOverlay(frames, overlay);
-    }
+    if (!o.no_overlay || video) drawTrackOverlay(frame.color, r, overlay);
+    if (!o.no_overlay) folder.writeOverlay(frames, overlay);
+    if (video) video->add(overlay, frame.timestamp);
     if (sfv_out.is_open()) {
       writeSfvFrame(sfv_out, static_cast<std::uint32_t>(frames), frame.timestamp, r.sfvs);
     }
@@ -111,8 +115,13 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
       {"detections", nlohmann::json::object()},
       {"motion", motion.json(config.motion)},
       {"config", configToJson(config)}};
+  if (video) {
+    video->finish();
+    summary["video"] = videoJson(*video);
+  }
   folder.writeSummary(summary);
   folder.commit();
+  if (video) video->commit();
 }
 
 }  // namespace
@@ -126,6 +135,7 @@ void addTrackCommand(CLI::App& app, GlobalOptions& global) {
   cmd->add_option("-o,--output", o->output, "output folder")->required();
   cmd->add_flag("--overwrite", o->overwrite, "replace an existing output folder");
   cmd->add_flag("--no-overlay", o->no_overlay, "do not write overlay/ images");
+  addVideoOptions(*cmd, o->video);
   cmd->add_option("--sfv-stream", o->sfv_stream,
                   "also write every frame's SFVs to this file (framed 47-byte records)");
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file");

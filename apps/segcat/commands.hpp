@@ -4,6 +4,7 @@
 #include "segcat/config.hpp"
 #include "segcat/io.hpp"
 #include "segcat/json_text.hpp"
+#include "segcat/output.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -30,6 +31,15 @@ std::optional<int> parseWholeInt(const std::string& text);
 CLI::Validator atLeast(double min);
 CLI::Validator inRange(double min, double max);
 CLI::Validator positive();  // > 0
+
+// --video FILE and --fps F on the commands that draw overlays (segment, track, detect).
+struct VideoOptions {
+  std::string file;  // "" = no video
+  double fps = 0.0;  // 0 = from the input's timestamps
+};
+void addVideoOptions(CLI::App& cmd, VideoOptions& video);
+// summary.json's "video": file, frames, fps, fourcc.
+nlohmann::json videoJson(const VideoOutput& video);
 
 // Adds --motion to a command that tracks.
 void addMotionOption(CLI::App& cmd, GlobalOptions& global);

@@ -126,6 +126,23 @@ void addMotionOption(CLI::App& cmd, GlobalOptions& global) {
       ->check(CLI::IsMember({"auto", "pose", "odometry", "none"}));
 }
 
+void addVideoOptions(CLI::App& cmd, VideoOptions& video) {
+  auto* file = cmd.add_option("--video", video.file,
+                              "also write the overlay stream as a video: FILE.mp4|.mkv (H.264) or "
+                              ".avi (MJPG)");
+  cmd.add_option("--fps", video.fps,
+                 "frame rate of --video (default: from the input's timestamps, else 30)")
+      ->check(positive())
+      ->needs(file);
+}
+
+nlohmann::json videoJson(const VideoOutput& video) {
+  return {{"file", video.path().string()},
+          {"frames", video.frames()},
+          {"fps", video.fps()},
+          {"fourcc", video.fourcc()}};
+}
+
 std::vector<std::string> inputPaths(const std::string& input, const SourceOptions& source,
                                     const GlobalOptions& global,
                                     const std::vector<std::string>& extra) {

@@ -1,5 +1,6 @@
-// Output folders (SPEC §7): labels/, objects/, overlay/ PNGs, frames.jsonl and summary.json, plus
-// the overlay colouring and per-stage timing summary every command shares.
+// Output folders (SPEC §7): labels/, objects/, overlay/ PNGs, frames.jsonl and summary.json, the
+// overlay video (--video), plus the overlay colouring and per-stage timing summary every command
+// shares.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -9,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -62,6 +64,64 @@ class OutputFolder {
   bool committed_ = false;
   int signal_slot_ = -1;  // registration for the SIGINT/SIGTERM cleanup
 };
+
+// A video of a run's overlay stream (`--video FILE`), written with OpenCV's VideoWriter (FFmpeg
+// backend): .mp4 and .mkv as H.264 (fourcc avc1, mp4v when the encoder is missing), .avi as MJPG.
+// Like OutputFolder it never damages an older file: frames go to a staging file
+// `.STEM.partial-PID.EXT` beside `path` (removed on failure, Ctrl-C and SIGTERM), and commit()
+// moves it into place. A `path` inside the run's OutputFolder is staged inside that folder's
+// staging folder instead, and moves into place with it. The frame rate is `fps` when given (> 0),
+// else 1 / the median interval between the timestamps of the first kProbeFrames frames (buffered
+// until then), else kDefaultFps.
+class VideoOutput {
+ public:
+  static constexpr int kProbeFrames = 30;
+  static constexpr double kDefaultFps = 30.0;
+
+  // Checks everything that can be checked before the run, with Error(path, reason): the extension,
+  // an existing file (refused unless `overwrite`) or folder at `path`, a missing or unwritable
+  // folder, overlap with `inputs` (as OutputFolder).
+  VideoOutput(std::filesystem::path path, double fps, bool overwrite,
+              const std::vector<std::string>& inputs = {}, const OutputFolder* folder = nullptr);
+  ~VideoOutput();  // removes the staging file unless committed
+  VideoOutput(const VideoOutput&) = delete;
+  VideoOutput& operator=(const VideoOutput&) = delete;
+
+  // Appends one CV_8UC3 BGR frame; every frame must have the first one's size.
+  void add(const cv::Mat& bgr, double timestamp);
+  // Encodes what is buffered and closes the file; Error(path, "no frames ...") when none came.
+  void finish();
+  // finish(), then moves the file into place (for a path inside `folder`: call it after the
+  // folder's commit(); then there is nothing left to move).
+  void commit();
+
+  const std::filesystem::path& path() const { return path_; }
+  int frames() const { return frames_; }
+  double fps() const { return fps_; }  // 0 until the writer is open
+  std::string fourcc() const { return fourcc_; }
+
+ private:
+  void open();
+  std::filesystem::path path_;
+  std::filesystem::path staging_;
+  bool in_folder_ = false;  // staged inside an OutputFolder's staging folder
+  double requested_fps_ = 0.0;
+  double fps_ = 0.0;
+  std::string fourcc_;
+  std::vector<cv::Mat> buffered_;
+  std::vector<double> timestamps_;
+  cv::Size size_;
+  int frames_ = 0;
+  bool finished_ = false;
+  bool committed_ = false;
+  int signal_slot_ = -1;
+  struct Writer;
+  std::unique_ptr<Writer> writer_;
+};
+
+// Frames per second from frame timestamps (seconds): 1 / the median of the positive intervals
+// between consecutive timestamps, rounded to 0.001; 0 when there is none.
+double fpsFromTimestamps(const std::vector<double>& timestamps);
 
 // Throws Error(output, reason) when `output` is, contains or lies inside one of `inputs` (after
 // resolving symbolic links and `..`); "" and URIs (openni2://...) in `inputs` are skipped.

@@ -18,6 +18,17 @@ namespace segcat::io {
 
 namespace fs = std::filesystem;
 
+// ---- output staging (output.cpp) --------------------------------------------------------------
+
+// Registers a staging file or folder for removal on SIGINT/SIGTERM/SIGHUP; the slot, or -1 when
+// every slot is taken (then only the owner's destructor cleans up).
+int registerStagingPath(const fs::path& path);
+void unregisterStagingPath(int slot);
+// `path` absolute with symbolic links and `..` resolved as far as it exists.
+fs::path resolvedOutputPath(const fs::path& path);
+// True when the resolved `inner` is the resolved `outer` or lies below it.
+bool pathIsWithin(const fs::path& inner, const fs::path& outer);
+
 // ---- warnings ---------------------------------------------------------------------------------
 
 // Warnings of one source: printed once with warn() when raised, kept for FrameSource::warnings().

@@ -1,5 +1,6 @@
 #include "segcat/output.hpp"
 
+#include "detail.hpp"
 #include "segcat/core.hpp"
 #include "segcat/json_text.hpp"
 
@@ -231,6 +232,21 @@ bool isWithin(const fs::path& inner, const fs::path& outer) {
 }
 
 }  // namespace
+
+namespace io {
+int registerStagingPath(const fs::path& path) {
+  return registerStaging(path);
+}
+void unregisterStagingPath(int slot) {
+  unregisterStaging(slot);
+}
+fs::path resolvedOutputPath(const fs::path& path) {
+  return resolvedPath(path);
+}
+bool pathIsWithin(const fs::path& inner, const fs::path& outer) {
+  return isWithin(inner, outer);
+}
+}  // namespace io
 
 void refuseOutputOverlappingInputs(const fs::path& output, const std::vector<std::string>& inputs) {
   const fs::path out = resolvedPath(output);

@@ -6,6 +6,8 @@
 
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/videoio.hpp>
 
 #include <algorithm>
 #include <cstdlib>
@@ -122,6 +124,31 @@ TEST_F(CliDetect, WritesEveryOutputWithTheKnownDetections) {
   fs::remove(out / "map.json");
   ASSERT_EQ(runSegcat("map " + shellQuote(out) + " --quiet").exit_code, 0);
   sameObjects(nlohmann::json::parse(readFile(out / "map.json")));
+}
+
+TEST_F(CliDetect, VideoHasOneFramePerDetectedFrame) {
+  const TempDir tmp;
+  const fs::path video = tmp / "detect.mp4";
+  const CommandResult r =
+      runSegcat("detect " + shellQuote(seq()) + " -t " + shellQuote(store_path()) + " -o " +
+                shellQuote(tmp / "out") + " --video " + shellQuote(video) + " --count 10 --quiet");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  cv::VideoCapture capture(video.string(), cv::CAP_FFMPEG);
+  ASSERT_TRUE(capture.isOpened());
+  EXPECT_NEAR(capture.get(cv::CAP_PROP_FPS), 30.0, 0.01);  // the synthetic tour's timestamps
+  int frames = 0;
+  cv::Mat frame;
+  while (capture.read(frame)) {
+    EXPECT_EQ(frame.size(), cv::Size(320, 240));
+    ++frames;
+  }
+  EXPECT_EQ(frames, 10);
+  // The video shows the overlays: its first frame is close to overlay/000000.png (lossy codec).
+  capture.open(video.string(), cv::CAP_FFMPEG);
+  ASSERT_TRUE(capture.read(frame));
+  const cv::Mat overlay = cv::imread((tmp / "out" / "overlay" / "000000.png").string());
+  ASSERT_EQ(overlay.size(), frame.size());
+  EXPECT_LT(cv::norm(overlay, frame, cv::NORM_L1) / static_cast<double>(overlay.total() * 3), 8.0);
 }
 
 TEST_F(CliDetect, BadStoresAndCategoriesLeaveTheOldOutputAlone) {
