@@ -1,30 +1,44 @@
 cmake_minimum_required(VERSION 3.25)
-project(segcat VERSION 0.1.0 LANGUAGES CXX)
+# The one version of segcat: the installed package, segcat/version.hpp and `segcat --version`.
+project(segcat VERSION 0.2.0 LANGUAGES CXX)
 
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+# C++20 for segcat's own sources; consumers get it through the targets' cxx_std_20 feature.
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
-set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
-if(NOT CMAKE_BUILD_TYPE)
-  set(CMAKE_BUILD_TYPE Release)
+
+# Build type, warnings, link flags and the compiler cache only when segcat is the project being
+# built: a parent project that adds segcat with add_subdirectory keeps its own settings.
+if(PROJECT_IS_TOP_LEVEL)
+  set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  endif()
+  add_compile_options(-Wall -Wextra -Wpedantic)
+  # Link only the shared libraries a binary uses: PCL's pkg-config pulls in ~200 (VTK, Qt, ...) that
+  # cost ~0.4 s of dynamic linking at every start of segcat and of every test.
+  add_link_options(-Wl,--as-needed)
+  # Rebuilds of unchanged files (other worktrees, sanitizer build) come from the cache when it exists.
+  find_program(SEGCAT_CCACHE ccache)
+  if(SEGCAT_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${SEGCAT_CCACHE})
+  endif()
 endif()
 
 option(SEGCAT_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(SEGCAT_BUILD_TESTS "Build the unit and end-to-end tests" ON)
-option(SEGCAT_BUILD_BENCH "Build the benchmarks" ON)
-option(SEGCAT_BUILD_APPS "Build the segcat command line and its end-to-end tests" ON)
+# Tests, benchmarks and the command line default to on only in segcat's own tree.
+option(SEGCAT_BUILD_TESTS "Build the unit and end-to-end tests" ${PROJECT_IS_TOP_LEVEL})
+option(SEGCAT_BUILD_BENCH "Build the benchmarks" ${PROJECT_IS_TOP_LEVEL})
+option(SEGCAT_BUILD_APPS "Build the segcat command line and its end-to-end tests"
+       ${PROJECT_IS_TOP_LEVEL})
 option(SEGCAT_WITH_PCL "PCD input and the PCL benchmark peer" ON)
 option(SEGCAT_WITH_OPENNI2 "Live OpenNI2 cameras" ON)
+option(SEGCAT_INSTALL "Install the headers, libraries, CMake package and segcat.pc"
+       ${PROJECT_IS_TOP_LEVEL})
 
-add_compile_options(-Wall -Wextra -Wpedantic)
-# Link only the shared libraries a binary uses: PCL's pkg-config pulls in ~200 (VTK, Qt, ...) that
-# cost ~0.4 s of dynamic linking at every start of segcat and of every test.
-add_link_options(-Wl,--as-needed)
-# Rebuilds of unchanged files (other worktrees, sanitizer build) come from the cache when it exists.
-find_program(SEGCAT_CCACHE ccache)
-if(SEGCAT_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
-  set(CMAKE_CXX_COMPILER_LAUNCHER ${SEGCAT_CCACHE})
-endif()
 if(SEGCAT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -42,37 +56,58 @@ find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
 if(SEGCAT_WITH_PCL)
-  # PCL through pkg-config (target PkgConfig::PCL): Debian's PCLConfig.cmake pulls in VTK, whose
-  # exported VTK::mpi target is broken (MPI::MPI_C missing), and we need no VTK.
-  pkg_check_modules(PCL REQUIRED IMPORTED_TARGET pcl_common pcl_io pcl_segmentation pcl_features)
+  # PCL through pkg-config (target PkgConfig::SEGCAT_PCL): Debian's PCLConfig.cmake pulls in VTK,
+  # whose exported VTK::mpi target is broken (MPI::MPI_C missing), and we need no VTK. The SEGCAT_
+  # prefix keeps the names apart from a parent project's; segcatConfig.cmake makes the same targets.
+  set(SEGCAT_PCL_MODULES pcl_common pcl_io pcl_segmentation pcl_features)
+  pkg_check_modules(SEGCAT_PCL REQUIRED IMPORTED_TARGET ${SEGCAT_PCL_MODULES})
 endif()
 if(SEGCAT_WITH_OPENNI2)
-  pkg_check_modules(OPENNI2 IMPORTED_TARGET libopenni2)
-  if(NOT OPENNI2_FOUND)
+  pkg_check_modules(SEGCAT_OPENNI2 IMPORTED_TARGET libopenni2)
+  if(NOT SEGCAT_OPENNI2_FOUND)
     message(STATUS "OpenNI2 not found: live cameras disabled")
     set(SEGCAT_WITH_OPENNI2 OFF)
   endif()
 endif()
 
-# segcat_module(NAME DEPS...) builds src/NAME/*.cpp into the static library segcat_NAME.
-# Lower modules never link (or include) higher ones.
+# segcat_module(NAME DEPS...) builds src/NAME/*.cpp into the static library segcat_NAME, exported
+# and aliased as segcat::NAME. Lower modules never link (or include) higher ones.
 function(segcat_module name)
   file(GLOB_RECURSE sources CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/${name}/*.cpp)
   if(NOT sources)  # a module whose sources have not landed yet: headers only
     add_library(segcat_${name} INTERFACE)
-    target_include_directories(segcat_${name} INTERFACE ${PROJECT_SOURCE_DIR}/include)
-    target_link_libraries(segcat_${name} INTERFACE ${ARGN})
-    return()
+    set(scope INTERFACE)
+  else()
+    add_library(segcat_${name} STATIC ${sources})
+    set(scope PUBLIC)
+    target_include_directories(segcat_${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   endif()
-  add_library(segcat_${name} STATIC ${sources})
-  target_include_directories(segcat_${name} PUBLIC ${PROJECT_SOURCE_DIR}/include
-                                            PRIVATE ${PROJECT_SOURCE_DIR}/src)
-  target_link_libraries(segcat_${name} PUBLIC ${ARGN})
+  add_library(segcat::${name} ALIAS segcat_${name})
+  target_include_directories(
+    segcat_${name} ${scope} $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+  target_compile_features(segcat_${name} ${scope} cxx_std_20)
+  target_link_libraries(segcat_${name} ${scope} ${ARGN})
+  set_target_properties(segcat_${name} PROPERTIES EXPORT_NAME ${name})
+  set_property(GLOBAL APPEND PROPERTY SEGCAT_MODULES segcat_${name})
 endfunction()
 
+# segcat/version.hpp, generated from the project() version.
+configure_file(${PROJECT_SOURCE_DIR}/cmake/version.hpp.in
+               ${PROJECT_BINARY_DIR}/include/segcat/version.hpp @ONLY)
+
 add_subdirectory(src)
+# segcat::segcat: every module (the target is segcat_all here, as `segcat` is the command line).
+get_property(SEGCAT_MODULES GLOBAL PROPERTY SEGCAT_MODULES)
+add_library(segcat_all INTERFACE)
+target_link_libraries(segcat_all INTERFACE ${SEGCAT_MODULES})
+set_target_properties(segcat_all PROPERTIES EXPORT_NAME segcat)
+add_library(segcat::segcat ALIAS segcat_all)
 if(SEGCAT_BUILD_APPS)
   add_subdirectory(apps/segcat)
+endif()
+if(SEGCAT_INSTALL)
+  include(cmake/install.cmake)
 endif()
 if(SEGCAT_BUILD_TESTS)
   enable_testing()

@@ -32,3 +32,12 @@ segcat_test(eval segcat_eval)
 if(SEGCAT_BUILD_APPS)  # end-to-end tests of the command line
   segcat_test(cli segcat_eval)
 endif()
+
+# The installed package (cmake --install) used by a project outside the tree, through
+# find_package(segcat) and pkg-config, on a real frame (tests/package/run_consumer.sh).
+if(SEGCAT_INSTALL AND NOT SEGCAT_SANITIZE)  # the consumer is not built with the sanitizers
+  add_test(NAME package.consumer
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/package/run_consumer.sh ${PROJECT_SOURCE_DIR}
+                   ${PROJECT_BINARY_DIR})
+  set_tests_properties(package.consumer PROPERTIES LABELS package SKIP_RETURN_CODE 77 TIMEOUT 300)
+endif()

@@ -1,5 +1,6 @@
 // segcat: recognise large object categories in RGB-D streams. See README.md.
 #include "commands.hpp"
+#include "segcat/version.hpp"
 
 #include <opencv2/core/utils/logger.hpp>
 
@@ -25,7 +26,7 @@ int main(int argc, char** argv) {
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
   CLI::App app{"segcat: object category recognition in RGB-D video"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "segcat 0.1.0");
+  app.set_version_flag("--version", std::string("segcat ") + segcat::kVersion);
   segcat::cli::GlobalOptions global;
   segcat::cli::addConfigCommand(app, global);
   segcat::cli::addInfoCommand(app, global);
