@@ -4,7 +4,8 @@
 set -euo pipefail
 packages=(
   build-essential cmake pkg-config git
-  libopencv-dev libopencv-contrib-dev   # core, imgproc, imgcodecs, highgui, ximgproc (benchmark peer)
+  libopencv-dev libopencv-contrib-dev   # core, imgproc, imgcodecs, videoio (FFmpeg: --video), highgui,
+                                        # rgbd, ximgproc (benchmark peer)
   libeigen3-dev libpcl-dev              # PCD input, OpenNI2 grabber, benchmark peer
   libopenni2-dev                        # live cameras
   libcli11-dev nlohmann-json3-dev
