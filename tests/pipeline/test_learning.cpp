@@ -277,67 +277,68 @@ TEST(GroundTruthLearner, RecordsHowLongTheObjectStayedInViewAfterEachSelection) 
   EXPECT_EQ(s.runs_followed, 1);
   EXPECT_EQ(s.frames_in_view, 4 + 2);
   EXPECT_EQ(s.frames_followed, 2 + 2);
+}
 
-  // A segment whose area jumps between frames (a seat's neighbour that the segmenter splits and
-  // merges differently) stands for different surfaces: it is left out of the template.
-  TEST(GroundTruthLearner, LeavesUnsteadySegmentsOutOfTheTemplate) {
-    HandMadeFrames data(6);
-    for (int f = 0; f < 6; ++f) {  // segment 2: 0.6 × 0.5 m, then 0.6 × 0.05 m, alternating
-      SegmentFeatureVector& s = data.candidates[static_cast<std::size_t>(f)][1].sfv;
-      if (f % 2 == 0) s = test::panelSfv(0.6f, 0.05f, s.centroid, 20, 80, 120);
-    }
-    LabelLearningParams p;
-    p.min_selected_share = 0.8;  // selected on frame 1 with both segments
-    auto learn = [&](const LabelLearningParams& params) {
-      GroundTruthLearner learner({{5, "file_cabinet", "cabinet"}}, "hand-made", params, {}, {});
-      for (int f = 0; f < 6; ++f) learner.addFrame(data.frame(f));
-      return learner.finish();
-    };
-    std::vector<LearningRun> runs = learn(p);
-    ASSERT_EQ(runs.size(), 1u);
-    EXPECT_EQ(runs[0].labels, (std::vector<int>{1, 2}));
-    EXPECT_EQ(runs[0].samples, 5);
-    EXPECT_EQ(runs[0].dropped_segments, 1);
-    ASSERT_EQ(runs[0].learned.segmentCount(), 1);
-    EXPECT_TRUE(runs[0].learned.edges.empty());
-    EXPECT_NEAR(runs[0].learned.segments[0].mean(kLength), 1.2, 1e-6);  // the steady panel
-    EXPECT_EQ(runs[0].learned.samples(), 5);
-
-    p.max_area_spread = 0.0;  // off: both STs stay
-    runs = learn(p);
-    ASSERT_EQ(runs.size(), 1u);
-    EXPECT_EQ(runs[0].dropped_segments, 0);
-    EXPECT_EQ(runs[0].learned.segmentCount(), 2);
+// A segment whose area jumps between frames (a seat's neighbour that the segmenter splits and
+// merges differently) stands for different surfaces: it is left out of the template.
+TEST(GroundTruthLearner, LeavesUnsteadySegmentsOutOfTheTemplate) {
+  HandMadeFrames data(6);
+  for (int f = 0; f < 6; ++f) {  // segment 2: 0.6 × 0.5 m, then 0.6 × 0.05 m, alternating
+    SegmentFeatureVector& s = data.candidates[static_cast<std::size_t>(f)][1].sfv;
+    if (f % 2 == 0) s = test::panelSfv(0.6f, 0.05f, s.centroid, 20, 80, 120);
   }
+  LabelLearningParams p;
+  p.min_selected_share = 0.8;  // selected on frame 1 with both segments
+  auto learn = [&](const LabelLearningParams& params) {
+    GroundTruthLearner learner({{5, "file_cabinet", "cabinet"}}, "hand-made", params, {}, {});
+    for (int f = 0; f < 6; ++f) learner.addFrame(data.frame(f));
+    return learner.finish();
+  };
+  std::vector<LearningRun> runs = learn(p);
+  ASSERT_EQ(runs.size(), 1u);
+  EXPECT_EQ(runs[0].labels, (std::vector<int>{1, 2}));
+  EXPECT_EQ(runs[0].samples, 5);
+  EXPECT_EQ(runs[0].dropped_segments, 1);
+  ASSERT_EQ(runs[0].learned.segmentCount(), 1);
+  EXPECT_TRUE(runs[0].learned.edges.empty());
+  EXPECT_NEAR(runs[0].learned.segments[0].mean(kLength), 1.2, 1e-6);  // the steady panel
+  EXPECT_EQ(runs[0].learned.samples(), 5);
 
-  TEST(UnstableSegments, DropsTheUnsteadyStsAndTheirEdgesOnly) {
-    ObjectTemplate t(3);
-    for (int k = 0; k < 4; ++k) {
-      const float w = k % 2 == 0 ? 0.5f : 0.05f;  // ST 1's area alternates 0.3 / 0.03 m²
-      const std::vector<SegmentFeatureVector> frame = {
-          test::panelSfv(1.0f, 0.5f, {0, 0, 3}, 20, 80, 120),
-          test::panelSfv(0.6f, w, {0.6f, 0, 3}, 20, 80, 120),
-          test::panelSfv(0.4f, 0.4f, {0, 0.8f, 3}, 20, 80, 120)};
-      t.addSample(frame);
-    }
-    EXPECT_EQ(unstableSegments(t, 0.5), std::vector<int>{1});  // std/mean = 0.82
-    EXPECT_TRUE(unstableSegments(t, 0.9).empty());
-    EXPECT_TRUE(unstableSegments(t, 0.0).empty());  // off
-    const ObjectTemplate kept = withoutSegments(t, {1});
-    ASSERT_EQ(kept.segmentCount(), 2);
-    ASSERT_EQ(kept.edges.size(), 1u);
-    EXPECT_NEAR(kept.segments[1].mean(kLength), 0.4, 1e-6);
-    EXPECT_NEAR(kept.edge(0, 1).mean(kDistance), 0.8, 1e-6);  // the ET of STs 0 and 2
-    EXPECT_EQ(kept.samples(), 4);
+  p.max_area_spread = 0.0;  // off: both STs stay
+  runs = learn(p);
+  ASSERT_EQ(runs.size(), 1u);
+  EXPECT_EQ(runs[0].dropped_segments, 0);
+  EXPECT_EQ(runs[0].learned.segmentCount(), 2);
+}
 
-    ObjectTemplate all(1);  // every ST unsteady: the template is kept whole
-    for (float w : {0.5f, 0.05f}) {
-      const std::vector<SegmentFeatureVector> frame = {
-          test::panelSfv(0.6f, w, {0, 0, 3}, 20, 80, 120)};
-      all.addSample(frame);
-    }
-    EXPECT_TRUE(unstableSegments(all, 0.5).empty());
+TEST(UnstableSegments, DropsTheUnsteadyStsAndTheirEdgesOnly) {
+  ObjectTemplate t(3);
+  for (int k = 0; k < 4; ++k) {
+    const float w = k % 2 == 0 ? 0.5f : 0.05f;  // ST 1's area alternates 0.3 / 0.03 m²
+    const std::vector<SegmentFeatureVector> frame = {
+        test::panelSfv(1.0f, 0.5f, {0, 0, 3}, 20, 80, 120),
+        test::panelSfv(0.6f, w, {0.6f, 0, 3}, 20, 80, 120),
+        test::panelSfv(0.4f, 0.4f, {0, 0.8f, 3}, 20, 80, 120)};
+    t.addSample(frame);
   }
+  EXPECT_EQ(unstableSegments(t, 0.5), std::vector<int>{1});  // std/mean = 0.82
+  EXPECT_TRUE(unstableSegments(t, 0.9).empty());
+  EXPECT_TRUE(unstableSegments(t, 0.0).empty());  // off
+  const ObjectTemplate kept = withoutSegments(t, {1});
+  ASSERT_EQ(kept.segmentCount(), 2);
+  ASSERT_EQ(kept.edges.size(), 1u);
+  EXPECT_NEAR(kept.segments[1].mean(kLength), 0.4, 1e-6);
+  EXPECT_NEAR(kept.edge(0, 1).mean(kDistance), 0.8, 1e-6);  // the ET of STs 0 and 2
+  EXPECT_EQ(kept.samples(), 4);
+
+  ObjectTemplate all(1);  // every ST unsteady: the template is kept whole
+  for (float w : {0.5f, 0.05f}) {
+    const std::vector<SegmentFeatureVector> frame = {
+        test::panelSfv(0.6f, w, {0, 0, 3}, 20, 80, 120)};
+    all.addSample(frame);
+  }
+  EXPECT_TRUE(unstableSegments(all, 0.5).empty());
+}
 
 }  // namespace
 }  // namespace segcat
