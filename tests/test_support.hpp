@@ -47,6 +47,26 @@ int countFiles(const std::filesystem::path& dir);
 // The path in single quotes for the shell of runSegcat.
 std::string shellQuote(const std::filesystem::path& p);
 
+// Test suites on a static synthetic tabletop (160x120, seed 3, 30 fps timestamps) of `Frames`
+// frames, rendered once per suite by `segcat synth` (a few seconds of CPU).
+template <int Frames>
+class StaticTabletopSuite : public testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new TempDir();
+    const CommandResult r =
+        runSegcat("synth --scene tabletop-static --path static --frames " + std::to_string(Frames) +
+                  " --seed 3 --width 160 --height 120 --quiet -o " + shellQuote(*dir_ / "seq"));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  static void TearDownTestSuite() {
+    delete dir_;
+    dir_ = nullptr;
+  }
+  static std::filesystem::path sequence() { return *dir_ / "seq"; }
+  static inline TempDir* dir_ = nullptr;
+};
+
 }  // namespace segcat::test
 
 // Skips the test (visibly) when ../shared/data/SUB is absent; fails instead when

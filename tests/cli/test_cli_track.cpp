@@ -19,24 +19,7 @@ namespace fs = std::filesystem;
 
 constexpr int kFrames = 8;
 
-// A static synthetic tabletop at 160x120 (a few seconds of CPU), written once for all tests.
-class CliTrack : public testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    dir_ = new TempDir();
-    const CommandResult r = runSegcat(
-        "synth --scene tabletop-static --path static --frames " + std::to_string(kFrames) +
-        " --seed 3 --width 160 --height 120 --quiet -o " + shellQuote(*dir_ / "seq"));
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-  }
-  static void TearDownTestSuite() {
-    delete dir_;
-    dir_ = nullptr;
-  }
-  static fs::path sequence() { return *dir_ / "seq"; }
-  static TempDir* dir_;
-};
-TempDir* CliTrack::dir_ = nullptr;
+using CliTrack = StaticTabletopSuite<kFrames>;
 
 TEST_F(CliTrack, WritesTheSpecOutputFolder) {
   const TempDir tmp;

@@ -39,24 +39,7 @@ VideoFacts readVideo(const fs::path& path) {
   return facts;
 }
 
-// A static synthetic tabletop at 160x120, 30 fps timestamps, written once for all tests.
-class CliVideo : public testing::Test {
- protected:
-  static void SetUpTestSuite() {
-    dir_ = new TempDir();
-    const CommandResult r = runSegcat(
-        "synth --scene tabletop-static --path static --frames " + std::to_string(kFrames) +
-        " --seed 3 --width 160 --height 120 --quiet -o " + shellQuote(*dir_ / "seq"));
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-  }
-  static void TearDownTestSuite() {
-    delete dir_;
-    dir_ = nullptr;
-  }
-  static fs::path sequence() { return *dir_ / "seq"; }
-  static TempDir* dir_;
-};
-TempDir* CliVideo::dir_ = nullptr;
+using CliVideo = StaticTabletopSuite<kFrames>;
 
 TEST_F(CliVideo, SegmentWritesOneVideoFramePerInputFrameAtTheInputsRate) {
   const TempDir tmp;
