@@ -95,7 +95,8 @@ double CircularStats::stddev() const {
   const double r = std::hypot(mean_cos_, mean_sin_);
   // Identical samples give r = 1 up to rounding; a uniform spread r → 0 (std → ∞, clamped).
   const double clamped = std::clamp(r, 1e-12, 1.0);
-  return std::sqrt(-2.0 * std::log(clamped)) / kRadPerHue;
+  // max: r = 1 gives −2·log(1) = −0, whose root −0 would print as "-0.000".
+  return std::sqrt(std::max(0.0, -2.0 * std::log(clamped))) / kRadPerHue;
 }
 
 double hueDistance(double a, double b) {

@@ -92,6 +92,10 @@ TEST(CircularStats, IdenticalSamplesAndRoundTrip) {
   for (int i = 0; i < 5; ++i) h.add(100.0);
   EXPECT_NEAR(h.mean(), 100.0, 1e-9);
   EXPECT_NEAR(h.stddev(), 0.0, 1e-5);
+  CircularStats one;
+  one.add(0.0);  // resultant length exactly 1: the spread is +0, not −0 ("± -0.000" in a listing)
+  EXPECT_EQ(one.stddev(), 0.0);
+  EXPECT_FALSE(std::signbit(one.stddev()));
   CircularStats g;
   for (double x : {10.0, 14.0, 20.0}) g.add(x);
   const CircularStats r = CircularStats::fromSummary(g.count(), g.mean(), g.stddev());
