@@ -436,38 +436,35 @@ std::span<const Detection> Matcher::match(
       }
     }
     for (int m = 0; m < f.member_count; ++m) claimed_[members_[f.first_member + m]] = 1;
-    if (join < produced) {
-      Detection& d = detections_[join];
-      for (int m = 0; m < f.member_count; ++m)
-        d.labels.push_back(segments[members_[f.first_member + m]].label);
-      std::sort(d.labels.begin(), d.labels.end());
+    const bool joined = join < produced;
+    if (!joined) {  // a new object
+      if (produced == detections_.size()) {
+        detections_.emplace_back();
+        detection_pixels_.push_back(0.0);
+        detection_extent_.push_back(0.0f);
+      }
+      Detection& d = detections_[produced];
+      detection_pixels_[produced] = pixels;
+      detection_extent_[produced] = ct.extent;
+      ++produced;
+      d.category = category_names_[ct.category];
+      d.category_index = ct.category;
+      d.template_index = ct.template_index;
+      d.instance = static_cast<int>(produced);
+      d.score = f.score;
+      d.labels.clear();
+      d.centroid = centroid;
+    }
+    Detection& d = detections_[join];
+    for (int m = 0; m < f.member_count; ++m)
+      d.labels.push_back(segments[members_[f.first_member + m]].label);
+    std::sort(d.labels.begin(), d.labels.end());
+    if (joined) {  // the pixel-weighted centroid of both
       const double total = detection_pixels_[join] + pixels;
       if (total > 0)
         d.centroid = (detection_pixels_[join] * d.centroid + pixels * centroid) / total;
       detection_pixels_[join] = total;
-      if (world_from_camera) d.world = *world_from_camera * d.centroid;
-      continue;
     }
-
-    if (produced == detections_.size()) {
-      detections_.emplace_back();
-      detection_pixels_.push_back(0.0);
-      detection_extent_.push_back(0.0f);
-    }
-    Detection& d = detections_[produced];
-    detection_pixels_[produced] = pixels;
-    detection_extent_[produced] = ct.extent;
-    ++produced;
-    d.category = category_names_[ct.category];
-    d.category_index = ct.category;
-    d.template_index = ct.template_index;
-    d.instance = static_cast<int>(produced);
-    d.score = f.score;
-    d.labels.clear();
-    for (int m = 0; m < f.member_count; ++m)
-      d.labels.push_back(segments[members_[f.first_member + m]].label);
-    std::sort(d.labels.begin(), d.labels.end());
-    d.centroid = centroid;
     if (world_from_camera) {
       d.world = *world_from_camera * d.centroid;
     } else {

@@ -48,6 +48,13 @@ std::int64_t overlapOf(const LabelFrame& f, int label, int instance) {
   return 0;
 }
 
+const InstanceView* viewOf(const LabelFrame& f, int instance) {
+  for (const InstanceView& v : f.views) {
+    if (v.instance == instance) return &v;
+  }
+  return nullptr;
+}
+
 void finishRun(LearningRun& run, const ObjectTemplate& learned, int reassociations,
                std::string reason, double max_area_spread) {
   const std::vector<int> unstable = unstableSegments(learned, max_area_spread);
@@ -113,10 +120,8 @@ void GroundTruthLearner::addFrame(const LabelFrame& frame) {
   const LearnerParams& lp = learner_params_;
   std::erase_if(in_view_open_, [&](int r) {
     LearningRun& run = runs_[static_cast<std::size_t>(r)];
-    const auto view =
-        std::find_if(frame.views.begin(), frame.views.end(),
-                     [&](const InstanceView& v) { return v.instance == run.instance; });
-    if (view == frame.views.end() || !wellInView(*view, frame.image)) return true;
+    const InstanceView* view = viewOf(frame, run.instance);
+    if (view == nullptr || !wellInView(*view, frame.image)) return true;
     run.in_view_last = f;
     return false;
   });
@@ -159,10 +164,7 @@ void GroundTruthLearner::addFrame(const LabelFrame& frame) {
       continue;
     }
     if (f < next_selection_[t]) continue;
-    const auto view = std::find_if(frame.views.begin(), frame.views.end(),
-                                   [id](const InstanceView& v) { return v.instance == id; });
-    if (view == frame.views.end()) continue;
-    select(t, *view, frame);
+    if (const InstanceView* view = viewOf(frame, id)) select(t, *view, frame);
   }
 }
 
