@@ -70,6 +70,7 @@ class Pipeline {
   void reset() {
     tracker_.reset();
     motion_.reset();
+    previous_points_.clear();
   }
 
   Segmenter& segmenter() { return segmenter_; }
@@ -90,6 +91,17 @@ class Pipeline {
   MatcherParams matcher_params_;
   std::optional<Matcher> matcher_;
   PipelineResult result_;
+  // The previous frame's tracked segments as sampled 3-D points (camera frame) with their track
+  // IDs, and this frame's prior for the segmenter's merge hysteresis (those points moved by the
+  // camera motion, where the depth agrees).
+  struct TrackedPoint {
+    Eigen::Vector3f point;
+    std::int64_t id;
+  };
+  void rememberTrackedPoints(const RgbdFrame& frame);
+  void movePriorPoints(const RgbdFrame& frame);
+  std::vector<TrackedPoint> previous_points_;
+  std::vector<PriorSample> prior_;
 };
 
 // The matcher's and learner's view of the frame's segments: out[l - 1] describes label l (SFV,

@@ -6,6 +6,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,13 @@ struct Segmentation {
   cv::Mat labels;                     // CV_32S, same size as the frame
   std::vector<SegmentInfo> segments;  // segments[l - 1] describes label l
   int count() const { return static_cast<int>(segments.size()); }
+};
+
+// A pixel of the previous frame's tracked segmentation moved into this frame by the camera
+// motion: the pixel (u, v) of this frame it lands on and the track ID it carried (≥ 1).
+struct PriorSample {
+  std::int32_t u = 0, v = 0;
+  std::int64_t id = 0;
 };
 
 // Parameters of the segmenter. Colour distances are Euclidean distances in the HSV cone
@@ -83,6 +91,16 @@ struct SegmenterParams {
   float merge_boundary = 0.04f;
   // Share of the pixel edges between two segments that may be depth-cut for them to merge.
   float merge_max_cut = 0.3f;
+  // Temporal hysteresis of the merge (ours; thesis 7.1: segments that change their labels come
+  // from the joining). With a prior (the previous frame's tracked segments moved into this frame by
+  // the camera motion), two regions that carried the same track ID merge under colour thresholds
+  // × (1 + merge_prior_same), two that carried different IDs under × (1 − merge_prior_different):
+  // a merge decided near its threshold does not flip from frame to frame. Both 0 = every frame
+  // segmented on its own (the thesis). Chosen by warp agreement and Table 6.2
+  // (docs/segmentation.md).
+  float merge_prior_same = 0.5f;
+  float merge_prior_different = 0.25f;
+  bool usesPrior() const { return merge_prior_same > 0.0f || merge_prior_different > 0.0f; }
 };
 void to_json(nlohmann::json& j, const SegmenterParams& p);
 void from_json(const nlohmann::json& j, SegmenterParams& p);
@@ -107,8 +125,10 @@ class Segmenter {
  public:
   explicit Segmenter(SegmenterParams params = {});
   // Segments `frame` (colour CV_8UC3 and depth CV_32F of the same size; empty gives no segments).
-  // Throws Error on a size or type mismatch.
-  void segment(const RgbdFrame& frame, Segmentation& out);
+  // Throws Error on a size or type mismatch. `prior` (optional) biases the region merging towards
+  // the previous frame's segments (merge_prior_same, merge_prior_different); samples off the image
+  // are ignored.
+  void segment(const RgbdFrame& frame, Segmentation& out, std::span<const PriorSample> prior = {});
   const SegmenterTiming& lastTiming() const { return timing_; }
   // CPU time of the calling thread per stage of the last call, ms (equals the wall time when the
   // machine is idle and threads = 1; used by the benchmark on a shared machine).
@@ -133,7 +153,8 @@ class Segmenter {
   void joinSuperpixels();
   void cleanup(Segmentation& out);
   const cv::Mat& fillDepth(const cv::Mat& depth);
-  void mergeRegions(const RgbdFrame& frame, Segmentation& out);
+  void mergeRegions(const RgbdFrame& frame, Segmentation& out, std::span<const PriorSample> prior);
+  void regionPriors(const Segmentation& out, std::span<const PriorSample> prior);
   int find(int x);
   int unite(int a, int b);  // roots a != b; returns the new root
 
@@ -197,6 +218,9 @@ class Segmenter {
   std::vector<int> region_parent_;
   std::vector<float> region_threshold_;
   std::vector<int> region_label_;
+  // Per region, the track ID most prior samples in it carry (0 = none or no majority), and scratch.
+  std::vector<std::int64_t> region_prior_;
+  std::vector<int> region_prior_votes_, region_prior_samples_;
   // Crease filter scratch: per grid cell, planes of the points (x, y, z; z = 0 without depth) and
   // of the unit normals (0 = none), the angle scores and the peak flags; per row of cells, the 8
   // planes of the gradients (horizontal, vertical, their counts), a ring of the last

@@ -84,6 +84,8 @@ constexpr Range kRanges[] = {
     {"segmenter.merge_normal_deg", 0, 180},
     {"segmenter.merge_boundary", 0, 2},
     {"segmenter.merge_max_cut", 0, 1},
+    {"segmenter.merge_prior_same", 0, 100},
+    {"segmenter.merge_prior_different", 0, 0.99},
     // features (features.hpp)
     {"features.min_abs_cos", 0, 1},
     // tracker (tracking.hpp)

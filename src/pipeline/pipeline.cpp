@@ -41,22 +41,33 @@ void Pipeline::setTemplates(const TemplateStore& store) {
 
 const PipelineResult& Pipeline::process(const RgbdFrame& frame) {
   const auto start = Clock::now();
-  segmenter_.segment(frame, result_.segmentation);
+  // The camera motion comes first: it moves the previous frame's segments into this one, as the
+  // segmenter's prior and the tracker's particles. A frame without an image (or whose sizes do
+  // not match, which the segmenter reports) has no motion.
+  result_.motion = FrameMotion{};
+  const bool image =
+      !frame.color.empty() && !frame.depth.empty() && frame.color.size() == frame.depth.size();
+  if (motion_.enabled() && image) {
+    result_.motion = motion_.estimate(frame);
+    movePriorPoints(frame);
+  } else {
+    prior_.clear();
+  }
+  const auto moved = Clock::now();
+  segmenter_.segment(frame, result_.segmentation, prior_);
   const auto segmented = Clock::now();
   features_.extract(frame, result_.segmentation, result_.sfvs);
   const auto extracted = Clock::now();
-  result_.motion = FrameMotion{};
-  auto moved = extracted;
   if (result_.segmentation.labels.empty()) {
     result_.tracked.segments.clear();  // an empty frame: nothing to track
     motion_.reset();
+    previous_points_.clear();
   } else if (!motion_.enabled()) {
     tracker_.track(result_.segmentation, result_.sfvs, result_.tracked);
   } else {
-    result_.motion = motion_.estimate(frame);
-    moved = Clock::now();
     tracker_.track(result_.segmentation, result_.sfvs, frame.depth, frame.intrinsics,
                    result_.motion.current_from_previous, result_.tracked);
+    rememberTrackedPoints(frame);
   }
   const auto tracked = Clock::now();
   if (matcher_) {
@@ -71,13 +82,64 @@ const PipelineResult& Pipeline::process(const RgbdFrame& frame) {
   }
   const auto matched = Clock::now();
   using Ms = std::chrono::duration<double, std::milli>;
-  result_.timing_ms.segment = Ms(segmented - start).count();
+  result_.timing_ms.motion = Ms(moved - start).count();
+  result_.timing_ms.segment = Ms(segmented - moved).count();
   result_.timing_ms.features = Ms(extracted - segmented).count();
-  result_.timing_ms.motion = Ms(moved - extracted).count();
-  result_.timing_ms.track = Ms(tracked - moved).count();
+  result_.timing_ms.track = Ms(tracked - extracted).count();
   result_.timing_ms.match = matcher_ ? Ms(matched - tracked).count() : 0.0;
   result_.timing_ms.total = msSince(start);
   return result_;
+}
+
+// One point per prior_step × prior_step block of pixels (4 at 640×480): ~19 000 points, plenty
+// for a majority per segment and well under a millisecond to move.
+namespace {
+int priorStep(int width) {
+  return std::max(1, static_cast<int>(std::lround(4.0 * width / 640.0)));
+}
+}  // namespace
+
+void Pipeline::rememberTrackedPoints(const RgbdFrame& frame) {
+  previous_points_.clear();
+  if (!segmenter_.params().usesPrior()) return;
+  const Intrinsics& in = frame.intrinsics;
+  if (!(in.fx > 0) || !(in.fy > 0)) return;
+  const cv::Mat& labels = result_.segmentation.labels;
+  const int step = priorStep(labels.cols);
+  for (int v = step / 2; v < labels.rows; v += step) {
+    const int* l = labels.ptr<int>(v);
+    const float* z = frame.depth.ptr<float>(v);
+    for (int u = step / 2; u < labels.cols; u += step) {
+      if (l[u] <= 0 || !(z[u] > 0.0f) || !std::isfinite(z[u])) continue;
+      const float x = static_cast<float>((u - in.cx) / in.fx) * z[u];
+      const float y = static_cast<float>((v - in.cy) / in.fy) * z[u];
+      previous_points_.push_back(
+          {Eigen::Vector3f(x, y, z[u]), result_.tracked.segments[l[u] - 1].id});
+    }
+  }
+}
+
+void Pipeline::movePriorPoints(const RgbdFrame& frame) {
+  prior_.clear();
+  if (previous_points_.empty() || !result_.motion.current_from_previous) return;
+  const Intrinsics& in = frame.intrinsics;
+  if (!(in.fx > 0) || !(in.fy > 0)) return;
+  const Eigen::Isometry3f motion = result_.motion.current_from_previous->cast<float>();
+  const TrackerParams& tp = tracker_.params();
+  const auto tolerance = static_cast<float>(tp.depth_tolerance);
+  const auto quadratic = static_cast<float>(tp.depth_tolerance_quadratic);
+  for (const TrackedPoint& p : previous_points_) {
+    const Eigen::Vector3f q = motion * p.point;
+    if (!(q.z() > 0.0f)) continue;
+    const double u = in.fx * q.x() / q.z() + in.cx, v = in.fy * q.y() / q.z() + in.cy;
+    if (!(u >= 0 && v >= 0 && u < frame.depth.cols && v < frame.depth.rows)) continue;
+    const int iu = static_cast<int>(u), iv = static_cast<int>(v);
+    const float z = frame.depth.at<float>(iv, iu);
+    if (!(z > 0.0f) || std::abs(z - q.z()) > std::max(tolerance, quadratic * q.z() * q.z())) {
+      continue;  // occluded, or no depth to confirm it
+    }
+    prior_.push_back({iu, iv, p.id});
+  }
 }
 
 void matchCandidates(const PipelineResult& result, std::vector<MatchCandidate>& out) {

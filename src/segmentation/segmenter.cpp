@@ -21,7 +21,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SegmenterParams, T, k, A, D, dep
                                                 depth_threshold_min, hsv_bins, rule, threads,
                                                 fill_gap, depth_slope, crease_deg, normal_radius,
                                                 merge_k, merge_plane_coeff, merge_plane_min,
-                                                merge_normal_deg, merge_boundary, merge_max_cut)
+                                                merge_normal_deg, merge_boundary, merge_max_cut,
+                                                merge_prior_same, merge_prior_different)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const SegmenterParams& p) {
@@ -221,10 +222,12 @@ Segmenter::Segmenter(SegmenterParams params) : params_(std::move(params)) {
   if (params_.fill_gap < 0 || params_.fill_gap > 64 || !(params_.merge_k >= 0.0f) ||
       !(params_.merge_plane_coeff >= 0.0f) || !(params_.merge_plane_min >= 0.0f) ||
       !(params_.merge_normal_deg >= 0.0f) || !(params_.merge_max_cut >= 0.0f) ||
-      !(params_.merge_boundary >= 0.0f)) {
+      !(params_.merge_boundary >= 0.0f) || !(params_.merge_prior_same >= 0.0f) ||
+      !(params_.merge_prior_different >= 0.0f && params_.merge_prior_different < 1.0f)) {
     throw Error("segmenter",
-                "fill_gap must be in [0, 64] and merge_k, merge_plane_coeff, merge_plane_min, "
-                "merge_normal_deg, merge_boundary, merge_max_cut >= 0");
+                "fill_gap must be in [0, 64], merge_prior_different in [0, 1) and merge_k, "
+                "merge_plane_coeff, merge_plane_min, merge_normal_deg, merge_boundary, "
+                "merge_max_cut, merge_prior_same >= 0");
   }
   if (!(params_.crease_deg >= 0.0f && params_.crease_deg <= 180.0f) || params_.normal_radius < 1 ||
       params_.normal_radius > 32) {
@@ -252,7 +255,8 @@ void Segmenter::depthCutMask(cv::Mat& mask) const {
   }
 }
 
-void Segmenter::segment(const RgbdFrame& frame, Segmentation& out) {
+void Segmenter::segment(const RgbdFrame& frame, Segmentation& out,
+                        std::span<const PriorSample> prior) {
   StageClock clock;
   timing_ = {};
   cpu_timing_ = {};
@@ -306,7 +310,7 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out) {
   clock.lap(timing_.joining, cpu_timing_.joining);
   cleanup(out);
   clock.lap(timing_.cleanup, cpu_timing_.cleanup);
-  if (params_.merge_k > 0.0f) mergeRegions(frame, out);
+  if (params_.merge_k > 0.0f) mergeRegions(frame, out, prior);
   clock.lap(timing_.merging, cpu_timing_.merging);
   clock.total(timing_.total, cpu_timing_.total);
 }
@@ -1123,9 +1127,44 @@ SEGCAT_CLONES void relabelRow(int* __restrict labels, int w, const int* __restri
 // merge under the Felzenszwalb rule (w ≤ Int + merge_k/|R| on both sides) when their boundary is
 // mostly not depth-cut and their union lies on one plane (RMS distance within the depth noise,
 // and, when both are large enough to have a normal, normals within merge_normal_deg).
-void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out) {
+void Segmenter::regionPriors(const Segmentation& out, std::span<const PriorSample> prior) {
+  const auto regions = static_cast<std::size_t>(out.count()) + 1;
+  region_prior_.assign(regions, 0);
+  region_prior_votes_.assign(regions, 0);
+  region_prior_samples_.assign(regions, 0);
+  if (!params_.usesPrior() || prior.empty()) return;
+  auto regionOf = [&](const PriorSample& s) {
+    if (s.u < 0 || s.v < 0 || s.u >= width_ || s.v >= height_ || s.id <= 0) return 0;
+    return out.labels.at<int>(s.v, s.u);
+  };
+  // Boyer–Moore majority vote per region, then a count of the candidate: a region's prior is
+  // the ID that more than half of its samples carry.
+  for (const PriorSample& s : prior) {
+    const auto l = static_cast<std::size_t>(regionOf(s));
+    if (l == 0) continue;
+    ++region_prior_samples_[l];
+    if (region_prior_votes_[l] == 0) {
+      region_prior_[l] = s.id;
+      region_prior_votes_[l] = 1;
+    } else {
+      region_prior_votes_[l] += region_prior_[l] == s.id ? 1 : -1;
+    }
+  }
+  std::fill(region_prior_votes_.begin(), region_prior_votes_.end(), 0);
+  for (const PriorSample& s : prior) {
+    const auto l = static_cast<std::size_t>(regionOf(s));
+    if (l != 0 && region_prior_[l] == s.id) ++region_prior_votes_[l];
+  }
+  for (std::size_t l = 1; l < regions; ++l) {
+    if (2 * region_prior_votes_[l] <= region_prior_samples_[l]) region_prior_[l] = 0;
+  }
+}
+
+void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
+                             std::span<const PriorSample> prior) {
   const int count = out.count();
   if (count < 2) return;
+  regionPriors(out, prior);
   const int w = width_, h = height_;
   const auto regions = static_cast<std::size_t>(count) + 1;
   const cv::Mat& depth = params_.fill_gap > 0 ? filled_depth_ : frame.depth;
@@ -1292,12 +1331,19 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out) {
     const int a = find(static_cast<int>(pr.key >> 32));
     const int b = find(static_cast<int>(pr.key & 0xffffffffu));
     if (a == b) continue;
+    // Hysteresis: regions that were one segment in the previous frame merge more easily, regions
+    // that were two less easily.
+    const std::int64_t prior_a = region_prior_[static_cast<std::size_t>(a)];
+    const std::int64_t prior_b = region_prior_[static_cast<std::size_t>(b)];
+    const float bias = prior_a == 0 || prior_b == 0 ? 1.0f
+                       : prior_a == prior_b         ? 1.0f + params_.merge_prior_same
+                                                    : 1.0f - params_.merge_prior_different;
     // A boundary as weak as the inside of a superpixel (a lighting gradient, compression blocks)
     // separates nothing, whatever the mean colours.
     const bool weak_boundary = static_cast<float>(pr.bins) * bin_width_ <=
-                               params_.merge_boundary * static_cast<float>(pr.edges);
-    if (!weak_boundary && (weight > region_threshold_[static_cast<std::size_t>(a)] ||
-                           weight > region_threshold_[static_cast<std::size_t>(b)])) {
+                               bias * params_.merge_boundary * static_cast<float>(pr.edges);
+    if (!weak_boundary && (weight > bias * region_threshold_[static_cast<std::size_t>(a)] ||
+                           weight > bias * region_threshold_[static_cast<std::size_t>(b)])) {
       continue;
     }
     if (static_cast<float>(pr.cut) > params_.merge_max_cut * static_cast<float>(pr.edges)) continue;
@@ -1335,6 +1381,10 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out) {
     if (rb.n > ra.n || (rb.n == ra.n && b < a)) std::swap(root, child);
     region_parent_[static_cast<std::size_t>(child)] = root;
     region_stats_[static_cast<std::size_t>(root)] = u;
+    if (region_prior_[static_cast<std::size_t>(root)] == 0) {
+      region_prior_[static_cast<std::size_t>(root)] =
+          region_prior_[static_cast<std::size_t>(child)];
+    }
     const int pixels =
         region_pixels_[static_cast<std::size_t>(a)] + region_pixels_[static_cast<std::size_t>(b)];
     perimeter[root] = std::max(1, perimeter[a] + perimeter[b] - 2 * pr.edges);

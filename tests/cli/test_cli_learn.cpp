@@ -231,8 +231,8 @@ bool haveProgram(const std::string& name) {
   return std::system(("command -v " + name + " >/dev/null 2>&1").c_str()) == 0;
 }
 
-// Drives the interactive window: waits for it, clicks at ($X, $Y), presses Return, and waits
-// for learning to end (q after 30 s).
+// Drives the interactive window: waits for it, clicks at ($X, $Y) until the selection is logged,
+// presses Return, and waits for learning to end (q after 30 s).
 constexpr const char* kDriver = R"(#!/bin/sh
 "$SEGCAT" learn "$SEQ" --category cabinet -t "$STORE" --quiet > "$OUT" 2>&1 &
 pid=$!
@@ -246,6 +246,9 @@ if [ -z "$w" ]; then echo "no window" >> "$OUT"; kill $pid; exit 3; fi
 sleep 0.5
 xdotool windowfocus --sync "$w" 2>/dev/null
 xdotool mousemove --window "$w" "$X" "$Y" click 1
+# Under load the window may take a while to handle the click: wait for it (then click again).
+for i in $(seq 100); do grep -q "selected segment" "$OUT" && break; sleep 0.1; done
+grep -q "selected segment" "$OUT" || xdotool mousemove --window "$w" "$X" "$Y" click 1
 sleep 0.5
 xdotool key Return
 for i in $(seq 300); do kill -0 $pid 2>/dev/null || break; sleep 0.1; done

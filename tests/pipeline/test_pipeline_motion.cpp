@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include <numbers>
+#include <random>
 
 namespace segcat {
 namespace {
@@ -76,6 +77,50 @@ TEST(PipelineMotion, SourcesPerFrameAndPoseRequired) {
   // auto without a pose: odometry (or its counted failure).
   const MotionSource s = automatic.process(frame).motion.source;
   EXPECT_TRUE(s == MotionSource::odometry || s == MotionSource::failed || s == MotionSource::none);
+}
+
+// A wall 2 m in front of the camera (identity pose), its left half grey 120 and its right half
+// 120 + step, with ±3 colour noise.
+RgbdFrame twoGreyWall(int step, int index) {
+  RgbdFrame f;
+  f.index = index;
+  f.intrinsics = Intrinsics{};
+  f.world_from_camera = Eigen::Isometry3d::Identity();
+  f.depth.create(480, 640, CV_32F);
+  f.depth.setTo(2.0f);
+  f.color.create(480, 640, CV_8UC3);
+  std::mt19937 rng(4 + index);
+  std::uniform_int_distribution<int> noise(-3, 3);
+  for (int v = 0; v < 480; ++v) {
+    for (int u = 0; u < 640; ++u) {
+      const int g = (u < 320 ? 120 : 120 + step) + noise(rng);
+      f.color.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g);
+    }
+  }
+  return f;
+}
+
+TEST(PipelineMotion, ThePreviousFramesSegmentsAreTheSegmentersPrior) {
+  // Frame 0: a 26-level step, two segments with two track IDs. Frame 1: a 14-level step, which
+  // on its own is weak enough to merge; moved by the (zero) camera motion, the previous
+  // frame says the halves were two, so they stay two. Without motion there is no prior.
+  Config config;
+  config.segmenter.merge_prior_different = 0.5f;
+  config.motion.source = "pose";
+  Pipeline pipeline(config);
+  config.motion.source = "none";
+  Pipeline no_motion(config);
+  auto halves = [](const PipelineResult& r) {
+    return r.segmentation.labels.at<int>(240, 100) == r.segmentation.labels.at<int>(240, 540) ? 1
+                                                                                              : 2;
+  };
+  EXPECT_EQ(halves(pipeline.process(twoGreyWall(26, 0))), 2);
+  EXPECT_EQ(halves(no_motion.process(twoGreyWall(26, 0))), 2);
+  EXPECT_EQ(halves(pipeline.process(twoGreyWall(14, 1))), 2);
+  EXPECT_EQ(halves(no_motion.process(twoGreyWall(14, 1))), 1);
+  // After reset() the pipeline has no previous frame: the frame is segmented on its own.
+  pipeline.reset();
+  EXPECT_EQ(halves(pipeline.process(twoGreyWall(14, 1))), 1);
 }
 
 TEST(PipelineMotion, ConfigHasTheMotionSection) {

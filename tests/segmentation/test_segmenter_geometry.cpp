@@ -348,6 +348,84 @@ TEST(SegmenterGeometry, ThesisStagesOnlyWhenTheGeometryIsOff) {
   EXPECT_GT(a.count(), 10 * b.count());
 }
 
+// A plane 2 m away (30° incidence), its left half grey 120 and its right half 120 + step.
+RgbdFrame twoGreyHalves(int step) {
+  RgbdFrame f = slantedPlane(30.0, 2.0, 0);
+  std::mt19937 rng(4);
+  std::uniform_int_distribution<int> noise(-3, 3);
+  for (int v = 0; v < 480; ++v) {
+    for (int u = 0; u < 640; ++u) {
+      const int g = (u < 320 ? 120 : 120 + step) + noise(rng);
+      f.color.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g);
+    }
+  }
+  return f;
+}
+
+// Prior samples on an 8-px grid: track ID `left` on the left half, `right` on the right half.
+std::vector<PriorSample> halvesPrior(std::int64_t left, std::int64_t right) {
+  std::vector<PriorSample> prior;
+  for (int v = 4; v < 480; v += 8) {
+    for (int u = 4; u < 640; u += 8) prior.push_back({u, v, u < 320 ? left : right});
+  }
+  return prior;
+}
+
+// Number of distinct labels covering the left and the right half (their dominant labels).
+int halvesSegments(const Segmentation& s) {
+  cv::Mat left(480, 640, CV_8U, cv::Scalar(0));
+  left(cv::Rect(0, 0, 320, 480)).setTo(255);
+  const cv::Mat right = left == 0;
+  return dominant(s.labels, left).first == dominant(s.labels, right).first ? 1 : 2;
+}
+
+TEST(SegmenterGeometry, ThePriorWidensTheMergeOfRegionsThatWereOneSegment) {
+  // A 26-level step: on its own the boundary is too strong to merge the halves.
+  const RgbdFrame f = twoGreyHalves(26);
+  Segmenter segmenter;
+  Segmentation s;
+  segmenter.segment(f, s);
+  EXPECT_EQ(halvesSegments(s), 2);
+  segmenter.segment(f, s, halvesPrior(7, 9));  // they were apart: stay apart
+  EXPECT_EQ(halvesSegments(s), 2);
+  segmenter.segment(f, s, halvesPrior(7, 7));  // they were one segment: stay one
+  EXPECT_EQ(halvesSegments(s), 1);
+  // The widening is bounded: a 54-level step stays a boundary whatever the prior.
+  segmenter.segment(twoGreyHalves(54), s, halvesPrior(7, 7));
+  EXPECT_EQ(halvesSegments(s), 2);
+  // Off, the prior changes nothing.
+  SegmenterParams off;
+  off.merge_prior_same = off.merge_prior_different = 0.0f;
+  Segmenter plain(off);
+  plain.segment(f, s, halvesPrior(7, 7));
+  EXPECT_EQ(halvesSegments(s), 2);
+}
+
+TEST(SegmenterGeometry, ThePriorNarrowsTheMergeOfRegionsThatWereTwo) {
+  // A 14-level step: weak enough on its own to merge.
+  const RgbdFrame f = twoGreyHalves(14);
+  SegmenterParams p;
+  p.merge_prior_different = 0.5f;
+  Segmenter segmenter(p);
+  Segmentation s;
+  segmenter.segment(f, s);
+  EXPECT_EQ(halvesSegments(s), 1);
+  segmenter.segment(f, s, halvesPrior(7, 7));
+  EXPECT_EQ(halvesSegments(s), 1);
+  segmenter.segment(f, s, halvesPrior(7, 9));  // they were apart: stay apart
+  EXPECT_EQ(halvesSegments(s), 2);
+  // A region without a majority (half its samples 7, half 9) has no prior: merged as on its own.
+  std::vector<PriorSample> mixed = halvesPrior(7, 9);
+  for (PriorSample& sample : mixed) {
+    if (sample.u < 320 && (sample.v / 8) % 2) sample.id = 9;
+  }
+  segmenter.segment(f, s, mixed);
+  EXPECT_EQ(halvesSegments(s), 1);
+  // Samples off the image or without an ID are ignored.
+  segmenter.segment(f, s, std::vector<PriorSample>{{-1, 5, 7}, {700, 5, 9}, {5, 5, 0}});
+  EXPECT_EQ(halvesSegments(s), 1);
+}
+
 TEST(SegmenterGeometry, BadGeometryParametersAreRejected) {
   SegmenterParams p;
   p.fill_gap = -1;
@@ -366,6 +444,12 @@ TEST(SegmenterGeometry, BadGeometryParametersAreRejected) {
   EXPECT_THROW(Segmenter{p}, Error);
   p = {};
   p.normal_radius = 0;
+  EXPECT_THROW(Segmenter{p}, Error);
+  p = {};
+  p.merge_prior_different = 1.0f;  // would make every threshold 0 or negative
+  EXPECT_THROW(Segmenter{p}, Error);
+  p = {};
+  p.merge_prior_same = -0.5f;
   EXPECT_THROW(Segmenter{p}, Error);
 }
 
