@@ -227,20 +227,9 @@ void runScripted(const LearnOptions& o, const GlobalOptions& global, const Confi
       if (!o.points.empty()) {
         labels = selectAtPoints(r.segmentation, o.points, o.input);
       } else if (o.box) {
-        labels = selectInBox(r.segmentation, *o.box, config.learner.select_min_fraction, o.input);
-        cv::Mat inside = cv::Mat::zeros(r.segmentation.labels.size(), CV_8U);
-        inside(*o.box & cv::Rect(0, 0, inside.cols, inside.rows)).setTo(1);
-        labels = dropSmallSegments(r.segmentation, labels, inside,
-                                   config.label_learning.min_segment_share);
+        labels = selectBoxToLearn(r.segmentation, *o.box, config, o.input);
       } else {
-        labels = selectInMask(r.segmentation, mask, config.learner.select_min_fraction, o.mask);
-        labels = dropSmallSegments(r.segmentation, labels, mask != 0,
-                                   config.label_learning.min_segment_share);
-      }
-      if (labels.empty()) {
-        throw Error(o.input, "every selected segment covers less than " +
-                                 std::to_string(config.label_learning.min_segment_share * 100) +
-                                 " % of the selection");
+        labels = selectMaskToLearn(r.segmentation, mask, config, o.mask);
       }
       learner.emplace(candidates, labels, frame.world_from_camera, config.learner,
                       config.matcher.sigma);

@@ -208,6 +208,16 @@ LabelLearningResult learnFromLabelFolder(FrameSource& source, const synth::Groun
 std::vector<int> dropSmallSegments(const Segmentation& seg, const std::vector<int>& labels,
                                    const cv::Mat& inside, double min_share);
 
+// The selection of `segcat learn --select-box` and `eval detection --cabinet`: selectInBox with
+// config.learner.select_min_fraction, then dropSmallSegments on the (clipped) box with
+// config.label_learning.min_segment_share. Throws Error naming `source` when nothing remains.
+std::vector<int> selectBoxToLearn(const Segmentation& seg, const cv::Rect& box,
+                                  const Config& config, const std::string& source);
+// The same for `learn --select-mask`: selectInMask, then dropSmallSegments on the mask's non-zero
+// pixels (a single-channel mask; callers reduce colour masks first).
+std::vector<int> selectMaskToLearn(const Segmentation& seg, const cv::Mat& mask,
+                                   const Config& config, const std::string& source);
+
 // Appends each category's learned templates to the store (creating the category when new).
 void addToStore(const LabelLearningResult& result, TemplateStore& store);
 

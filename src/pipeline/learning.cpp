@@ -438,6 +438,38 @@ std::vector<int> dropSmallSegments(const Segmentation& seg, const std::vector<in
   return out;
 }
 
+namespace {
+
+std::vector<int> withoutSlivers(const Segmentation& seg, const std::vector<int>& labels,
+                                const cv::Mat& inside, const Config& config,
+                                const std::string& source) {
+  std::vector<int> out =
+      dropSmallSegments(seg, labels, inside, config.label_learning.min_segment_share);
+  if (out.empty()) {
+    throw Error(source, "every selected segment covers less than " +
+                            std::to_string(config.label_learning.min_segment_share * 100) +
+                            " % of the selection");
+  }
+  return out;
+}
+
+}  // namespace
+
+std::vector<int> selectBoxToLearn(const Segmentation& seg, const cv::Rect& box,
+                                  const Config& config, const std::string& source) {
+  const std::vector<int> labels = selectInBox(seg, box, config.learner.select_min_fraction, source);
+  cv::Mat inside = cv::Mat::zeros(seg.labels.size(), CV_8U);
+  inside(box & cv::Rect(0, 0, inside.cols, inside.rows)).setTo(1);
+  return withoutSlivers(seg, labels, inside, config, source);
+}
+
+std::vector<int> selectMaskToLearn(const Segmentation& seg, const cv::Mat& mask,
+                                   const Config& config, const std::string& source) {
+  const std::vector<int> labels =
+      selectInMask(seg, mask, config.learner.select_min_fraction, source);
+  return withoutSlivers(seg, labels, mask != 0, config, source);
+}
+
 void addToStore(const LabelLearningResult& result, TemplateStore& store) {
   for (const CategoryLearning& cat : result.categories) {
     if (cat.templates.empty()) continue;
