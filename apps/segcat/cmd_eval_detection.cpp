@@ -2,8 +2,9 @@
 //   synthetic (default): learn every category from the ground truth of training office-tour seeds,
 //     detect on test seeds, one template per category and several; --tune picks the σ floors on
 //     the training seeds only;
-//   --cabinet DIR: tum-fr3-cabinet-cubeslam, learn the cabinet from the first frames (first 2-D
-//     box), detect on the rest, score against the boxes;
+//   --cabinet DIR: tum-fr3-cabinet-cubeslam, learn the cabinet as `learn --select-box` does (the
+//     first frame's 2-D box, followed over the first --learn-frames frames), detect on the later
+//     frames only, score against their boxes;
 //   --detections OUT --truth SYNTH_DIR: score an existing `segcat detect` output folder.
 // docs/detection.md.
 #include "commands.hpp"
@@ -18,6 +19,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 namespace segcat::cli {
 namespace {
@@ -35,9 +37,11 @@ struct EvalDetectionOptions {
   int frames = 300;
   std::string scene = "office-tour";
   bool tune = false;
-  std::string store_out;  // write the several-templates store here
-  std::string cabinet;    // tum-fr3-cabinet-cubeslam folder
-  int learn_frames = 12;  // cabinet: frames learning may use
+  std::string store_out;               // write the several-templates store here
+  std::string cabinet;                 // tum-fr3-cabinet-cubeslam folder
+  SelectionEvalParams selection;       // cabinet: selection frame, learning frames
+  std::optional<cv::Rect> select_box;  // cabinet: the selection (default: the frame's 2-D box)
+  bool no_poses = false;               // cabinet: read no camera poses (motion from odometry)
   std::string detections, truth;
   double sigma_scale = 0;          // > 0: overrides the config's matcher sigma_scale
   double floor_factor = 0;         // > 0: multiplies the config's σ floors
@@ -356,7 +360,7 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
   so.color_pattern = "raw_imgs/%04d_rgb_raw.jpg";  // relative to the folder
   so.depth_pattern = "depth_imgs/%04d_depth_raw.png";
   so.depth_scale = 5000;
-  so.poses_file = "truth_cam_poses.txt";
+  if (!o.no_poses) so.poses_file = "truth_cam_poses.txt";
   so.intrinsics = std::array<double, 4>{535.4, 539.2, 320.1, 247.6};
   auto source = openSource(dir.string(), so);
   const int n = static_cast<int>(source->size().value_or(0));
@@ -364,8 +368,16 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
   const std::vector<cv::Rect> boxes = readCubeSlamBoxes(
       FrameNumberPattern::escaped((dir / "filter_2d_obj_txts").string()) + "/%04d_yolo2_0.15.txt",
       n);
-  if (boxes[0].empty()) throw Error(dir.string(), "frame 0 has no 2-D box to learn from");
+  const SelectionEvalParams& sp = o.selection;
+  checkSelectionSplit(sp, n, dir.string());
+  // The selection: --select-box, else the selection frame's dataset box (as `learn --select-box`).
+  const cv::Rect select_box =
+      o.select_box ? *o.select_box : boxes[static_cast<std::size_t>(sp.selection_frame)];
+  if (select_box.empty())
+    throw Error(dir.string(), "frame " + std::to_string(sp.selection_frame) +
+                                  " has no 2-D box to select (give --select-box)");
   Pipeline pipeline(config);
+  std::vector<int> labels;
   ProgressBar bar("record cabinet", source->size(), global.quiet);
   auto frames = recordSequence(
       *source, pipeline,
@@ -373,51 +385,71 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
         const std::size_t i = static_cast<std::size_t>(f.index);
         return boxTruth(i < boxes.size() ? boxes[i] : cv::Rect(), f.color.size(), "file_cabinet");
       },
-      [&bar] { bar.tick(); }, config.label_learning.border_margin);
+      [&bar] { bar.tick(); }, config.label_learning.border_margin,
+      [&](const RgbdFrame& f, const PipelineResult& r) {
+        if (f.index == sp.selection_frame)
+          labels = selectBoxToLearn(r.segmentation, select_box, config, dir.string());
+      });
   bar.finish();
   if (o.waive_consistency) waiveConsistency(frames);
-  // Learning: the segments inside the first box (the thesis's single selection), followed until
-  // one is lost or learn_frames have passed; detection on every later frame.
-  LabelLearningParams lp = config.label_learning;
-  lp.require_consistent = false;  // frame 0: nothing is consistent yet, the learner warms up
-  lp.max_frames = o.learn_frames;
-  lp.restart_gap = o.learn_frames;  // one run: the selection on the first box
-  const auto all_runs =
-      learnFromTruth(frames, {"file_cabinet"}, lp, config.learner, config.matcher.sigma,
-                     "tum-fr3-cabinet", 0, o.learn_frames - 1);
-  std::vector<LearningRun> runs;
-  for (int i : chooseRuns(all_runs, "file_cabinet", lp.min_samples, 1)) runs.push_back(all_runs[i]);
-  nlohmann::json report = {
-      {"input", dir.string()}, {"frames", n}, {"consistency_waived", o.waive_consistency}};
-  if (runs.empty()) {
-    report["error"] = "learning gave no template (fewer than min_samples samples)";
+  const SelectionEval e =
+      evaluateSelection(frames, labels, "file_cabinet", config, sp, o.eval, "tum-fr3-cabinet");
+  const LearningRun& run = e.run;
+  const std::string box_text = std::to_string(select_box.x) + "," + std::to_string(select_box.y) +
+                               "," + std::to_string(select_box.width) + "," +
+                               std::to_string(select_box.height);
+  nlohmann::json report = {{"input", dir.string()},
+                           {"frames", n},
+                           {"consistency_waived", o.waive_consistency},
+                           {"poses", !o.no_poses},
+                           {"selection", {{"frame", run.selection_frame}, {"box", box_text}}},
+                           {"learned",
+                            {{"frames", {run.selection_frame, run.last_frame}},
+                             {"selected", run.labels.size()},
+                             {"dropped", run.dropped_segments},
+                             {"segments", run.learned.segmentCount()},
+                             {"samples", run.learned.samples()},
+                             {"reassociations", run.reassociations},
+                             {"stop_reason", run.stop_reason}}},
+                           {"test_frames", {e.first_test, e.last_test}},
+                           {"unlabelled_frames_left_out", e.unlabelled}};
+  const std::string learned_text = "learned on frames " + std::to_string(run.selection_frame) +
+                                   "-" + std::to_string(run.last_frame) + " (box " + box_text +
+                                   " on frame " + std::to_string(run.selection_frame) + ": " +
+                                   std::to_string(run.learned.segmentCount()) + " segment(s), " +
+                                   std::to_string(run.learned.samples()) +
+                                   " samples; stopped: " + run.stop_reason + ")";
+  if (!e.learned) {
+    report["error"] = "learning gave no template (no sample)";
     if (global.json)
       std::cout << toJsonText(report, 2) << '\n';
     else
-      std::printf("cabinet: learning from the first box gave no template\n");
+      std::printf("cabinet: %s: no template\n", learned_text.c_str());
     return;
   }
-  const LearningRun& run = runs.front();
-  TemplateStore store;
-  store.category("file_cabinet").templates.push_back(run.learned);
-  const int first_test = run.last_frame + 1;
-  const auto counts = scoreRecorded(frames, store, config.matcher, o.eval, first_test);
-  report["learned"] = {{"frames", {run.selection_frame, run.last_frame}},
-                       {"segments", run.learned.segmentCount()},
-                       {"samples", run.learned.samples()}};
-  report["test_frames"] = {first_test, n - 1};
-  report["table"] = countsToJson(counts);
+  if (!o.store_out.empty()) {
+    TemplateStore store;
+    store.category("file_cabinet").templates.push_back(run.learned);
+    saveTemplateStore(store, o.store_out);
+  }
+  report["table"] = countsToJson(e.counts);
   if (global.json) {
     std::cout << toJsonText(report, 2) << '\n';
     return;
   }
-  printTable("Table 6.3, real: tum-fr3-cabinet-cubeslam, learned on frames " +
-                 std::to_string(run.selection_frame) + "-" + std::to_string(run.last_frame) + " (" +
-                 std::to_string(run.learned.segmentCount()) + " segments, " +
-                 std::to_string(run.learned.samples()) + " samples), tested on frames " +
-                 std::to_string(first_test) + "-" + std::to_string(n - 1) +
-                 (o.waive_consistency ? " [consistency waived]" : ""),
-             counts, {"file_cabinet"});
+  std::string left_out;
+  for (int f : e.unlabelled) left_out += (left_out.empty() ? "" : ", ") + std::to_string(f);
+  printTable("Table 6.3, real: tum-fr3-cabinet-cubeslam, " + learned_text + ", tested on frames " +
+                 std::to_string(e.first_test) + "-" + std::to_string(e.last_test) +
+                 (left_out.empty() ? "" : " without the frames with no box (" + left_out + ")") +
+                 (o.waive_consistency ? " [consistency waived]" : "") +
+                 (o.no_poses ? " [no poses]" : ""),
+             e.counts, {"file_cabinet"});
+  const auto it = e.counts.find("file_cabinet");
+  const CategoryCounts c = it == e.counts.end() ? CategoryCounts{} : it->second;
+  std::printf(
+      "true detections vs the 2-D box: mean mask IoU %.2f, mean bounding-box IoU %.2f (%lld)\n",
+      c.meanMaskIou(), c.meanBoxIou(), static_cast<long long>(c.iou_detections));
 }
 
 // Scores a `segcat detect` output folder (frames.jsonl + objects/) against a synthetic folder.
@@ -503,10 +535,28 @@ void addEvalDetectionCommand(CLI::App& eval, GlobalOptions& global) {
       ->check(inRange(1, 1 << 30));
   cmd->add_option("--scene", o->scene, "synthetic preset");
   cmd->add_flag("--tune", o->tune, "choose σ scale and floors on the training sequences");
-  cmd->add_option("--store-out", o->store_out, "write the learned store (several templates)");
+  cmd->add_option("--store-out", o->store_out,
+                  "write the learned store (several templates; cabinet: the learned template)");
   cmd->add_option("--cabinet", o->cabinet, "tum-fr3-cabinet-cubeslam folder: real mode");
-  cmd->add_option("--learn-frames", o->learn_frames, "cabinet: frames learning may use")
-      ->check(inRange(1, 1 << 30));
+  cmd->add_option("--learn-frames", o->selection.learn_frames,
+                  "cabinet: learning uses frames 0..N-1, detection is scored on the later ones")
+      ->check(inRange(1, 1 << 30))
+      ->capture_default_str();
+  cmd->add_option("--select-frame", o->selection.selection_frame, "cabinet: frame of the selection")
+      ->check(inRange(0, 1 << 30))
+      ->capture_default_str();
+  cmd->add_option_function<std::vector<int>>(
+         "--select-box",
+         [o](const std::vector<int>& b) {
+           if (b.size() != 4) throw CLI::ValidationError("--select-box", "expected x,y,w,h");
+           o->select_box = cv::Rect(b[0], b[1], b[2], b[3]);
+         },
+         "cabinet: x,y,w,h selection box (0-based; default: the selection frame's 2-D box)")
+      ->delimiter(',');
+  cmd->add_flag("--no-poses", o->no_poses,
+                "cabinet: ignore the dataset's camera poses (tracker and learner without them)");
+  cmd->add_flag("--score-unlabelled", o->selection.score_unlabelled,
+                "cabinet: also score frames without a 2-D box (every detection there is false)");
   cmd->add_option("--detections", o->detections, "score this `segcat detect` output folder");
   cmd->add_option("--truth", o->truth, "synthetic folder with the ground truth of --detections");
   cmd->add_flag("--waive-consistency", o->waive_consistency,

@@ -17,6 +17,7 @@
 #include <functional>
 #include <map>
 #include <set>
+#include <span>
 #include <string>
 #include <utility>
 #include <vector>
@@ -36,9 +37,11 @@ void from_json(const nlohmann::json& j, DetectionEvalParams& p);
 
 // One ground-truth object of a frame.
 struct TruthObject {
-  int instance = 0;      // its value in the frame's instance image
-  std::string category;  // category name ("door", "file_cabinet", ...)
-  bool in_view = false;  // counts for the FN rate (see DetectionEvalParams)
+  int instance = 0;         // its value in the frame's instance image
+  std::string category;     // category name ("door", "file_cabinet", ...)
+  bool in_view = false;     // counts for the FN rate (see DetectionEvalParams)
+  std::int64_t pixels = 0;  // its ground-truth pixels (mask or box; 0 = unknown: no IoU)
+  cv::Rect box{};           // their bounding box (empty = unknown: no box IoU)
 };
 
 // One detection of a frame, reduced to what scoring needs: its category, mask size and how many
@@ -47,6 +50,7 @@ struct ScoredDetection {
   std::string category;
   std::int64_t pixels = 0;
   std::vector<std::pair<int, std::int64_t>> overlap;  // (GT instance, pixels), instance > 0
+  cv::Rect box{};  // the mask's bounding box (empty = unknown: no box IoU)
 };
 
 // Counts of one category over a sequence (Table 6.3).
@@ -69,8 +73,16 @@ struct CategoryCounts {
   std::int64_t missed_no_segment_match = 0;
   std::array<std::int64_t, kSegmentFeatureCount> missed_limited_by{};
   std::int64_t missed_segment_matched = 0;
-  double fpRate() const;  // NaN when there was no detection
-  double fnRate() const;  // NaN when the category was never in view
+  // Overlap of the true detections with the GT instance they hit (when its pixels are known):
+  // mask IoU |D ∩ G| / |D ∪ G| over pixels, and IoU of the mask's bounding box with G's.
+  std::int64_t iou_detections = 0;  // true detections with a mask IoU
+  double mask_iou_sum = 0.0;
+  std::int64_t box_iou_detections = 0;  // of those, with both bounding boxes known
+  double box_iou_sum = 0.0;
+  double fpRate() const;       // NaN when there was no detection
+  double fnRate() const;       // NaN when the category was never in view
+  double meanMaskIou() const;  // NaN without iou_detections
+  double meanBoxIou() const;   // NaN without box_iou_detections
   CategoryCounts& operator+=(const CategoryCounts& other);
 };
 
@@ -79,7 +91,8 @@ struct CategoryCounts {
 //   FN rate = (frame, object of c in view) pairs with no true detection on that object / such
 //             pairs (with one object of c in view per frame, exactly the thesis's frame count).
 // A detection is true when more than true_min_fraction of its pixels lie inside one GT instance
-// of its own category; that instance is then detected.
+// of its own category; that instance is then detected, and the detection's mask and box IoU with
+// it are summed when TruthObject::pixels / box (and ScoredDetection::box) are known.
 class DetectionScorer {
  public:
   explicit DetectionScorer(DetectionEvalParams params = {}) : params_(params) {}
@@ -124,7 +137,8 @@ struct FrameGroundTruth {
 };
 
 // A 2-D box as ground truth (the real cabinet): instance image with the box as instance 1, and the
-// object in view when the box does not touch the image border (and lies inside the image).
+// object in view when the box does not touch the image border (and lies inside the image); its
+// pixels and box are the box's part inside the image (0 and empty for an empty box).
 FrameGroundTruth boxTruth(const cv::Rect& box, cv::Size image, const std::string& category);
 
 // The per-frame 2-D boxes of tum-fr3-cabinet-cubeslam (`x1 y1 width height prob`, MATLAB 1-based
@@ -150,16 +164,21 @@ struct RecordedFrame {
   std::vector<InstanceView> views;
   cv::Size image;  // the frame's size
   std::optional<Eigen::Isometry3d> world_from_camera;
+  std::vector<cv::Rect> label_boxes;  // per label l - 1: its bounding box (detection boxes)
 };
 
 // Ground truth of a frame of the source being recorded.
 using TruthFunction = std::function<FrameGroundTruth(const RgbdFrame&)>;
+// Sees each frame's pipeline result while it is recorded (the selection of a learning run).
+using RecordHook = std::function<void(const RgbdFrame&, const PipelineResult&)>;
 // Runs `pipeline` over every frame of `source` (after reset()) and records it with its ground
-// truth; `tick` is called after every frame. `border_margin`: LabelLearningParams' (the views).
+// truth (TruthObject::pixels and box filled in from the instance image); `tick` is called after
+// every frame, `hook` (when set) before it. `border_margin`: LabelLearningParams' (the views).
 std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipeline,
                                           const TruthFunction& truth,
                                           const std::function<void()>& tick = {},
-                                          int border_margin = LabelLearningParams{}.border_margin);
+                                          int border_margin = LabelLearningParams{}.border_margin,
+                                          const RecordHook& hook = {});
 
 // Ground truth of a synthetic source rendered in memory (SynthSource::truth() of the last frame).
 TruthFunction synthSourceTruth(const synth::SynthSource& source, DetectionEvalParams params);
@@ -175,6 +194,51 @@ std::vector<LearningRun> learnFromTruth(const std::vector<RecordedFrame>& frames
                                         const LabelLearningParams& params,
                                         const LearnerParams& learner, const TemplateParams& sigma,
                                         const std::string& sequence, int first = 0, int last = -1);
+
+// ---------------------------------------------------------------------------------------------
+// Learning from a selection, as `segcat learn --frame N --select-box` does, on a record with
+// per-frame 2-D boxes (the real cabinet; docs/detection.md, "Real").
+
+// Follows the segments `labels` selected on frame `selection_frame` of the record with one
+// TemplateLearner (config.learner, σ config.matcher.sigma: `learn`'s learner) over the frames
+// up to `last_frame` (inclusive; < 0 = the end) or until it stops. The run's `learned` is the
+// template (source "SEQUENCE frames A-B"), `stop_reason` the learner's or "end of the frames".
+// Throws Error when selection_frame is outside the record or `labels` are not its segments.
+LearningRun learnFromSelection(const std::vector<RecordedFrame>& frames, int selection_frame,
+                               std::span<const int> labels, int last_frame,
+                               const std::string& category, const Config& config,
+                               const std::string& sequence);
+
+// How the selection is learned and where detection is scored.
+struct SelectionEvalParams {
+  int selection_frame = 0;  // frame of the selection (the user's box)
+  int learn_frames = 20;    // learning may use frames 0..learn_frames-1; only later frames are
+                            // scored (never a frame that learning saw)
+  bool score_unlabelled = false;  // also score test frames whose ground truth is empty (no 2-D
+                                  // box: the detector missed the object there, so every
+                                  // detection would count as false); default: left out
+};
+
+struct SelectionEval {
+  LearningRun run;       // the learning run (its template: run.learned)
+  bool learned = false;  // run has ≥ 1 sample (as `learn`, which stores it then)
+  int first_test = 0;    // scored frames lie in [first_test, last_test]
+  int last_test = -1;
+  std::vector<int> unlabelled;                   // test frames left out (no ground-truth pixels)
+  std::map<std::string, CategoryCounts> counts;  // Table 6.3 over the scored frames
+};
+
+// Throws Error naming `sequence` unless learning (selection_frame..learn_frames-1) and the test
+// (learn_frames..frames-1) both have a frame.
+void checkSelectionSplit(const SelectionEvalParams& params, int frames,
+                         const std::string& sequence);
+
+// learnFromSelection on frames 0..learn_frames-1 (from `selection_frame`), then the learned
+// template alone scored (scoreRecorded with config.matcher) on the later frames.
+SelectionEval evaluateSelection(const std::vector<RecordedFrame>& frames,
+                                std::span<const int> labels, const std::string& category,
+                                const Config& config, const SelectionEvalParams& params,
+                                const DetectionEvalParams& eval, const std::string& sequence);
 
 // Runs a Matcher with `params` over frames [first, last] of the record and scores it.
 std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFrame>& frames,

@@ -34,6 +34,16 @@ double CategoryCounts::fnRate() const {
                              : std::numeric_limits<double>::quiet_NaN();
 }
 
+double CategoryCounts::meanMaskIou() const {
+  return iou_detections > 0 ? mask_iou_sum / static_cast<double>(iou_detections)
+                            : std::numeric_limits<double>::quiet_NaN();
+}
+
+double CategoryCounts::meanBoxIou() const {
+  return box_iou_detections > 0 ? box_iou_sum / static_cast<double>(box_iou_detections)
+                                : std::numeric_limits<double>::quiet_NaN();
+}
+
 CategoryCounts& CategoryCounts::operator+=(const CategoryCounts& o) {
   frames_with_detection += o.frames_with_detection;
   frames_with_false_detection += o.frames_with_false_detection;
@@ -46,6 +56,10 @@ CategoryCounts& CategoryCounts::operator+=(const CategoryCounts& o) {
   missed_no_segment_match += o.missed_no_segment_match;
   for (int f = 0; f < kSegmentFeatureCount; ++f) missed_limited_by[f] += o.missed_limited_by[f];
   missed_segment_matched += o.missed_segment_matched;
+  iou_detections += o.iou_detections;
+  mask_iou_sum += o.mask_iou_sum;
+  box_iou_detections += o.box_iou_detections;
+  box_iou_sum += o.box_iou_sum;
   return *this;
 }
 
@@ -60,6 +74,7 @@ std::set<int> DetectionScorer::addFrame(const std::vector<TruthObject>& truth,
     // The GT instance of the detection's category holding most of its pixels.
     int best_instance = 0;
     std::int64_t best = 0;
+    const TruthObject* hit = nullptr;
     for (const auto& [instance, pixels] : d.overlap) {
       const auto object = std::find_if(
           truth.begin(), truth.end(), [&](const TruthObject& t) { return t.instance == instance; });
@@ -67,6 +82,7 @@ std::set<int> DetectionScorer::addFrame(const std::vector<TruthObject>& truth,
       if (pixels > best) {
         best = pixels;
         best_instance = instance;
+        hit = &*object;
       }
     }
     const bool is_true =
@@ -74,6 +90,16 @@ std::set<int> DetectionScorer::addFrame(const std::vector<TruthObject>& truth,
     if (is_true) {
       ++c.true_detections;
       detected.insert(best_instance);
+      if (hit->pixels > 0) {
+        ++c.iou_detections;
+        c.mask_iou_sum +=
+            static_cast<double>(best) / static_cast<double>(d.pixels + hit->pixels - best);
+        if (!d.box.empty() && !hit->box.empty()) {
+          const double inter = (d.box & hit->box).area();
+          ++c.box_iou_detections;
+          c.box_iou_sum += inter / (d.box.area() + hit->box.area() - inter);
+        }
+      }
     } else {
       ++c.false_detections;
       with_false.insert(d.category);
@@ -189,7 +215,7 @@ FrameGroundTruth boxTruth(const cv::Rect& box, cv::Size image, const std::string
   if (inside.area() > 0) t.instances(inside).setTo(1);
   const bool in_view = inside.area() > 0 && inside == box && box.x > 0 && box.y > 0 &&
                        box.x + box.width < image.width && box.y + box.height < image.height;
-  t.objects.push_back({1, category, in_view});
+  t.objects.push_back({1, category, in_view, inside.area(), inside});
   return t;
 }
 
@@ -231,7 +257,10 @@ nlohmann::json countsToJson(const std::map<std::string, CategoryCounts>& counts)
                {"objects_missed", c.objects_missed},
                {"true_detections", c.true_detections},
                {"false_detections", c.false_detections},
-               {"objects_trackable", c.objects_trackable}};
+               {"objects_trackable", c.objects_trackable},
+               {"mean_mask_iou", rate(c.meanMaskIou())},
+               {"mean_box_iou", rate(c.meanBoxIou())},
+               {"iou_detections", c.iou_detections}};
     nlohmann::json limited = nlohmann::json::object();
     for (int f = 0; f < kSegmentFeatureCount; ++f) {
       if (c.missed_limited_by[f] > 0) limited[segmentFeatureName(f)] = c.missed_limited_by[f];

@@ -2,6 +2,8 @@
 // (thesis 6.2). docs/detection.md.
 #include "segcat/eval_detection.hpp"
 
+#include "segcat/config.hpp"
+
 #include <algorithm>
 #include <map>
 #include <set>
@@ -10,13 +12,15 @@ namespace segcat {
 
 std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipeline,
                                           const TruthFunction& truth,
-                                          const std::function<void()>& tick, int border_margin) {
+                                          const std::function<void()>& tick, int border_margin,
+                                          const RecordHook& hook) {
   pipeline.reset();
   std::vector<RecordedFrame> out;
   RgbdFrame frame;
   cv::Mat gt;
   while (source.next(frame)) {
     const PipelineResult& r = pipeline.process(frame);
+    if (hook) hook(frame, r);
     RecordedFrame rec;
     matchCandidates(r, rec.candidates);
     rec.world_from_camera = frame.world_from_camera;
@@ -29,14 +33,27 @@ std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipelin
     t.instances.convertTo(gt, CV_32S);
     std::vector<std::map<int, std::int64_t>> overlap(rec.candidates.size());
     std::map<int, InstanceView> views;
+    std::map<int, cv::Rect> instance_boxes;
     const int w = labels.cols, h = labels.rows, m = border_margin;
+    // Bounding boxes as [x0, x1) × [y0, y1) per label, grown pixel by pixel.
+    std::vector<cv::Vec4i> extent(rec.candidates.size(), cv::Vec4i(w, h, 0, 0));
+    const auto grow = [](cv::Vec4i& e, int x, int y) {
+      e[0] = std::min(e[0], x);
+      e[1] = std::min(e[1], y);
+      e[2] = std::max(e[2], x + 1);
+      e[3] = std::max(e[3], y + 1);
+    };
     for (int y = 0; y < h; ++y) {
       const int* l = labels.ptr<int>(y);
       const int* g = gt.ptr<int>(y);
       const float* depth = frame.depth.ptr<float>(y);
       const bool edge_row = y < m || y >= h - m;
       for (int x = 0; x < w; ++x) {
+        if (l[x] > 0 && static_cast<std::size_t>(l[x]) <= extent.size())
+          grow(extent[static_cast<std::size_t>(l[x] - 1)], x, y);
         if (g[x] <= 0) continue;
+        cv::Rect& b = instance_boxes[g[x]];
+        b = b.empty() ? cv::Rect(x, y, 1, 1) : (b | cv::Rect(x, y, 1, 1));
         InstanceView& v = views[g[x]];
         ++v.pixels;
         v.depth_pixels += depth[x] > 0.0f;
@@ -51,6 +68,16 @@ std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipelin
       v.instance = instance;
       rec.views.push_back(v);
     }
+    for (TruthObject& object : rec.truth) {
+      const auto view = views.find(object.instance);
+      if (view == views.end()) continue;
+      object.pixels = view->second.pixels;
+      object.box = instance_boxes[object.instance];
+    }
+    rec.label_boxes.reserve(extent.size());
+    for (const cv::Vec4i& e : extent)
+      rec.label_boxes.push_back(e[2] > e[0] ? cv::Rect(e[0], e[1], e[2] - e[0], e[3] - e[1])
+                                            : cv::Rect());
     rec.image = labels.size();
     rec.label_overlap.resize(overlap.size());
     for (std::size_t i = 0; i < overlap.size(); ++i)
@@ -120,6 +147,83 @@ std::vector<LearningRun> learnFromTruth(const std::vector<RecordedFrame>& frames
   return gt.finish();
 }
 
+LearningRun learnFromSelection(const std::vector<RecordedFrame>& frames, int selection_frame,
+                               std::span<const int> labels, int last_frame,
+                               const std::string& category, const Config& config,
+                               const std::string& sequence) {
+  const int n = static_cast<int>(frames.size());
+  if (selection_frame < 0 || selection_frame >= n)
+    throw Error(sequence, "selection frame " + std::to_string(selection_frame) +
+                              " is outside the record (" + std::to_string(n) + " frame(s))");
+  const int end = last_frame < 0 ? n - 1 : std::min(last_frame, n - 1);
+  const RecordedFrame& first = frames[static_cast<std::size_t>(selection_frame)];
+  TemplateLearner learner(first.candidates, labels, first.world_from_camera, config.learner,
+                          config.matcher.sigma);
+  LearningRun run;
+  run.category = category;
+  run.sequence = sequence;
+  run.selection_frame = selection_frame;
+  run.last_frame = selection_frame;
+  run.labels.assign(labels.begin(), labels.end());
+  for (int fi = selection_frame + 1;
+       fi <= end && learner.status() != TemplateLearner::Status::kStopped; ++fi) {
+    const RecordedFrame& f = frames[static_cast<std::size_t>(fi)];
+    learner.addFrame(f.candidates, f.world_from_camera);
+    run.last_frame = fi;
+  }
+  run.stop_reason = learner.status() == TemplateLearner::Status::kStopped
+                        ? learner.stopReason()
+                        : std::string("end of the frames");
+  run.in_view_last = run.last_frame;
+  run.samples = learner.samples();
+  run.reassociations = learner.reassociations();
+  run.dropped_segments = learner.dropped();
+  run.learned = learner.objectTemplate();
+  run.learned.source = sequence + " frames " + std::to_string(selection_frame) + "-" +
+                       std::to_string(run.last_frame);
+  return run;
+}
+
+void checkSelectionSplit(const SelectionEvalParams& params, int frames,
+                         const std::string& sequence) {
+  if (params.selection_frame < 0 || params.learn_frames <= params.selection_frame ||
+      params.learn_frames >= frames)
+    throw Error(sequence, "learning on frames " + std::to_string(params.selection_frame) + "-" +
+                              std::to_string(params.learn_frames - 1) +
+                              " leaves no frame to learn from or none to test on (" +
+                              std::to_string(frames) + " frame(s))");
+}
+
+SelectionEval evaluateSelection(const std::vector<RecordedFrame>& frames,
+                                std::span<const int> labels, const std::string& category,
+                                const Config& config, const SelectionEvalParams& params,
+                                const DetectionEvalParams& eval, const std::string& sequence) {
+  const int n = static_cast<int>(frames.size());
+  checkSelectionSplit(params, n, sequence);
+  SelectionEval out;
+  out.run = learnFromSelection(frames, params.selection_frame, labels, params.learn_frames - 1,
+                               category, config, sequence);
+  out.learned = out.run.samples > 0;
+  out.first_test = params.learn_frames;
+  out.last_test = n - 1;
+  if (!out.learned) return out;
+  TemplateStore store;
+  store.category(category).templates.push_back(out.run.learned);
+  std::vector<RecordedFrame> test;  // the scored frames (copies; a record is short)
+  for (int fi = out.first_test; fi <= out.last_test; ++fi) {
+    const RecordedFrame& f = frames[static_cast<std::size_t>(fi)];
+    const bool labelled = std::any_of(f.truth.begin(), f.truth.end(),
+                                      [](const TruthObject& t) { return t.pixels > 0; });
+    if (!labelled && !params.score_unlabelled) {
+      out.unlabelled.push_back(fi);
+      continue;
+    }
+    test.push_back(f);
+  }
+  out.counts = scoreRecorded(test, store, config.matcher, eval);
+  return out;
+}
+
 std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFrame>& frames,
                                                     const TemplateStore& store,
                                                     const MatcherParams& params,
@@ -142,6 +246,7 @@ std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFr
       for (int label : d.labels) {
         const auto index = static_cast<std::size_t>(label - 1);
         s.pixels += f.candidates[index].pixels;
+        if (index < f.label_boxes.size()) s.box |= f.label_boxes[index];
         for (const auto& [k, n] : f.label_overlap[index]) overlap[k] += n;
       }
       s.overlap.assign(overlap.begin(), overlap.end());

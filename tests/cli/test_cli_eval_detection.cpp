@@ -81,3 +81,41 @@ TEST(CliEvalDetection, ScoresADetectOutputFolderAgainstSyntheticTruth) {
 
 }  // namespace
 }  // namespace segcat::test
+
+namespace segcat::test {
+namespace {
+
+// Real keyframes (TUM fr3/cabinet via CubeSLAM): `eval detection --cabinet` learns as `learn
+// --frame 0 --select-box` does on frames 0-19 and scores detection on frames 20-57 only
+// (docs/detection.md, "Real"). Measured: 3 samples, FP 0 %, FN 7 % (2 of 30), mean box IoU 0.53,
+// mask IoU 0.35; the bounds leave margin.
+TEST(CliEvalDetectionReal, TumCabinetLearnsOnEarlyFramesAndScoresLaterOnes) {
+  SEGCAT_SHARED_DATA(dir, "tum-fr3-cabinet-cubeslam");
+  CommandResult r = runSegcat("eval detection --cabinet " + shellQuote(dir) + " --quiet --json");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["selection"]["box"], "174,23,385,373");  // frame 0's box, 0-based
+  EXPECT_EQ(j["learned"]["frames"], nlohmann::json({0, 19}));
+  EXPECT_GE(j["learned"]["samples"].get<int>(), 2);
+  EXPECT_EQ(j["test_frames"], nlohmann::json({20, 57}));
+  EXPECT_EQ(j["unlabelled_frames_left_out"], nlohmann::json({20, 21, 22, 23, 33, 35, 53}));
+  const nlohmann::json& c = j["table"]["file_cabinet"];
+  EXPECT_EQ(c["objects_in_view"], 30);
+  ASSERT_TRUE(c["fn"].is_number()) << c;
+  EXPECT_LE(c["fn"].get<double>(), 0.2) << c;
+  ASSERT_TRUE(c["fp"].is_number()) << c;
+  EXPECT_LE(c["fp"].get<double>(), 0.1) << c;
+  EXPECT_GE(c["mean_box_iou"].get<double>(), 0.4) << c;
+  EXPECT_GE(c["mean_mask_iou"].get<double>(), 0.25) << c;
+  // Bad input: no frame left to test on; a selection box outside the image.
+  r = runSegcat("eval detection --cabinet " + shellQuote(dir) + " --quiet --learn-frames 58");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("none to test on"), std::string::npos) << r.err;
+  r = runSegcat("eval detection --cabinet " + shellQuote(dir) +
+                " --quiet --select-box 700,10,20,20");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("lies outside the 640x480 image"), std::string::npos) << r.err;
+}
+
+}  // namespace
+}  // namespace segcat::test

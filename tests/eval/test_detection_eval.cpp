@@ -1,5 +1,6 @@
 // Table 6.3 scoring on hand-made masks and detections with known FP/FN counts.
 #include "objects/sfv_fixtures.hpp"
+#include "segcat/config.hpp"
 #include "segcat/eval_detection.hpp"
 #include "test_support.hpp"
 
@@ -271,6 +272,108 @@ TEST(StoreFromRuns, KeepsOneTemplatePerObjectOfEverySequence) {
   EXPECT_EQ(storeFromRuns(runs, 5, 2).categories[0].templates.size(), 2u);
   EXPECT_EQ(chooseRuns(runs, "door", 5, 0), (std::vector<int>{1, 2, 3}));
   EXPECT_TRUE(chooseRuns(runs, "chair", 5, 0).empty());
+}
+
+}  // namespace
+}  // namespace segcat
+
+namespace segcat {
+namespace {
+
+// A true detection adds its mask IoU and bounding-box IoU with the GT instance it hits; a false
+// one adds nothing; unknown GT pixels give no IoU.
+TEST(DetectionScorer, SumsMaskAndBoxIouOfTrueDetections) {
+  DetectionScorer scorer;
+  const std::vector<TruthObject> truth = {{1, "door", true, 200, cv::Rect(0, 0, 10, 20)}};
+  ScoredDetection hit{"door", 150, {{1, 100}}, cv::Rect(0, 0, 10, 15)};
+  ScoredDetection wrong{"door", 100, {{1, 10}}, cv::Rect(30, 0, 10, 10)};
+  scorer.addFrame(truth, {hit, wrong});
+  const CategoryCounts& c = scorer.counts().at("door");
+  EXPECT_EQ(c.iou_detections, 1);
+  EXPECT_DOUBLE_EQ(c.meanMaskIou(), 100.0 / (150 + 200 - 100));
+  EXPECT_EQ(c.box_iou_detections, 1);
+  EXPECT_DOUBLE_EQ(c.meanBoxIou(), 150.0 / 200.0);
+  const nlohmann::json j = countsToJson(scorer.counts());
+  EXPECT_EQ(j["door"]["mean_mask_iou"], 0.4);
+  EXPECT_EQ(j["door"]["mean_box_iou"], 0.75);
+  DetectionScorer unknown;
+  unknown.addFrame({{1, "door", true}}, {hit});
+  EXPECT_EQ(unknown.counts().at("door").iou_detections, 0);
+  EXPECT_TRUE(std::isnan(unknown.counts().at("door").meanMaskIou()));
+  const FrameGroundTruth box = boxTruth(cv::Rect(600, 400, 100, 100), cv::Size(640, 480), "c");
+  EXPECT_EQ(box.objects[0].pixels, 40 * 80);
+  EXPECT_EQ(box.objects[0].box, cv::Rect(600, 400, 40, 80));
+}
+
+// A record of `n` frames in which one door segment (label 1, track 7) is always consistent and
+// lies on GT instance 1 (known pixels and box) — except frame `unlabelled`, which has no box.
+std::vector<RecordedFrame> doorRecord(int n, int unlabelled) {
+  const SegmentFeatureVector door = test::panelSfv(2.0f, 0.9f, {0, 0, 3}, 20, 80, 160);
+  std::vector<RecordedFrame> frames;
+  for (int i = 0; i < n; ++i) {
+    RecordedFrame f = frameOn(1, "door", {test::matchCandidate(1, door, 100, true, 7)});
+    if (i == unlabelled) {  // as boxTruth without a box: nothing in view, no pixel on it
+      f.truth[0].in_view = false;
+      f.label_overlap = {{}};
+    } else {
+      f.truth[0].pixels = 200;
+      f.truth[0].box = cv::Rect(0, 0, 10, 20);
+    }
+    f.label_boxes = {cv::Rect(0, 0, 10, 10)};
+    frames.push_back(std::move(f));
+  }
+  return frames;
+}
+
+Config unitConfig() {
+  Config config;
+  config.matcher = test::unitMatcherParams();
+  config.learner.max_missing_frames = 0;
+  return config;
+}
+
+// learnFromSelection follows the selection with one TemplateLearner up to `last_frame` only.
+TEST(LearnFromSelection, FollowsTheSelectionUpToTheLastFrame) {
+  const std::vector<RecordedFrame> frames = doorRecord(6, -1);
+  const std::vector<int> labels = {1};
+  const LearningRun run = learnFromSelection(frames, 1, labels, 3, "door", unitConfig(), "rec");
+  EXPECT_EQ(run.selection_frame, 1);
+  EXPECT_EQ(run.last_frame, 3);
+  EXPECT_EQ(run.samples, 3);  // frames 1, 2, 3: consistent from the selection on
+  EXPECT_EQ(run.learned.samples(), 3);
+  EXPECT_EQ(run.learned.segmentCount(), 1);
+  EXPECT_EQ(run.stop_reason, "end of the frames");
+  EXPECT_EQ(run.learned.source, "rec frames 1-3");
+  EXPECT_EQ(learnFromSelection(frames, 0, labels, -1, "door", unitConfig(), "rec").last_frame, 5);
+  EXPECT_THROW(learnFromSelection(frames, 6, labels, -1, "door", unitConfig(), "rec"), Error);
+}
+
+// evaluateSelection learns on frames 0..learn_frames-1 and scores only later, labelled frames.
+TEST(EvaluateSelection, ScoresOnlyHeldOutLabelledFrames) {
+  const std::vector<RecordedFrame> frames = doorRecord(6, 4);
+  const std::vector<int> labels = {1};
+  SelectionEvalParams p;
+  p.learn_frames = 3;
+  const SelectionEval e = evaluateSelection(frames, labels, "door", unitConfig(), p, {}, "rec");
+  ASSERT_TRUE(e.learned);
+  EXPECT_EQ(e.run.last_frame, 2);
+  EXPECT_EQ(e.run.samples, 3);
+  EXPECT_EQ(e.first_test, 3);
+  EXPECT_EQ(e.last_test, 5);
+  EXPECT_EQ(e.unlabelled, std::vector<int>{4});
+  const CategoryCounts& c = e.counts.at("door");
+  EXPECT_EQ(c.objects_in_view, 2);  // frames 3 and 5
+  EXPECT_EQ(c.objects_missed, 0);
+  EXPECT_EQ(c.frames_with_detection, 2);
+  EXPECT_EQ(c.frames_with_false_detection, 0);
+  EXPECT_DOUBLE_EQ(c.meanMaskIou(), 0.5);  // 100 of the 200 box pixels
+  EXPECT_DOUBLE_EQ(c.meanBoxIou(), 0.5);
+  p.score_unlabelled = true;  // frame 4: its detection has no instance to lie on
+  const SelectionEval all = evaluateSelection(frames, labels, "door", unitConfig(), p, {}, "rec");
+  EXPECT_TRUE(all.unlabelled.empty());
+  EXPECT_EQ(all.counts.at("door").frames_with_false_detection, 1);
+  p.learn_frames = 6;  // nothing left to test on
+  EXPECT_THROW(evaluateSelection(frames, labels, "door", unitConfig(), p, {}, "rec"), Error);
 }
 
 }  // namespace
