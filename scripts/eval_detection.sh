@@ -16,7 +16,6 @@ if [ ! -d "$data/tum-fr3-cabinet-cubeslam" ]; then
   echo "eval_detection: shared data absent ($data), real cabinet skipped"
   exit 0
 fi
-echo "== Table 6.3, real: tum-fr3-cabinet-cubeslam (58 keyframes, YOLO 2-D boxes)"
+echo "== Table 6.3, real: tum-fr3-cabinet-cubeslam (58 keyframes, YOLO 2-D boxes; learn 0-19, test 20-57)"
 "$segcat" eval detection --cabinet "$data/tum-fr3-cabinet-cubeslam" --quiet
-"$segcat" eval detection --cabinet "$data/tum-fr3-cabinet-cubeslam" --quiet --waive-consistency \
-  --min-samples 1
+"$segcat" eval detection --cabinet "$data/tum-fr3-cabinet-cubeslam" --quiet --no-poses
