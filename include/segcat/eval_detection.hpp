@@ -220,11 +220,11 @@ struct SelectionEvalParams {
 };
 
 struct SelectionEval {
-  LearningRun run;       // the learning run (its template: run.learned)
-  bool learned = false;  // run has ≥ 1 sample (as `learn`, which stores it then)
-  int first_test = 0;    // scored frames lie in [first_test, last_test]
-  int last_test = -1;
-  std::vector<int> unlabelled;                   // test frames left out (no ground-truth pixels)
+  LearningRun run;              // the learning run (its template: run.learned)
+  bool learned = false;         // run has ≥ 1 sample (as `learn`, which stores it then)
+  int first_test = 0;           // first test frame (= learn_frames)
+  int last_test = -1;           // last test frame (the record's last)
+  std::vector<int> unlabelled;  // test frames left out (no ground-truth pixels)
   std::map<std::string, CategoryCounts> counts;  // Table 6.3 over the scored frames
 };
 
