@@ -96,6 +96,12 @@ void parallelRows(int rows, int threads, Fn fn) {
 
 constexpr std::uint16_t kAbsentKey = 0xFFFF;  // == Segmenter::kAbsent
 
+// Rows per group of the counting sort's scatter (kSortGroups groups, the last ones may be short or
+// empty).
+int sortGroupRows(int rows) {
+  return std::max(1, (rows + Segmenter::kSortGroups - 1) / Segmenter::kSortGroups);
+}
+
 // The contour filter's threshold, max(fixed, coeff·z̄²) m for the mean depth z̄ of a step.
 struct DepthThreshold {
   float fixed;
@@ -384,11 +390,15 @@ void Segmenter::contourFilter(const cv::Mat& depth) {
   const float coeff = threshold.coeff * 0.25f;
   const int bins = bins_;
   const std::size_t keys = static_cast<std::size_t>(2) * bins_;
-  histogram_.resize((keys + 1) * static_cast<std::size_t>(params_.threads));
+  // Per thread block, one histogram per sort group of rows (see sortEdges()).
+  const int group_rows = sortGroupRows(height_);
+  histogram_.resize((keys + 1) * kSortGroups * static_cast<std::size_t>(params_.threads));
   parallelRows(height_, params_.threads, [&](int block, int row_begin, int row_end) {
-    std::uint32_t* count = histogram_.data() + (keys + 1) * static_cast<std::size_t>(block);
-    std::fill_n(count, keys + 1, 0u);
+    std::uint32_t* counts =
+        histogram_.data() + (keys + 1) * kSortGroups * static_cast<std::size_t>(block);
+    std::fill_n(counts, (keys + 1) * kSortGroups, 0u);
     for (int y = row_begin; y < row_end; ++y) {
+      std::uint32_t* count = counts + (keys + 1) * static_cast<std::size_t>(y / group_rows);
       const float* z = depth.ptr<float>(y);
       const std::size_t row = static_cast<std::size_t>(y) * w;
       std::uint16_t* kr = weight_right_.data() + row;
@@ -717,10 +727,15 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
   }
   // Cut every edge of a crease cell's pixels: the right edges of the cell's columns and the one
   // before it, the lower edges of its rows and the one above. The contour filter's histogram
-  // moves with the keys (kAbsent and already cut keys stay; absent ones count in the spare slot).
-  std::uint32_t* count = histogram_.data();
+  // moves with the keys (kAbsent and already cut keys stay; absent ones count in the spare slot),
+  // in the sort group of the key's row (the first thread block's histograms: sortEdges() sums
+  // the blocks).
   const auto keys = static_cast<std::uint32_t>(2 * bins);
-  auto cutKey = [count, keys, bins](std::uint16_t& key) {
+  const int group_rows = sortGroupRows(h);
+  auto groupCount = [&](int y) {
+    return histogram_.data() + (keys + 1) * static_cast<std::size_t>(y / group_rows);
+  };
+  auto cutKey = [keys, bins](std::uint32_t* count, std::uint16_t& key) {
     const std::uint32_t moves = key < bins ? 1u : 0u;
     count[std::min<std::uint32_t>(key, keys)] -= moves;
     key = static_cast<std::uint16_t>(key + moves * static_cast<std::uint32_t>(bins));
@@ -733,11 +748,13 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
       const int x0 = i * cell, y0 = j * cell;
       for (int y = y0; y < y0 + cell; ++y) {
         std::uint16_t* kr = weight_right_.data() + static_cast<std::size_t>(y) * w;
-        for (int x = std::max(x0 - 1, 0); x < x0 + cell; ++x) cutKey(kr[x]);
+        std::uint32_t* count = groupCount(y);
+        for (int x = std::max(x0 - 1, 0); x < x0 + cell; ++x) cutKey(count, kr[x]);
       }
       for (int y = std::max(y0 - 1, 0); y < y0 + cell; ++y) {
         std::uint16_t* kd = weight_down_.data() + static_cast<std::size_t>(y) * w;
-        for (int x = x0; x < x0 + cell; ++x) cutKey(kd[x]);
+        std::uint32_t* count = groupCount(y);
+        for (int x = x0; x < x0 + cell; ++x) cutKey(count, kd[x]);
       }
     }
   }
@@ -745,28 +762,68 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
 
 // Counting sort (thesis 4.3) of all present edges by key (uncut bins, then cut bins), stable in
 // edge id (2·pixel + direction). Same order as detail::countingSort, unrolled per pixel; the
-// histogram comes from the contour filter's row blocks.
+// histogram comes from the contour filter's row blocks. The image is scattered as kSortGroups
+// groups of rows side by side, each with its own cursors (starting where the groups before it end
+// in every key), so that runs of one key (smooth surfaces) do not make one chain of cursor
+// increments through memory; the order is the same.
 void Segmenter::sortEdges() {
   const std::uint16_t* kr = weight_right_.data();
   const std::uint16_t* kd = weight_down_.data();
-  const std::size_t n = cone_x_.size();
   const int keys = 2 * bins_;
-  const int blocks = static_cast<int>(histogram_.size() / (static_cast<std::size_t>(keys) + 1));
-  bin_start_.assign(static_cast<std::size_t>(keys) + 1, 0);
+  const std::size_t stride = static_cast<std::size_t>(keys) + 1;
+  const int blocks = static_cast<int>(histogram_.size() / (stride * kSortGroups));
+  cursor_.assign(static_cast<std::size_t>(keys) * kSortGroups, 0);
+  // cursor_[g·keys + k]: edges of key k in group g (summed over the thread blocks) ...
   for (int b = 0; b < blocks; ++b) {
-    const std::uint32_t* count = histogram_.data() + (static_cast<std::size_t>(keys) + 1) * b;
-    for (int k = 0; k < keys; ++k) bin_start_[k + 1] += count[k];
+    for (int g = 0; g < kSortGroups; ++g) {
+      const std::uint32_t* count = histogram_.data() + stride * (kSortGroups * b + g);
+      std::uint32_t* c = cursor_.data() + static_cast<std::size_t>(keys) * g;
+      for (int k = 0; k < keys; ++k) c[k] += count[k];
+    }
   }
-  for (int k = 0; k < keys; ++k) bin_start_[k + 1] += bin_start_[k];
-  const std::uint32_t total = bin_start_[keys];
-  sorted_.resize(total);
-  cursor_.assign(bin_start_.begin(), bin_start_.begin() + keys);
-  std::uint32_t* cursor = cursor_.data();
+  // ... then the first place of group g's edges of key k.
+  bin_start_.assign(stride, 0);
+  std::uint32_t next = 0;
+  for (int k = 0; k < keys; ++k) {
+    bin_start_[k] = next;
+    for (int g = 0; g < kSortGroups; ++g) {
+      std::uint32_t& c = cursor_[static_cast<std::size_t>(keys) * g + k];
+      const std::uint32_t count = c;
+      c = next;
+      next += count;
+    }
+  }
+  bin_start_[keys] = next;
+  sorted_.resize(next);
   std::uint32_t* out = sorted_.data();
-  for (std::size_t p = 0; p < n; ++p) {
+  auto put = [kr, kd, out](std::uint32_t* cursor, std::size_t p) {
     const auto e = static_cast<std::uint32_t>(2 * p);
     if (kr[p] != kAbsent) out[cursor[kr[p]]++] = e;
     if (kd[p] != kAbsent) out[cursor[kd[p]]++] = e + 1;
+  };
+  static_assert(kSortGroups == 4);
+  const int group_rows = sortGroupRows(height_);
+  std::size_t begin[kSortGroups], length[kSortGroups];
+  for (int g = 0; g < kSortGroups; ++g) {
+    const int y0 = std::min(height_, g * group_rows);
+    const int y1 = std::min(height_, y0 + group_rows);
+    begin[g] = static_cast<std::size_t>(y0) * width_;
+    length[g] = static_cast<std::size_t>(y1 - y0) * width_;
+  }
+  std::uint32_t* c0 = cursor_.data();
+  std::uint32_t* c1 = c0 + keys;
+  std::uint32_t* c2 = c1 + keys;
+  std::uint32_t* c3 = c2 + keys;
+  const std::size_t common = *std::min_element(length, length + kSortGroups);
+  for (std::size_t i = 0; i < common; ++i) {
+    put(c0, begin[0] + i);
+    put(c1, begin[1] + i);
+    put(c2, begin[2] + i);
+    put(c3, begin[3] + i);
+  }
+  for (int g = 0; g < kSortGroups; ++g) {
+    std::uint32_t* c = cursor_.data() + static_cast<std::size_t>(keys) * g;
+    for (std::size_t i = common; i < length[g]; ++i) put(c, begin[g] + i);
   }
   uncut_count_ = bin_start_[bins_];
 }
