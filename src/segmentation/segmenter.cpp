@@ -931,6 +931,26 @@ void Segmenter::joinSuperpixels() {
   }
 }
 
+namespace {
+
+// Per pixel of one row of the (flattened) forest: 1 when its right edge is present and joins two
+// segments, | 2 when its lower edge does (`below` null: the last row).
+SEGCAT_CLONES void segmentBoundaryRow(const int* __restrict parent, const int* __restrict below,
+                                      const std::uint16_t* __restrict kr,
+                                      const std::uint16_t* __restrict kd, int w,
+                                      std::uint8_t* __restrict flags) {
+  for (int x = 0; x + 1 < w; ++x) {
+    flags[x] = (parent[x + 1] != parent[x]) & (kr[x] != kAbsentKey) ? 1 : 0;
+  }
+  flags[w - 1] = 0;
+  if (below == nullptr) return;
+  for (int x = 0; x < w; ++x) {
+    flags[x] |= (below[x] != parent[x]) & (kd[x] != kAbsentKey) ? 2 : 0;
+  }
+}
+
+}  // namespace
+
 // Cleanup: segments below D pixels (scaled with the pixel count) join the neighbour across their
 // lowest-weight edge, cut or not: edges in (bin, uncut before cut, id) order, merging while one
 // side is small. Only edges touching a small segment can ever merge (segments only grow), so those
@@ -956,18 +976,29 @@ void Segmenter::cleanup(Segmentation& out) {
     const std::uint16_t* kd = weight_down_.data();
     candidates_.clear();
     auto small = [roots, min_size](int root) { return roots[root].size < min_size; };
+    // Per row, a byte mask of the present edges between two segments (branch-free); only those
+    // are visited, 8 pixels at a time.
+    row_flags_.assign(static_cast<std::size_t>(w) + 8, 0);  // zero tail: whole 8-byte words
+    std::uint8_t* flags = row_flags_.data();
     flatten_row(0);
     for (int y = 0; y < height_; ++y) {
-      if (y + 1 < height_) flatten_row(y + 1);
-      for (int p = y * w, end = p + w; p < end; ++p) {
-        const int a = parent[p];
-        if (kr[p] != kAbsent) {
-          const int b = parent[p + 1];
-          if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p);
-        }
-        if (kd[p] != kAbsent) {
-          const int b = parent[p + w];
-          if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p + 1u);
+      const int row = y * w;
+      const bool below = y + 1 < height_;
+      if (below) flatten_row(y + 1);
+      segmentBoundaryRow(parent + row, below ? parent + row + w : nullptr, kr + row, kd + row, w,
+                         flags);
+      for (int x0 = 0; x0 < w; x0 += 8) {
+        std::uint64_t word;
+        std::memcpy(&word, flags + x0, sizeof word);
+        while (word != 0) {
+          const int byte = __builtin_ctzll(word) / 8;
+          const int shift = 8 * byte;
+          const auto f = static_cast<std::uint32_t>(word >> shift) & 0xFFu;
+          word &= ~(std::uint64_t{0xFF} << shift);
+          const int p = row + x0 + byte;
+          const int a = parent[p];
+          if ((f & 1u) && (small(a) || small(parent[p + 1]))) candidates_.push_back(2u * p);
+          if ((f & 2u) && (small(a) || small(parent[p + w]))) candidates_.push_back(2u * p + 1u);
         }
       }
     }
