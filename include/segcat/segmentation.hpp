@@ -105,8 +105,6 @@ struct SegmenterTiming {
 // reused across frames; the output does not depend on `threads`.
 class Segmenter {
  public:
-  static constexpr int kSortGroups = 4;  // groups of rows scattered side by side by the sort
-
   explicit Segmenter(SegmenterParams params = {});
   // Segments `frame` (colour CV_8UC3 and depth CV_32F of the same size; empty gives no segments).
   // Throws Error on a size or type mismatch.

@@ -96,10 +96,12 @@ void parallelRows(int rows, int threads, Fn fn) {
 
 constexpr std::uint16_t kAbsentKey = 0xFFFF;  // == Segmenter::kAbsent
 
-// Rows per group of the counting sort's scatter (kSortGroups groups, the last ones may be short or
-// empty).
+// Groups of rows scattered side by side by the counting sort (sortEdges()).
+constexpr int kSortGroups = 4;
+
+// Rows per group of the counting sort's scatter (the last groups may be short or empty).
 int sortGroupRows(int rows) {
-  return std::max(1, (rows + Segmenter::kSortGroups - 1) / Segmenter::kSortGroups);
+  return std::max(1, (rows + kSortGroups - 1) / kSortGroups);
 }
 
 // The contour filter's threshold, max(fixed, coeff·z̄²) m for the mean depth z̄ of a step.
@@ -801,29 +803,22 @@ void Segmenter::sortEdges() {
     if (kr[p] != kAbsent) out[cursor[kr[p]]++] = e;
     if (kd[p] != kAbsent) out[cursor[kd[p]]++] = e + 1;
   };
-  static_assert(kSortGroups == 4);
   const int group_rows = sortGroupRows(height_);
   std::size_t begin[kSortGroups], length[kSortGroups];
+  std::uint32_t* cursors[kSortGroups];
   for (int g = 0; g < kSortGroups; ++g) {
     const int y0 = std::min(height_, g * group_rows);
     const int y1 = std::min(height_, y0 + group_rows);
     begin[g] = static_cast<std::size_t>(y0) * width_;
     length[g] = static_cast<std::size_t>(y1 - y0) * width_;
+    cursors[g] = cursor_.data() + static_cast<std::size_t>(keys) * g;
   }
-  std::uint32_t* c0 = cursor_.data();
-  std::uint32_t* c1 = c0 + keys;
-  std::uint32_t* c2 = c1 + keys;
-  std::uint32_t* c3 = c2 + keys;
   const std::size_t common = *std::min_element(length, length + kSortGroups);
   for (std::size_t i = 0; i < common; ++i) {
-    put(c0, begin[0] + i);
-    put(c1, begin[1] + i);
-    put(c2, begin[2] + i);
-    put(c3, begin[3] + i);
+    for (int g = 0; g < kSortGroups; ++g) put(cursors[g], begin[g] + i);
   }
   for (int g = 0; g < kSortGroups; ++g) {
-    std::uint32_t* c = cursor_.data() + static_cast<std::size_t>(keys) * g;
-    for (std::size_t i = common; i < length[g]; ++i) put(c, begin[g] + i);
+    for (std::size_t i = common; i < length[g]; ++i) put(cursors[g], begin[g] + i);
   }
   uncut_count_ = bin_start_[bins_];
 }
