@@ -98,6 +98,10 @@ constexpr std::uint16_t kAbsentKey = 0xFFFF;  // == Segmenter::kAbsent
 
 // Groups of rows scattered side by side by the counting sort (sortEdges()).
 constexpr int kSortGroups = 4;
+// The contour filter counts the keys of each sort group in 4 histograms (right and lower edges of
+// even and odd columns: 4 independent chains of increments instead of one), summed by sortEdges().
+constexpr int kGroupHistograms = 4;
+constexpr int kHistograms = kGroupHistograms * kSortGroups;  // per thread block
 
 // Rows per group of the counting sort's scatter (the last groups may be short or empty).
 int sortGroupRows(int rows) {
@@ -392,15 +396,19 @@ void Segmenter::contourFilter(const cv::Mat& depth) {
   const float coeff = threshold.coeff * 0.25f;
   const int bins = bins_;
   const std::size_t keys = static_cast<std::size_t>(2) * bins_;
-  // Per thread block, one histogram per sort group of rows (see sortEdges()).
+  // Per thread block, kGroupHistograms histograms per sort group of rows (see sortEdges()).
   const int group_rows = sortGroupRows(height_);
-  histogram_.resize((keys + 1) * kSortGroups * static_cast<std::size_t>(params_.threads));
+  histogram_.resize((keys + 1) * kHistograms * static_cast<std::size_t>(params_.threads));
   parallelRows(height_, params_.threads, [&](int block, int row_begin, int row_end) {
     std::uint32_t* counts =
-        histogram_.data() + (keys + 1) * kSortGroups * static_cast<std::size_t>(block);
-    std::fill_n(counts, (keys + 1) * kSortGroups, 0u);
+        histogram_.data() + (keys + 1) * kHistograms * static_cast<std::size_t>(block);
+    std::fill_n(counts, (keys + 1) * kHistograms, 0u);
     for (int y = row_begin; y < row_end; ++y) {
-      std::uint32_t* count = counts + (keys + 1) * static_cast<std::size_t>(y / group_rows);
+      std::uint32_t* count =
+          counts + (keys + 1) * kGroupHistograms * static_cast<std::size_t>(y / group_rows);
+      std::uint32_t* count_down = count + keys + 1;
+      std::uint32_t* count_odd = count_down + keys + 1;
+      std::uint32_t* count_down_odd = count_odd + keys + 1;
       const float* z = depth.ptr<float>(y);
       const std::size_t row = static_cast<std::size_t>(y) * w;
       std::uint16_t* kr = weight_right_.data() + row;
@@ -427,9 +435,16 @@ void Segmenter::contourFilter(const cv::Mat& depth) {
         std::fill(kd, kd + w, kAbsent);
       }
       // kAbsent lands in the spare slot count[keys]: no branch per edge.
-      for (int x = 0; x < w; ++x) {
+      int x = 0;
+      for (; x + 1 < w; x += 2) {
         ++count[std::min<std::size_t>(kr[x], keys)];
-        ++count[std::min<std::size_t>(kd[x], keys)];
+        ++count_down[std::min<std::size_t>(kd[x], keys)];
+        ++count_odd[std::min<std::size_t>(kr[x + 1], keys)];
+        ++count_down_odd[std::min<std::size_t>(kd[x + 1], keys)];
+      }
+      for (; x < w; ++x) {
+        ++count[std::min<std::size_t>(kr[x], keys)];
+        ++count_down[std::min<std::size_t>(kd[x], keys)];
       }
     }
   });
@@ -735,7 +750,8 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
   const auto keys = static_cast<std::uint32_t>(2 * bins);
   const int group_rows = sortGroupRows(h);
   auto groupCount = [&](int y) {
-    return histogram_.data() + (keys + 1) * static_cast<std::size_t>(y / group_rows);
+    return histogram_.data() +
+           (keys + 1) * kGroupHistograms * static_cast<std::size_t>(y / group_rows);
   };
   auto cutKey = [keys, bins](std::uint32_t* count, std::uint16_t& key) {
     const std::uint32_t moves = key < bins ? 1u : 0u;
@@ -773,14 +789,18 @@ void Segmenter::sortEdges() {
   const std::uint16_t* kd = weight_down_.data();
   const int keys = 2 * bins_;
   const std::size_t stride = static_cast<std::size_t>(keys) + 1;
-  const int blocks = static_cast<int>(histogram_.size() / (stride * kSortGroups));
+  const int blocks = static_cast<int>(histogram_.size() / (stride * kHistograms));
   cursor_.assign(static_cast<std::size_t>(keys) * kSortGroups, 0);
   // cursor_[g·keys + k]: edges of key k in group g (summed over the thread blocks) ...
   for (int b = 0; b < blocks; ++b) {
     for (int g = 0; g < kSortGroups; ++g) {
-      const std::uint32_t* count = histogram_.data() + stride * (kSortGroups * b + g);
+      const std::uint32_t* count =
+          histogram_.data() + stride * (kHistograms * b + kGroupHistograms * g);
+      static_assert(kGroupHistograms == 4);
       std::uint32_t* c = cursor_.data() + static_cast<std::size_t>(keys) * g;
-      for (int k = 0; k < keys; ++k) c[k] += count[k];
+      for (int k = 0; k < keys; ++k) {
+        c[k] += count[k] + count[stride + k] + count[2 * stride + k] + count[3 * stride + k];
+      }
     }
   }
   // ... then the first place of group g's edges of key k.
