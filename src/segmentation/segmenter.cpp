@@ -97,6 +97,18 @@ void parallelRows(int rows, int threads, Fn fn) {
 
 constexpr std::uint16_t kAbsentKey = 0xFFFF;  // == Segmenter::kAbsent
 
+// Groups of rows scattered side by side by the counting sort (sortEdges()).
+constexpr int kSortGroups = 4;
+// The contour filter counts the keys of each sort group in 4 histograms (right and lower edges of
+// even and odd columns: 4 independent chains of increments instead of one), summed by sortEdges().
+constexpr int kGroupHistograms = 4;
+constexpr int kHistograms = kGroupHistograms * kSortGroups;  // per thread block
+
+// Rows per group of the counting sort's scatter (the last groups may be short or empty).
+int sortGroupRows(int rows) {
+  return std::max(1, (rows + kSortGroups - 1) / kSortGroups);
+}
+
 // The contour filter's threshold, max(fixed, coeff·z̄²) m for the mean depth z̄ of a step.
 struct DepthThreshold {
   float fixed;
@@ -388,11 +400,19 @@ void Segmenter::contourFilter(const cv::Mat& depth) {
   const float coeff = threshold.coeff * 0.25f;
   const int bins = bins_;
   const std::size_t keys = static_cast<std::size_t>(2) * bins_;
-  histogram_.resize((keys + 1) * static_cast<std::size_t>(params_.threads));
+  // Per thread block, kGroupHistograms histograms per sort group of rows (see sortEdges()).
+  const int group_rows = sortGroupRows(height_);
+  histogram_.resize((keys + 1) * kHistograms * static_cast<std::size_t>(params_.threads));
   parallelRows(height_, params_.threads, [&](int block, int row_begin, int row_end) {
-    std::uint32_t* count = histogram_.data() + (keys + 1) * static_cast<std::size_t>(block);
-    std::fill_n(count, keys + 1, 0u);
+    std::uint32_t* counts =
+        histogram_.data() + (keys + 1) * kHistograms * static_cast<std::size_t>(block);
+    std::fill_n(counts, (keys + 1) * kHistograms, 0u);
     for (int y = row_begin; y < row_end; ++y) {
+      std::uint32_t* count =
+          counts + (keys + 1) * kGroupHistograms * static_cast<std::size_t>(y / group_rows);
+      std::uint32_t* count_down = count + keys + 1;
+      std::uint32_t* count_odd = count_down + keys + 1;
+      std::uint32_t* count_down_odd = count_odd + keys + 1;
       const float* z = depth.ptr<float>(y);
       const std::size_t row = static_cast<std::size_t>(y) * w;
       std::uint16_t* kr = weight_right_.data() + row;
@@ -419,9 +439,16 @@ void Segmenter::contourFilter(const cv::Mat& depth) {
         std::fill(kd, kd + w, kAbsent);
       }
       // kAbsent lands in the spare slot count[keys]: no branch per edge.
-      for (int x = 0; x < w; ++x) {
+      int x = 0;
+      for (; x + 1 < w; x += 2) {
         ++count[std::min<std::size_t>(kr[x], keys)];
-        ++count[std::min<std::size_t>(kd[x], keys)];
+        ++count_down[std::min<std::size_t>(kd[x], keys)];
+        ++count_odd[std::min<std::size_t>(kr[x + 1], keys)];
+        ++count_down_odd[std::min<std::size_t>(kd[x + 1], keys)];
+      }
+      for (; x < w; ++x) {
+        ++count[std::min<std::size_t>(kr[x], keys)];
+        ++count_down[std::min<std::size_t>(kd[x], keys)];
       }
     }
   });
@@ -721,10 +748,16 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
   }
   // Cut every edge of a crease cell's pixels: the right edges of the cell's columns and the one
   // before it, the lower edges of its rows and the one above. The contour filter's histogram
-  // moves with the keys (kAbsent and already cut keys stay; absent ones count in the spare slot).
-  std::uint32_t* count = histogram_.data();
+  // moves with the keys (kAbsent and already cut keys stay; absent ones count in the spare slot),
+  // in the sort group of the key's row (the first thread block's histograms: sortEdges() sums
+  // the blocks).
   const auto keys = static_cast<std::uint32_t>(2 * bins);
-  auto cutKey = [count, keys, bins](std::uint16_t& key) {
+  const int group_rows = sortGroupRows(h);
+  auto groupCount = [&](int y) {
+    return histogram_.data() +
+           (keys + 1) * kGroupHistograms * static_cast<std::size_t>(y / group_rows);
+  };
+  auto cutKey = [keys, bins](std::uint32_t* count, std::uint16_t& key) {
     const std::uint32_t moves = key < bins ? 1u : 0u;
     count[std::min<std::uint32_t>(key, keys)] -= moves;
     key = static_cast<std::uint16_t>(key + moves * static_cast<std::uint32_t>(bins));
@@ -737,11 +770,13 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
       const int x0 = i * cell, y0 = j * cell;
       for (int y = y0; y < y0 + cell; ++y) {
         std::uint16_t* kr = weight_right_.data() + static_cast<std::size_t>(y) * w;
-        for (int x = std::max(x0 - 1, 0); x < x0 + cell; ++x) cutKey(kr[x]);
+        std::uint32_t* count = groupCount(y);
+        for (int x = std::max(x0 - 1, 0); x < x0 + cell; ++x) cutKey(count, kr[x]);
       }
       for (int y = std::max(y0 - 1, 0); y < y0 + cell; ++y) {
         std::uint16_t* kd = weight_down_.data() + static_cast<std::size_t>(y) * w;
-        for (int x = x0; x < x0 + cell; ++x) cutKey(kd[x]);
+        std::uint32_t* count = groupCount(y);
+        for (int x = x0; x < x0 + cell; ++x) cutKey(count, kd[x]);
       }
     }
   }
@@ -749,28 +784,65 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
 
 // Counting sort (thesis 4.3) of all present edges by key (uncut bins, then cut bins), stable in
 // edge id (2·pixel + direction). Same order as detail::countingSort, unrolled per pixel; the
-// histogram comes from the contour filter's row blocks.
+// histogram comes from the contour filter's row blocks. The image is scattered as kSortGroups
+// groups of rows side by side, each with its own cursors (starting where the groups before it end
+// in every key), so that runs of one key (smooth surfaces) do not make one chain of cursor
+// increments through memory; the order is the same.
 void Segmenter::sortEdges() {
   const std::uint16_t* kr = weight_right_.data();
   const std::uint16_t* kd = weight_down_.data();
-  const std::size_t n = cone_x_.size();
   const int keys = 2 * bins_;
-  const int blocks = static_cast<int>(histogram_.size() / (static_cast<std::size_t>(keys) + 1));
-  bin_start_.assign(static_cast<std::size_t>(keys) + 1, 0);
+  const std::size_t stride = static_cast<std::size_t>(keys) + 1;
+  const int blocks = static_cast<int>(histogram_.size() / (stride * kHistograms));
+  cursor_.assign(static_cast<std::size_t>(keys) * kSortGroups, 0);
+  // cursor_[g·keys + k]: edges of key k in group g (summed over the thread blocks) ...
   for (int b = 0; b < blocks; ++b) {
-    const std::uint32_t* count = histogram_.data() + (static_cast<std::size_t>(keys) + 1) * b;
-    for (int k = 0; k < keys; ++k) bin_start_[k + 1] += count[k];
+    for (int g = 0; g < kSortGroups; ++g) {
+      const std::uint32_t* count =
+          histogram_.data() + stride * (kHistograms * b + kGroupHistograms * g);
+      static_assert(kGroupHistograms == 4);
+      std::uint32_t* c = cursor_.data() + static_cast<std::size_t>(keys) * g;
+      for (int k = 0; k < keys; ++k) {
+        c[k] += count[k] + count[stride + k] + count[2 * stride + k] + count[3 * stride + k];
+      }
+    }
   }
-  for (int k = 0; k < keys; ++k) bin_start_[k + 1] += bin_start_[k];
-  const std::uint32_t total = bin_start_[keys];
-  sorted_.resize(total);
-  cursor_.assign(bin_start_.begin(), bin_start_.begin() + keys);
-  std::uint32_t* cursor = cursor_.data();
+  // ... then the first place of group g's edges of key k.
+  bin_start_.assign(stride, 0);
+  std::uint32_t next = 0;
+  for (int k = 0; k < keys; ++k) {
+    bin_start_[k] = next;
+    for (int g = 0; g < kSortGroups; ++g) {
+      std::uint32_t& c = cursor_[static_cast<std::size_t>(keys) * g + k];
+      const std::uint32_t count = c;
+      c = next;
+      next += count;
+    }
+  }
+  bin_start_[keys] = next;
+  sorted_.resize(next);
   std::uint32_t* out = sorted_.data();
-  for (std::size_t p = 0; p < n; ++p) {
+  auto put = [kr, kd, out](std::uint32_t* cursor, std::size_t p) {
     const auto e = static_cast<std::uint32_t>(2 * p);
     if (kr[p] != kAbsent) out[cursor[kr[p]]++] = e;
     if (kd[p] != kAbsent) out[cursor[kd[p]]++] = e + 1;
+  };
+  const int group_rows = sortGroupRows(height_);
+  std::size_t begin[kSortGroups], length[kSortGroups];
+  std::uint32_t* cursors[kSortGroups];
+  for (int g = 0; g < kSortGroups; ++g) {
+    const int y0 = std::min(height_, g * group_rows);
+    const int y1 = std::min(height_, y0 + group_rows);
+    begin[g] = static_cast<std::size_t>(y0) * width_;
+    length[g] = static_cast<std::size_t>(y1 - y0) * width_;
+    cursors[g] = cursor_.data() + static_cast<std::size_t>(keys) * g;
+  }
+  const std::size_t common = *std::min_element(length, length + kSortGroups);
+  for (std::size_t i = 0; i < common; ++i) {
+    for (int g = 0; g < kSortGroups; ++g) put(cursors[g], begin[g] + i);
+  }
+  for (int g = 0; g < kSortGroups; ++g) {
+    for (std::size_t i = common; i < length[g]; ++i) put(cursors[g], begin[g] + i);
   }
   uncut_count_ = bin_start_[bins_];
 }
@@ -878,6 +950,26 @@ void Segmenter::joinSuperpixels() {
   }
 }
 
+namespace {
+
+// Per pixel of one row of the (flattened) forest: 1 when its right edge is present and joins two
+// segments, | 2 when its lower edge does (`below` null: the last row).
+SEGCAT_CLONES void segmentBoundaryRow(const int* __restrict parent, const int* __restrict below,
+                                      const std::uint16_t* __restrict kr,
+                                      const std::uint16_t* __restrict kd, int w,
+                                      std::uint8_t* __restrict flags) {
+  for (int x = 0; x + 1 < w; ++x) {
+    flags[x] = (parent[x + 1] != parent[x]) & (kr[x] != kAbsentKey) ? 1 : 0;
+  }
+  flags[w - 1] = 0;
+  if (below == nullptr) return;
+  for (int x = 0; x < w; ++x) {
+    flags[x] |= (below[x] != parent[x]) & (kd[x] != kAbsentKey) ? 2 : 0;
+  }
+}
+
+}  // namespace
+
 // Cleanup: segments below D pixels (scaled with the pixel count) join the neighbour across their
 // lowest-weight edge, cut or not: edges in (bin, uncut before cut, id) order, merging while one
 // side is small. Only edges touching a small segment can ever merge (segments only grow), so those
@@ -903,18 +995,29 @@ void Segmenter::cleanup(Segmentation& out) {
     const std::uint16_t* kd = weight_down_.data();
     candidates_.clear();
     auto small = [roots, min_size](int root) { return roots[root].size < min_size; };
+    // Per row, a byte mask of the present edges between two segments (branch-free); only those
+    // are visited, 8 pixels at a time.
+    row_flags_.assign(static_cast<std::size_t>(w) + 8, 0);  // zero tail: whole 8-byte words
+    std::uint8_t* flags = row_flags_.data();
     flatten_row(0);
     for (int y = 0; y < height_; ++y) {
-      if (y + 1 < height_) flatten_row(y + 1);
-      for (int p = y * w, end = p + w; p < end; ++p) {
-        const int a = parent[p];
-        if (kr[p] != kAbsent) {
-          const int b = parent[p + 1];
-          if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p);
-        }
-        if (kd[p] != kAbsent) {
-          const int b = parent[p + w];
-          if (a != b && (small(a) || small(b))) candidates_.push_back(2u * p + 1u);
+      const int row = y * w;
+      const bool below = y + 1 < height_;
+      if (below) flatten_row(y + 1);
+      segmentBoundaryRow(parent + row, below ? parent + row + w : nullptr, kr + row, kd + row, w,
+                         flags);
+      for (int x0 = 0; x0 < w; x0 += 8) {
+        std::uint64_t word;
+        std::memcpy(&word, flags + x0, sizeof word);
+        while (word != 0) {
+          const int byte = __builtin_ctzll(word) / 8;
+          const int shift = 8 * byte;
+          const auto f = static_cast<std::uint32_t>(word >> shift) & 0xFFu;
+          word &= ~(std::uint64_t{0xFF} << shift);
+          const int p = row + x0 + byte;
+          const int a = parent[p];
+          if ((f & 1u) && (small(a) || small(parent[p + 1]))) candidates_.push_back(2u * p);
+          if ((f & 2u) && (small(a) || small(parent[p + w]))) candidates_.push_back(2u * p + 1u);
         }
       }
     }
