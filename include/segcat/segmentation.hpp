@@ -98,7 +98,7 @@ struct SegmenterParams {
   // a merge decided near its threshold does not flip from frame to frame. Both 0 = every frame
   // segmented on its own (the thesis). Chosen by warp agreement and Table 6.2
   // (docs/segmentation.md).
-  float merge_prior_same = 0.5f;
+  float merge_prior_same = 0.25f;
   float merge_prior_different = 0.25f;
   bool usesPrior() const { return merge_prior_same > 0.0f || merge_prior_different > 0.0f; }
 };
