@@ -77,4 +77,15 @@ CommandResult runSegcat(const std::string& args) {
   return r;
 }
 
+void paintGreyHalves(cv::Mat& color, int step, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_int_distribution<int> noise(-3, 3);
+  for (int v = 0; v < color.rows; ++v) {
+    for (int u = 0; u < color.cols; ++u) {
+      const int g = (u < color.cols / 2 ? 120 : 120 + step) + noise(rng);
+      color.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g);
+    }
+  }
+}
+
 }  // namespace segcat::test

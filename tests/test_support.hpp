@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include <filesystem>
 #include <string>
@@ -13,6 +14,10 @@ namespace segcat::test {
 
 // ../shared/data beside the source tree (or $SEGCAT_SHARED_DATA); empty when absent.
 std::filesystem::path sharedDataDir();
+
+// Paints a CV_8UC3 image grey 120 on its left half and 120 + step on its right half, each pixel
+// with uniform ±3 noise drawn from `seed`: one boundary whose strength the step sets.
+void paintGreyHalves(cv::Mat& color, int step, unsigned seed);
 
 // A fresh empty folder under the system temp dir, removed by the destructor.
 class TempDir {

@@ -10,7 +10,6 @@
 #include <gtest/gtest.h>
 
 #include <numbers>
-#include <random>
 
 namespace segcat {
 namespace {
@@ -89,14 +88,7 @@ RgbdFrame twoGreyWall(int step, int index) {
   f.depth.create(480, 640, CV_32F);
   f.depth.setTo(2.0f);
   f.color.create(480, 640, CV_8UC3);
-  std::mt19937 rng(4 + index);
-  std::uniform_int_distribution<int> noise(-3, 3);
-  for (int v = 0; v < 480; ++v) {
-    for (int u = 0; u < 640; ++u) {
-      const int g = (u < 320 ? 120 : 120 + step) + noise(rng);
-      f.color.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g);
-    }
-  }
+  test::paintGreyHalves(f.color, step, 4 + static_cast<unsigned>(index));
   return f;
 }
 

@@ -351,14 +351,7 @@ TEST(SegmenterGeometry, ThesisStagesOnlyWhenTheGeometryIsOff) {
 // A plane 2 m away (30° incidence), its left half grey 120 and its right half 120 + step.
 RgbdFrame twoGreyHalves(int step) {
   RgbdFrame f = slantedPlane(30.0, 2.0, 0);
-  std::mt19937 rng(4);
-  std::uniform_int_distribution<int> noise(-3, 3);
-  for (int v = 0; v < 480; ++v) {
-    for (int u = 0; u < 640; ++u) {
-      const int g = (u < 320 ? 120 : 120 + step) + noise(rng);
-      f.color.at<cv::Vec3b>(v, u) = cv::Vec3b(g, g, g);
-    }
-  }
+  test::paintGreyHalves(f.color, step, 4);
   return f;
 }
 
