@@ -35,22 +35,12 @@ std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipelin
     std::map<int, InstanceView> views;
     std::map<int, cv::Rect> instance_boxes;
     const int w = labels.cols, h = labels.rows, m = border_margin;
-    // Bounding boxes as [x0, x1) × [y0, y1) per label, grown pixel by pixel.
-    std::vector<cv::Vec4i> extent(rec.candidates.size(), cv::Vec4i(w, h, 0, 0));
-    const auto grow = [](cv::Vec4i& e, int x, int y) {
-      e[0] = std::min(e[0], x);
-      e[1] = std::min(e[1], y);
-      e[2] = std::max(e[2], x + 1);
-      e[3] = std::max(e[3], y + 1);
-    };
     for (int y = 0; y < h; ++y) {
       const int* l = labels.ptr<int>(y);
       const int* g = gt.ptr<int>(y);
       const float* depth = frame.depth.ptr<float>(y);
       const bool edge_row = y < m || y >= h - m;
       for (int x = 0; x < w; ++x) {
-        if (l[x] > 0 && static_cast<std::size_t>(l[x]) <= extent.size())
-          grow(extent[static_cast<std::size_t>(l[x] - 1)], x, y);
         if (g[x] <= 0) continue;
         cv::Rect& b = instance_boxes[g[x]];
         b = b.empty() ? cv::Rect(x, y, 1, 1) : (b | cv::Rect(x, y, 1, 1));
@@ -74,10 +64,8 @@ std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipelin
       object.pixels = view->second.pixels;
       object.box = instance_boxes[object.instance];
     }
-    rec.label_boxes.reserve(extent.size());
-    for (const cv::Vec4i& e : extent)
-      rec.label_boxes.push_back(e[2] > e[0] ? cv::Rect(e[0], e[1], e[2] - e[0], e[3] - e[1])
-                                            : cv::Rect());
+    rec.label_boxes.reserve(r.segmentation.segments.size());
+    for (const SegmentInfo& info : r.segmentation.segments) rec.label_boxes.push_back(info.bbox);
     rec.image = labels.size();
     rec.label_overlap.resize(overlap.size());
     for (std::size_t i = 0; i < overlap.size(); ++i)
