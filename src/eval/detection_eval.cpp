@@ -125,6 +125,7 @@ std::vector<ScoredDetection> overlapDetections(const cv::Mat& instances, const c
   objects.convertTo(obj, CV_32S);
   std::vector<std::map<int, std::int64_t>> overlap(categories.size());
   std::vector<std::int64_t> pixels(categories.size(), 0);
+  std::vector<cv::Rect> boxes(categories.size());
   for (int y = 0; y < obj.rows; ++y) {
     const int* o = obj.ptr<int>(y);
     const int* g = gt.ptr<int>(y);
@@ -136,6 +137,7 @@ std::vector<ScoredDetection> overlapDetections(const cv::Mat& instances, const c
                                       " listed)");
       const auto m = static_cast<std::size_t>(o[x] - 1);
       ++pixels[m];
+      boxes[m] = boxes[m].empty() ? cv::Rect(x, y, 1, 1) : (boxes[m] | cv::Rect(x, y, 1, 1));
       if (g[x] > 0) ++overlap[m][g[x]];
     }
   }
@@ -143,6 +145,7 @@ std::vector<ScoredDetection> overlapDetections(const cv::Mat& instances, const c
   for (std::size_t m = 0; m < categories.size(); ++m) {
     out[m].category = categories[m];
     out[m].pixels = pixels[m];
+    out[m].box = boxes[m];
     out[m].overlap.assign(overlap[m].begin(), overlap[m].end());
   }
   return out;
@@ -163,6 +166,7 @@ std::vector<TruthObject> synthTruthObjects(const cv::Mat& instances, const cv::M
   struct Seen {
     std::int64_t pixels = 0, in_range = 0;
     bool border = false;
+    cv::Rect box;
   };
   std::map<int, Seen> seen;
   const bool has_depth = depth.size() == gt.size() && depth.type() == CV_32F;
@@ -174,6 +178,7 @@ std::vector<TruthObject> synthTruthObjects(const cv::Mat& instances, const cv::M
       if (g[x] <= 0) continue;
       Seen& s = seen[g[x]];
       ++s.pixels;
+      s.box = s.box.empty() ? cv::Rect(x, y, 1, 1) : (s.box | cv::Rect(x, y, 1, 1));
       if (z && z[x] > 0.0f && z[x] <= params.max_range) ++s.in_range;
       if (edge_row || x == 0 || x == gt.cols - 1) s.border = true;
     }
@@ -200,6 +205,8 @@ std::vector<TruthObject> synthTruthObjects(const cv::Mat& instances, const cv::M
         const double v = intrinsics.fy * c.y() / c.z() + intrinsics.cy;
         in_fov = u >= 0 && v >= 0 && u <= intrinsics.width - 1 && v <= intrinsics.height - 1;
       }
+      t.pixels = s.pixels;
+      t.box = s.box;
       t.in_view = in_fov && !s.border && s.pixels >= params.min_pixels &&
                   static_cast<double>(s.in_range) >= params.min_depth_share * s.pixels;
     }

@@ -160,8 +160,11 @@ TEST(SynthTruthObjects, InViewNeedsFovPixelsDepthAndNoBorder) {
   ASSERT_EQ(truth.size(), 3u);  // structure left out
   EXPECT_EQ(truth[0].category, "door");
   EXPECT_TRUE(truth[0].in_view);
-  EXPECT_FALSE(truth[1].in_view);  // 36 px, and 6 m > max_range
-  EXPECT_FALSE(truth[2].in_view);  // on the border (and its box leaves the image)
+  EXPECT_FALSE(truth[1].in_view);   // 36 px, and 6 m > max_range
+  EXPECT_FALSE(truth[2].in_view);   // on the border (and its box leaves the image)
+  EXPECT_EQ(truth[0].pixels, 400);  // pixels and box give the mask and box IoU of detections
+  EXPECT_EQ(truth[0].box, cv::Rect(40, 30, 20, 20));
+  EXPECT_EQ(truth[1].pixels, 36);
   // Half the near cube's pixels without depth: still ≥ 50 %; 60 % missing: out.
   depth(cv::Rect(40, 30, 10, 20)).setTo(0.0f);
   EXPECT_TRUE(synthTruthObjects(gt, depth, objects, world_from_camera, k, p)[0].in_view);
@@ -176,6 +179,30 @@ TEST(SynthTruthObjects, InViewNeedsFovPixelsDepthAndNoBorder) {
   gt(cv::Rect(70, 30, 6, 6)).setTo(4);
   gt(cv::Rect(70, 25, 7, 7)).setTo(2);  // 49 px
   EXPECT_TRUE(synthTruthObjects(gt, depth, objects, world_from_camera, k, p)[1].in_view);
+}
+
+TEST(DetectionScorer, ObjectMaskDetectionsHavePixelsBoxAndOverlap) {
+  cv::Mat gt(20, 30, CV_16U, cv::Scalar(0)), objects(20, 30, CV_16U, cv::Scalar(0));
+  gt(cv::Rect(2, 2, 10, 10)).setTo(5);
+  objects(cv::Rect(4, 3, 10, 6)).setTo(1);  // 60 px, 48 of them on instance 5
+  objects(cv::Rect(20, 10, 3, 4)).setTo(2);
+  const auto found = overlapDetections(gt, objects, {"door", "paper"});
+  ASSERT_EQ(found.size(), 2u);
+  EXPECT_EQ(found[0].category, "door");
+  EXPECT_EQ(found[0].pixels, 60);
+  EXPECT_EQ(found[0].box, cv::Rect(4, 3, 10, 6));
+  ASSERT_EQ(found[0].overlap.size(), 1u);
+  EXPECT_EQ(found[0].overlap[0], std::make_pair(5, std::int64_t{48}));
+  EXPECT_EQ(found[1].pixels, 12);
+  EXPECT_EQ(found[1].box, cv::Rect(20, 10, 3, 4));
+  EXPECT_TRUE(found[1].overlap.empty());
+  // Scored against a door of 100 px in a 10×10 box: mask IoU 48 / 112, box IoU 48 / 112.
+  DetectionScorer scorer;
+  scorer.addFrame({{5, "door", true, 100, cv::Rect(2, 2, 10, 10)}}, found);
+  const CategoryCounts& door = scorer.counts().at("door");
+  EXPECT_EQ(door.true_detections, 1);
+  EXPECT_DOUBLE_EQ(door.meanMaskIou(), 48.0 / 112.0);
+  EXPECT_DOUBLE_EQ(door.meanBoxIou(), 48.0 / 112.0);
 }
 
 }  // namespace
