@@ -259,6 +259,11 @@ struct MatcherParams {
   // largest ST's mean length; the larger of the two templates') of an accepted detection of the
   // same category joins that detection instead of becoming a second one. 0 = off (the thesis).
   double same_object_fraction = 0.5;
+  // Objects mask: pixels no detection covers (unmatched fragments, pixels without depth) that a
+  // detection's segments wholly enclose — not 4-connected to the outside of its bounding box
+  // through pixels it does not cover — belong to it (issue 16: masks without holes). Pixels of
+  // another detection are never taken. false = the union of the matched segments only.
+  bool fill_enclosed = true;
   TemplateParams sigma;  // σ floors and scale of every category not named below
   // Per category name: σ floors, scale and feature use replacing `sigma` for that category (how
   // far a category's members differ from the examples seen is a property of the category: door
@@ -332,8 +337,9 @@ class Matcher {
   std::span<const Detection> match(std::span<const MatchCandidate> segments,
                                    const std::optional<Eigen::Isometry3d>& world_from_camera);
   // The objects/ mask of the last matched frame (SPEC §7): CV_16U, 0 background, else the
-  // instance number of the detection whose segments cover the pixel. `labels` is that frame's
-  // label image; `mask` is reallocated only when the size changes.
+  // instance number of the detection whose segments cover the pixel, or enclose it
+  // (`fill_enclosed`). `labels` is that frame's label image; `mask` is reallocated only when the
+  // size changes.
   void drawObjectMask(const cv::Mat& labels, cv::Mat& mask);
   const std::vector<std::string>& categoryNames() const { return category_names_; }
   const MatcherParams& params() const { return params_; }
@@ -401,7 +407,13 @@ class Matcher {
   std::vector<double> detection_pixels_;  // per detection: its pixels (centroid weights)
   std::vector<float> detection_extent_;   // per detection: its template's extent
   std::size_t detection_count_ = 0;
-  std::vector<std::uint16_t> instance_of_label_;
+  std::vector<std::uint16_t> detection_of_label_;  // per label: detection index + 1, 0 = none
+  std::vector<cv::Rect> detection_box_;            // per detection: its painted pixels' box
+  std::vector<std::uint8_t> outside_;              // fillEnclosed: per pixel free/wall/reached
+  std::vector<int> flood_stack_;                   // fillEnclosed: pixel indices to visit
+  std::vector<int> spans_;  // fillEnclosed: first/last covered pixel per row and column
+
+  void fillEnclosed(cv::Mat& mask, const cv::Rect& box, std::uint16_t instance);
 };
 
 // ---------------------------------------------------------------------------------------------

@@ -20,8 +20,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TemplateParams, sigma_scale, len
                                                 distance_relative_floor, normal_dot_floor, use_hue,
                                                 use_sat, use_val)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(MatcherParams, segment_match_threshold,
-                                                edge_match_threshold, same_object_fraction, sigma,
-                                                category_sigma)
+                                                edge_match_threshold, same_object_fraction,
+                                                fill_enclosed, sigma, category_sigma)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const TemplateParams& p) {
@@ -477,24 +477,126 @@ std::span<const Detection> Matcher::match(
 
 void Matcher::drawObjectMask(const cv::Mat& labels, cv::Mat& mask) {
   mask.create(labels.size(), CV_16U);
-  mask.setTo(0);
+  for (int y = 0; y < mask.rows; ++y) {  // not setTo: its Scalar argument allocates
+    std::fill_n(mask.ptr<std::uint16_t>(y), mask.cols, std::uint16_t{0});
+  }
   if (detection_count_ == 0) return;
   int max_label = 0;
   for (std::size_t i = 0; i < detection_count_; ++i) {
     for (int l : detections_[i].labels) max_label = std::max(max_label, l);
   }
-  instance_of_label_.assign(static_cast<std::size_t>(max_label) + 1, 0);
+  detection_of_label_.assign(static_cast<std::size_t>(max_label) + 1, 0);
   for (std::size_t i = 0; i < detection_count_; ++i) {
     for (int l : detections_[i].labels) {
-      if (l > 0) instance_of_label_[l] = static_cast<std::uint16_t>(detections_[i].instance);
+      if (l > 0) detection_of_label_[l] = static_cast<std::uint16_t>(i + 1);
     }
   }
+  // Per detection the rows it covers, and in each row its first and last column: the bounding
+  // box as [x0, x1] × [y0, y1], empty (x0 > x1) until a pixel is seen.
+  detection_box_.assign(detection_count_, cv::Rect(labels.cols, labels.rows, -1, -1));
   for (int y = 0; y < labels.rows; ++y) {
     const int* in = labels.ptr<int>(y);
     std::uint16_t* out = mask.ptr<std::uint16_t>(y);
-    for (int x = 0; x < labels.cols; ++x) {
+    int x = 0;
+    while (x < labels.cols) {
       const int l = in[x];
-      if (l > 0 && l <= max_label) out[x] = instance_of_label_[l];
+      const std::uint16_t d =
+          l > 0 && l <= max_label ? detection_of_label_[static_cast<std::size_t>(l)] : 0;
+      int end = x + 1;
+      while (end < labels.cols && in[end] == l) ++end;  // a run of one label
+      if (d != 0) {
+        std::fill(out + x, out + end, static_cast<std::uint16_t>(detections_[d - 1].instance));
+        cv::Rect& b = detection_box_[d - 1];  // x, y: min corner; width, height: max corner
+        b.x = std::min(b.x, x);
+        b.y = std::min(b.y, y);
+        b.width = std::max(b.width, end - 1);
+        b.height = std::max(b.height, y);
+      }
+      x = end;
+    }
+  }
+  if (!params_.fill_enclosed) return;
+  for (std::size_t i = 0; i < detection_count_; ++i) {
+    const cv::Rect& c = detection_box_[i];
+    if (c.width < c.x || c.height < c.y) continue;
+    fillEnclosed(mask, cv::Rect(c.x, c.y, c.width - c.x + 1, c.height - c.y + 1),
+                 static_cast<std::uint16_t>(detections_[i].instance));
+  }
+}
+
+// Flood fill from the box's border through the pixels `instance` does not cover; what it cannot
+// reach is enclosed, and its uncovered pixels (0) become `instance`. The box is copied into a
+// state grid with two rings around it: the outer one a wall, the inner one free, so one seed in
+// the free ring reaches every border pixel and the flood needs no bounds checks.
+void Matcher::fillEnclosed(cv::Mat& mask, const cv::Rect& box, std::uint16_t instance) {
+  if (box.width < 3 || box.height < 3) return;  // nothing can be enclosed
+  // An enclosed pixel has `instance` on both sides in its row and in its column (else the flood
+  // reaches it along that line): the flood runs only when such an uncovered pixel exists, which
+  // most detections (convex faces) do not have. The spans come from scans inwards from the box's
+  // edges (short for compact shapes), the test is branch-free over the rows.
+  spans_.assign(2 * static_cast<std::size_t>(box.width + box.height), 0);
+  int* row_first = spans_.data();
+  int* row_last = row_first + box.height;
+  int* col_first = row_last + box.height;
+  int* col_last = col_first + box.width;
+  const auto covered = [&](int x, int y) {
+    return mask.at<std::uint16_t>(box.y + y, box.x + x) == instance;
+  };
+  for (int y = 0; y < box.height; ++y) {
+    int first = 0, last = box.width - 1;
+    while (first < box.width && !covered(first, y)) ++first;
+    while (last > first && !covered(last, y)) --last;
+    row_first[y] = first;
+    row_last[y] = last;  // first == width: no pixel of the row is covered
+  }
+  for (int x = 0; x < box.width; ++x) {
+    int first = 0, last = box.height - 1;
+    while (first < box.height && !covered(x, first)) ++first;
+    while (last > first && !covered(x, last)) --last;
+    col_first[x] = first;
+    col_last[x] = last;
+  }
+  int candidates = 0;
+  for (int y = 1; y + 1 < box.height; ++y) {
+    const std::uint16_t* row = mask.ptr<std::uint16_t>(box.y + y) + box.x;
+    for (int x = row_first[y] + 1; x < row_last[y]; ++x) {
+      candidates += static_cast<int>(row[x] == 0) & static_cast<int>(col_first[x] < y) &
+                    static_cast<int>(y < col_last[x]);
+    }
+  }
+  if (candidates == 0) return;
+  enum : std::uint8_t { kFree = 0, kWall = 1, kReached = 2 };  // kWall == (pixel covered)
+  const int stride = box.width + 4;
+  const int rows = box.height + 4;
+  outside_.assign(static_cast<std::size_t>(stride) * static_cast<std::size_t>(rows), kFree);
+  std::uint8_t* state = outside_.data();
+  for (int x = 0; x < stride; ++x) state[x] = state[(rows - 1) * stride + x] = kWall;
+  for (int y = 0; y < rows; ++y) state[y * stride] = state[y * stride + stride - 1] = kWall;
+  for (int y = 0; y < box.height; ++y) {
+    const std::uint16_t* row = mask.ptr<std::uint16_t>(box.y + y) + box.x;
+    std::uint8_t* s = state + (y + 2) * stride + 2;
+    for (int x = 0; x < box.width; ++x) s[x] = static_cast<std::uint8_t>(row[x] == instance);
+  }
+  flood_stack_.clear();
+  const int seed = stride + 1;
+  state[seed] = kReached;
+  flood_stack_.push_back(seed);
+  const int steps[4] = {-1, 1, -stride, stride};
+  while (!flood_stack_.empty()) {
+    const int i = flood_stack_.back();
+    flood_stack_.pop_back();
+    for (int step : steps) {
+      const int j = i + step;
+      if (state[j] != kFree) continue;
+      state[j] = kReached;
+      flood_stack_.push_back(j);
+    }
+  }
+  for (int y = 0; y < box.height; ++y) {
+    std::uint16_t* row = mask.ptr<std::uint16_t>(box.y + y) + box.x;
+    const std::uint8_t* s = state + (y + 2) * stride + 2;
+    for (int x = 0; x < box.width; ++x) {
+      row[x] = s[x] == kFree && row[x] == 0 ? instance : row[x];  // branch-free select
     }
   }
 }

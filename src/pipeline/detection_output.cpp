@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <vector>
 
 namespace segcat {
 namespace {
@@ -33,11 +34,28 @@ nlohmann::json timingToJson(const PipelineTiming& t, bool with_match) {
 
 nlohmann::json detectionsToJson(const PipelineResult& result) {
   nlohmann::json out = nlohmann::json::array();
+  // Pixels per instance in the objects mask: its segments and what they enclose.
+  std::vector<int> mask_pixels;
+  if (!result.detections.empty() && result.objects.type() == CV_16U) {
+    int max_instance = 0;
+    for (const Detection& d : result.detections) max_instance = std::max(max_instance, d.instance);
+    mask_pixels.assign(static_cast<std::size_t>(max_instance) + 1, 0);
+    for (int y = 0; y < result.objects.rows; ++y) {
+      const std::uint16_t* row = result.objects.ptr<std::uint16_t>(y);
+      for (int x = 0; x < result.objects.cols; ++x) {
+        if (row[x] != 0 && row[x] <= max_instance) ++mask_pixels[row[x]];
+      }
+    }
+  }
   for (const Detection& d : result.detections) {
     int pixels = 0;
-    for (int label : d.labels) {
-      if (label > 0 && static_cast<std::size_t>(label) <= result.candidates.size()) {
-        pixels += result.candidates[static_cast<std::size_t>(label) - 1].pixels;
+    if (!mask_pixels.empty() && d.instance > 0) {
+      pixels = mask_pixels[static_cast<std::size_t>(d.instance)];
+    } else {
+      for (int label : d.labels) {
+        if (label > 0 && static_cast<std::size_t>(label) <= result.candidates.size()) {
+          pixels += result.candidates[static_cast<std::size_t>(label) - 1].pixels;
+        }
       }
     }
     nlohmann::json j = {{"category", d.category},      {"template", d.template_index},

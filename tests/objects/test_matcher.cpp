@@ -319,6 +319,8 @@ TEST(MatcherParams, JsonRoundTrip) {
   EXPECT_DOUBLE_EQ(q.sigma.hue_floor, 3.0);
   EXPECT_FALSE(q.sigma.use_val);
   EXPECT_DOUBLE_EQ(q.segment_match_threshold, 0.25);
+  EXPECT_TRUE(q.fill_enclosed);
+  EXPECT_FALSE(nlohmann::json({{"fill_enclosed", false}}).get<MatcherParams>().fill_enclosed);
 }
 
 }  // namespace
@@ -352,6 +354,61 @@ TEST(Matcher, ObjectMaskHoldsInstanceNumbers) {
   matcher.match({}, std::nullopt);
   matcher.drawObjectMask(labels, mask);
   EXPECT_EQ(cv::countNonZero(mask), 0);
+}
+
+// A sheet (label 4) drawn as a 6×6 ring on unmatched background (6); inside it a pixel without
+// depth (0), an unmatched fragment (5), background pixels (6) and the chair's seat and back (1, 2).
+cv::Mat ringOfPaperAroundAChair(bool gap) {
+  cv::Mat labels(8, 10, CV_32S, cv::Scalar(6));
+  labels(cv::Rect(1, 1, 6, 6)).setTo(4);
+  labels(cv::Rect(2, 2, 4, 4)).setTo(6);
+  labels.at<int>(2, 2) = 0;
+  labels.at<int>(2, 3) = 5;
+  labels.at<int>(3, 3) = 1;
+  labels.at<int>(3, 4) = 2;
+  if (gap) labels.at<int>(1, 4) = 6;  // the ring opens to the outside
+  return labels;
+}
+
+TEST(Matcher, ObjectMaskTakesWhatADetectionEnclosesButNoOtherDetection) {
+  Matcher matcher(paperAndChair(), unitMatcherParams());
+  const std::vector<MatchCandidate> frame = {candidate(1, seat({-1, 0.3f, 2.5f})),
+                                             candidate(2, back({-1, 0.0f, 2.7f})),
+                                             candidate(4, paper({0, -0.5f, 3.0f}))};
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 2u);
+  const int chair = found[0].category == "chair" ? found[0].instance : found[1].instance;
+  const int sheet = found[0].category == "paper" ? found[0].instance : found[1].instance;
+  const cv::Mat labels = ringOfPaperAroundAChair(false);
+  cv::Mat mask;
+  matcher.drawObjectMask(labels, mask);
+  for (int y = 0; y < labels.rows; ++y) {
+    for (int x = 0; x < labels.cols; ++x) {
+      const bool inside_ring = x >= 1 && x <= 6 && y >= 1 && y <= 6;
+      const int l = labels.at<int>(y, x);
+      const int expected = l == 1 || l == 2 ? chair : inside_ring ? sheet : 0;
+      EXPECT_EQ(mask.at<std::uint16_t>(y, x), expected) << "x " << x << " y " << y;
+    }
+  }
+}
+
+TEST(Matcher, ObjectMaskLeavesWhatReachesTheOutsideAndFillingCanBeOff) {
+  MatcherParams params = unitMatcherParams();
+  for (bool fill : {true, false}) {
+    params.fill_enclosed = fill;
+    Matcher matcher(paperAndChair(), params);
+    const std::vector<MatchCandidate> frame = {candidate(1, seat({-1, 0.3f, 2.5f})),
+                                               candidate(2, back({-1, 0.0f, 2.7f})),
+                                               candidate(4, paper({0, -0.5f, 3.0f}))};
+    ASSERT_EQ(matcher.match(frame, std::nullopt).size(), 2u);
+    // With the gap, the ring's inside is the outside; without filling, nothing is taken.
+    const cv::Mat labels = ringOfPaperAroundAChair(fill);
+    cv::Mat mask;
+    matcher.drawObjectMask(labels, mask);
+    cv::Mat covered = (labels == 1) | (labels == 2) | (labels == 4);
+    EXPECT_EQ(cv::countNonZero(mask), cv::countNonZero(covered)) << "fill " << fill;
+    EXPECT_EQ(cv::countNonZero((mask != 0) & (covered == 0)), 0);
+  }
 }
 
 }  // namespace
