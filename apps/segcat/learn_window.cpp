@@ -2,6 +2,7 @@
 #include "learn_window.hpp"
 
 #include "segcat/core.hpp"
+#include "segcat/output.hpp"
 #include "segcat/pipeline.hpp"
 
 #include <opencv2/highgui.hpp>
@@ -15,9 +16,11 @@
 namespace segcat::cli {
 namespace {
 
-constexpr int kStatusHeight = 36;  // px below the image for the status lines (clicks keep image
-                                   // coordinates)
-constexpr int kFastForward = 10;   // frames skipped by 'f'
+constexpr int kStatusLine = 17;       // px per status line below the image (clicks keep image
+                                      // coordinates: the lines are below it, not over it)
+constexpr int kStatusLines = 3;       // state, keys, message
+constexpr int kFastForward = 10;      // frames skipped by 'f'
+constexpr int kSummaryMillis = 2500;  // how long the learned summary stays up (any key closes)
 
 struct MouseClicks {
   std::vector<cv::Point> points;
@@ -27,34 +30,64 @@ void onMouse(int event, int x, int y, int /*flags*/, void* data) {
   if (event == cv::EVENT_LBUTTONDOWN) static_cast<MouseClicks*>(data)->points.emplace_back(x, y);
 }
 
-// The frame's segmentation in track-ID colours with the highlighted labels in bright yellow,
-// and two status lines below.
-void drawView(const RgbdFrame& frame, const PipelineResult& r, const std::vector<int>& highlight,
-              const std::string& line1, const std::string& line2, cv::Mat& overlay, cv::Mat& view) {
-  drawTrackOverlay(frame.color, r, overlay);
+// One status line, scaled down until it fits the window's width (a long key list is never cut).
+void putFitted(cv::Mat& view, const std::string& text, int line, const cv::Scalar& color) {
+  const int margin = 4;
+  const int available = view.cols - 2 * margin;
+  double scale = 0.5;
+  int baseline = 0;
+  for (; scale > 0.25; scale -= 0.025) {
+    if (cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline).width <= available) {
+      break;
+    }
+  }
+  const int y = view.rows - kStatusLine * (kStatusLines - line) + kStatusLine - 5;
+  cv::putText(view, text, {margin, y}, cv::FONT_HERSHEY_SIMPLEX, scale, color, 1, cv::LINE_AA);
+}
+
+// What the window shows: the frame with its segments (selecting: in track-ID colours with their
+// boundaries, so every segment the user may click is visible; learning: the tracker's overlay with
+// inconsistent segments hatched red, since only consistent ones give samples), the highlighted
+// labels in yellow with a bright outline, and three status lines below the image.
+void drawView(const RgbdFrame& frame, const PipelineResult& r, bool learning,
+              const std::vector<int>& highlight, const std::string& state, const std::string& keys,
+              const std::string& message, cv::Mat& overlay, cv::Mat& view) {
+  if (learning) {
+    drawTrackOverlay(frame.color, r, overlay);
+  } else {
+    const auto& tracked = r.tracked.segments;
+    std::vector<std::int64_t> ids(tracked.size() + 1, 0);
+    for (std::size_t s = 0; s < tracked.size(); ++s) ids[s + 1] = tracked[s].id;
+    drawLabelOverlay(frame.color, r.segmentation.labels, &ids, 0.35, overlay);
+  }
   std::vector<std::uint8_t> lit(static_cast<std::size_t>(r.segmentation.count()) + 1, 0);
   for (int l : highlight) {
     if (l > 0 && l <= r.segmentation.count()) lit[l] = 1;
   }
   const cv::Mat& labels = r.segmentation.labels;
+  const auto isLit = [&](int y, int x) {
+    const int l = labels.at<int>(y, x);
+    return l > 0 && l <= r.segmentation.count() && lit[l] != 0;
+  };
   for (int y = 0; y < labels.rows; ++y) {
-    const int* l = labels.ptr<int>(y);
     cv::Vec3b* o = overlay.ptr<cv::Vec3b>(y);
     for (int x = 0; x < labels.cols; ++x) {
-      if (l[x] <= 0 || l[x] > r.segmentation.count() || !lit[l[x]]) continue;
-      o[x] = cv::Vec3b(static_cast<std::uint8_t>(o[x][0] / 4),
-                       static_cast<std::uint8_t>(o[x][1] / 4 + 190),
-                       static_cast<std::uint8_t>(o[x][2] / 4 + 190));
+      if (!isLit(y, x)) continue;
+      const bool edge = x == 0 || y == 0 || x + 1 == labels.cols || y + 1 == labels.rows ||
+                        !isLit(y, x - 1) || !isLit(y, x + 1) || !isLit(y - 1, x) ||
+                        !isLit(y + 1, x);
+      o[x] = edge ? cv::Vec3b(0, 255, 255)
+                  : cv::Vec3b(static_cast<std::uint8_t>(o[x][0] / 4),
+                              static_cast<std::uint8_t>(o[x][1] / 4 + 190),
+                              static_cast<std::uint8_t>(o[x][2] / 4 + 190));
     }
   }
-  view.create(overlay.rows + kStatusHeight, overlay.cols, CV_8UC3);
+  view.create(overlay.rows + kStatusLine * kStatusLines, overlay.cols, CV_8UC3);
   view.setTo(cv::Scalar(30, 30, 30));
   overlay.copyTo(view(cv::Rect(0, 0, overlay.cols, overlay.rows)));
-  const double scale = std::clamp(overlay.cols / 1100.0, 0.3, 0.55);
-  cv::putText(view, line1, {4, overlay.rows + 14}, cv::FONT_HERSHEY_SIMPLEX, scale,
-              cv::Scalar(255, 255, 255), 1, cv::LINE_AA);
-  cv::putText(view, line2, {4, overlay.rows + 30}, cv::FONT_HERSHEY_SIMPLEX, scale,
-              cv::Scalar(180, 220, 255), 1, cv::LINE_AA);
+  putFitted(view, state, 0, cv::Scalar(255, 255, 255));
+  putFitted(view, keys, 1, cv::Scalar(160, 160, 160));
+  putFitted(view, message, 2, cv::Scalar(180, 220, 255));
 }
 
 bool isQuit(int key) {
@@ -92,14 +125,16 @@ void saveLearnedTemplate(const TemplateLearner& learner, const std::string& cate
 std::string learnWindowHelp() {
   return "Interactive selection (no --select*/--from-labels flag; needs a display): the window '" +
          std::string(kLearnWindowName) +
-         "' shows the segmentation of the current frame (inconsistent segments hatched red).\n"
+         "' shows the segments of the current frame with their boundaries (while learning,\n"
+         "inconsistent segments hatched red: only consistent ones give samples).\n"
          "  left click   select / deselect the segment under the pointer (yellow)\n"
          "  n or space   next frame (the selection follows its track IDs)\n"
          "  f            10 frames forward\n"
          "  c            clear the selection\n"
          "  Enter        start learning: the window follows the selection and counts samples\n"
          "  q or Esc     quit; while learning: stop and save what was learned\n"
-         "Learning also ends (and saves) when a selected segment is lost or the input ends.";
+         "Learning also ends (and saves) when a selected segment is lost or the input ends; the\n"
+         "window then shows what was learned for a moment (any key closes it).";
 }
 
 void runInteractiveLearning(const InteractiveLearning& session, const SourceOptions& source_options,
@@ -168,9 +203,11 @@ void runInteractiveLearning(const InteractiveLearning& session, const SourceOpti
       }
     }
     clicks.points.clear();
-    drawView(frame, pipeline.result(), labelsOf(selected),
-             "frame " + std::to_string(f) + ", " + std::to_string(selected.size()) +
-                 " selected | click: toggle  n: next  f: +10  c: clear  Enter: learn  q: quit",
+    drawView(frame, pipeline.result(), false, labelsOf(selected),
+             "selecting " + session.category + ": frame " + std::to_string(f) + ", " +
+                 std::to_string(selected.size()) + " segment(s) selected",
+             "click: select/deselect   n/space: next frame   f: +10 frames   c: clear   "
+             "Enter: learn   q/Esc: quit",
              message, overlay, view);
     cv::imshow(kLearnWindowName, view);
     const int key = cv::waitKey(30);
@@ -208,16 +245,17 @@ void runInteractiveLearning(const InteractiveLearning& session, const SourceOpti
   for (;;) {
     const bool stopped = learner.status() == TemplateLearner::Status::kStopped;
     if (stopped) reason = learner.stopReason();
-    drawView(frame, pipeline.result(), learner.currentLabels(),
+    drawView(frame, pipeline.result(), true, learner.currentLabels(),
              "learning " + session.category + ": frame " + std::to_string(f) + ", " +
-                 std::to_string(learner.samples()) + " samples | q: stop and save",
+                 std::to_string(learner.samples()) + " samples",
+             "q/Esc: stop and save",
              stopped ? "stopped: " + reason
                      : (learner.status() == TemplateLearner::Status::kWarmingUp
                             ? std::string("waiting for the selection to become consistent")
                             : std::string("sampling")),
              overlay, view);
     cv::imshow(kLearnWindowName, view);
-    const int key = cv::waitKey(stopped ? 800 : 1);
+    const int key = cv::waitKey(1);
     if (stopped) break;
     if (key >= 0 && isQuit(key)) {
       reason = "ended by the user";
@@ -229,6 +267,19 @@ void runInteractiveLearning(const InteractiveLearning& session, const SourceOpti
     }
     learner.addFrame(candidates, frame.world_from_camera);
   }
+  // What was learned, on the last frame, before the window closes.
+  const long long samples = learner.samples();
+  drawView(frame, pipeline.result(), true, learner.currentLabels(),
+           "learned " + session.category + ": " +
+               std::to_string(learner.objectTemplate().segmentCount()) + " segment(s), " +
+               std::to_string(samples) + " samples over frames " + std::to_string(selection_frame) +
+               "-" + std::to_string(f),
+           "any key: close",
+           "stopped: " + reason +
+               (samples > 0 ? "; saving to " + session.store_path : "; nothing saved"),
+           overlay, view);
+  cv::imshow(kLearnWindowName, view);
+  cv::waitKey(kSummaryMillis);
   cv::destroyWindow(kLearnWindowName);
   cv::waitKey(1);
   saveLearnedTemplate(learner, session.category, selection_frame, f, reason,
