@@ -39,6 +39,29 @@ option(SEGCAT_WITH_OPENNI2 "Live OpenNI2 cameras" ON)
 option(SEGCAT_INSTALL "Install the headers, libraries, CMake package and segcat.pc"
        ${PROJECT_IS_TOP_LEVEL})
 
+# The Python bindings (python/, `import segcat`): on by default in segcat's own tree when Debian's
+# pybind11 and numpy are there, for Debian's interpreter (a pyenv or venv python3 earlier on PATH
+# lacks Debian's numpy). Off under the sanitizers: python3 itself is not built with them.
+set(SEGCAT_PYTHON_DEFAULT OFF)
+if(PROJECT_IS_TOP_LEVEL AND NOT SEGCAT_SANITIZE)
+  if(NOT Python3_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python3_EXECUTABLE /usr/bin/python3 CACHE FILEPATH "Python interpreter for the bindings")
+  endif()
+  find_package(Python3 COMPONENTS Interpreter Development.Module QUIET)
+  find_package(pybind11 2.6 CONFIG QUIET)
+  if(Python3_FOUND AND pybind11_FOUND)
+    execute_process(COMMAND ${Python3_EXECUTABLE} -c "import numpy" RESULT_VARIABLE numpy_missing
+                    OUTPUT_QUIET ERROR_QUIET)
+    if(NOT numpy_missing)
+      set(SEGCAT_PYTHON_DEFAULT ON)
+    endif()
+  endif()
+  if(NOT SEGCAT_PYTHON_DEFAULT)
+    message(STATUS "pybind11, numpy or ${Python3_EXECUTABLE} missing: Python bindings disabled")
+  endif()
+endif()
+option(SEGCAT_BUILD_PYTHON "Build the Python module segcat (python/)" ${SEGCAT_PYTHON_DEFAULT})
+
 if(SEGCAT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
@@ -82,6 +105,13 @@ function(segcat_module name)
     set(scope PUBLIC)
     target_include_directories(segcat_${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
   endif()
+  if(SEGCAT_BUILD_PYTHON AND sources)
+    # The Python module is a shared object, so the static libraries it links must be
+    # position-independent; without semantic interposition the code stays as the PIE code of the
+    # executables (same inlining).
+    set_target_properties(segcat_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+    target_compile_options(segcat_${name} PRIVATE -fno-semantic-interposition)
+  endif()
   add_library(segcat::${name} ALIAS segcat_${name})
   target_include_directories(
     segcat_${name} ${scope} $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
@@ -115,4 +145,11 @@ if(SEGCAT_BUILD_TESTS)
 endif()
 if(SEGCAT_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(SEGCAT_BUILD_PYTHON)
+  if(NOT pybind11_FOUND)
+    find_package(Python3 REQUIRED COMPONENTS Interpreter Development.Module)
+    find_package(pybind11 2.6 CONFIG REQUIRED)
+  endif()
+  add_subdirectory(python)
 endif()

@@ -12,6 +12,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   xvfb xdotool                          # the interactive-selection test
   jq                                    # scripts/eval_persistence.sh (make bench tables)
+  python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module (python/)
 )
 missing=()
 for p in "${packages[@]}"; do

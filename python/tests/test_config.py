@@ -1,0 +1,66 @@
+"""Config and the Params classes: the same fields and defaults as `segcat config`."""
+
+import json
+
+import pytest
+
+import segcat
+
+
+def test_config_defaults_equal_segcat_config(segcat_cli):
+    printed = json.loads(segcat_cli("config").stdout)
+    ours = segcat.Config().to_dict()
+    assert ours == printed
+    assert list(ours) == list(printed)
+    for section, fields in printed.items():
+        assert list(getattr(segcat.Config(), section).to_dict()) == list(fields), section
+
+
+def test_ranges_equal_segcat_config_ranges(segcat_cli):
+    assert segcat.parameter_ranges() == json.loads(segcat_cli("config", "--ranges").stdout)
+
+
+def test_params_classes_fields_and_defaults():
+    cls_of = {"segmenter": segcat.SegmenterParams, "features": segcat.FeatureParams,
+              "tracker": segcat.TrackerParams, "motion": segcat.MotionParams,
+              "matcher": segcat.MatcherParams, "learner": segcat.LearnerParams,
+              "object_map": segcat.ObjectMapParams, "label_learning": segcat.LabelLearningParams,
+              "synth": segcat.SynthParams}
+    config = segcat.Config()
+    assert set(cls_of) == set(config.to_dict())
+    for section, cls in cls_of.items():
+        assert isinstance(getattr(config, section), cls)
+        assert cls.fields() == list(config.to_dict()[section])
+    p = segcat.SegmenterParams()
+    assert p.k == 32 and p.D == 30 and p.rule == "felzenszwalb" and p.depth_adaptive is True
+    assert segcat.TrackerParams().cell_size == 8
+
+
+def test_params_override_and_refuse_unknown_fields():
+    p = segcat.SegmenterParams(k=16, rule="thesis")
+    assert p.k == 16 and p.rule == "thesis"
+    with pytest.raises(AttributeError):
+        segcat.SegmenterParams(kk=1)
+    with pytest.raises(AttributeError):
+        p.nope = 3
+    config = segcat.Config(segmenter={"k": 8})
+    assert config.segmenter.k == 8 and config.segmenter.D == 30
+    assert segcat.Segmenter(p).params == p
+
+
+def test_config_load_and_check(tmp_path, segcat_cli):
+    path = tmp_path / "c.json"
+    path.write_text(json.dumps({"segmenter": {"k": 12}, "tracker": {"history": 6}}))
+    config = segcat.Config.load(path)
+    assert config.segmenter.k == 12 and config.tracker.history == 6
+    assert config.to_dict() == json.loads(segcat_cli("config", "--config", path).stdout)
+    config.segmenter.k = -1
+    with pytest.raises(segcat.Error, match="segmenter.k"):
+        config.check()
+    with pytest.raises(segcat.Error, match="segmenter.k"):
+        segcat.Segmenter({"k": -1})
+    with pytest.raises(segcat.Error, match="nope"):
+        segcat.Config.from_dict({"segmenter": {"nope": 1}})
+    with pytest.raises(segcat.Error) as raised:
+        segcat.Config.load(tmp_path / "missing.json")
+    assert raised.value.file == str(tmp_path / "missing.json")
