@@ -156,26 +156,27 @@ def parameter_ranges():
     return _json.loads(_segcat._parameter_ranges_json())
 
 
-def _config_json(config):
-    if config is None:
+def _json_of(value, cls, what, path_ok=False):
+    """JSON text of a `cls` object (Config or a Params class), a dict of its fields, or None (the
+    defaults); with path_ok, a --config file's path too."""
+    if value is None:
         return "{}"
-    if isinstance(config, Config):
-        return _json.dumps(config.to_dict())
-    if isinstance(config, dict):
-        return _json.dumps(config)
-    if isinstance(config, (str, _os.PathLike)):  # a --config file
-        return _segcat._load_config_json(config)
-    raise TypeError("config must be a segcat.Config, a dict of sections, a file path or None")
+    if isinstance(value, cls):
+        return _json.dumps(value.to_dict())
+    if isinstance(value, dict):
+        return _json.dumps(value)
+    if path_ok and isinstance(value, (str, _os.PathLike)):
+        return _segcat._load_config_json(value)
+    raise TypeError(f"{what} must be a segcat.{cls.__name__}, a dict"
+                    + (", a config file path" if path_ok else "") + " or None")
+
+
+def _config_json(config):
+    return _json_of(config, Config, "config", path_ok=True)
 
 
 def _section_json(params, cls):
-    if params is None:
-        return "{}"
-    if isinstance(params, cls):
-        return _json.dumps(params.to_dict())
-    if isinstance(params, dict):
-        return _json.dumps(params)
-    raise TypeError(f"params must be a segcat.{cls.__name__}, a dict or None")
+    return _json_of(params, cls, "params")
 
 
 class Segmenter(_segcat.Segmenter):

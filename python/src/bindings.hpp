@@ -25,6 +25,9 @@ py::array matToArray(const cv::Mat& mat);
 // Mat uses, which must outlive it. `what` names the argument in errors: "color", "depth".
 cv::Mat arrayToMat(const py::array& array, int type, const std::string& what, py::object& owner);
 
+// `text` parsed; an Error(source, "not valid JSON: ...") when it is not JSON.
+nlohmann::json parseJson(const std::string& text, const std::string& source);
+
 // The Config that `json_text` (the JSON of configToJson(), or any part of it) gives; an Error
 // naming `source` for unknown keys, wrong types or values out of range.
 Config configFromText(const std::string& json_text, const std::string& source);

@@ -185,14 +185,16 @@ cv::Mat arrayToMat(const py::array& array, int type, const std::string& what, py
   }
 }
 
-Config configFromText(const std::string& json_text, const std::string& source) {
-  nlohmann::json j;
+nlohmann::json parseJson(const std::string& text, const std::string& source) {
   try {
-    j = nlohmann::json::parse(json_text);
+    return nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
-    throw Error(source, std::string("not JSON: ") + e.what());
+    throw Error(source, std::string("not valid JSON: ") + e.what());
   }
-  return configFromJson(j, source);
+}
+
+Config configFromText(const std::string& json_text, const std::string& source) {
+  return configFromJson(parseJson(json_text, source), source);
 }
 
 std::optional<Eigen::Isometry3d> poseFromObject(const py::object& pose, const std::string& what) {

@@ -375,13 +375,7 @@ void bindPipeline(py::module_& m) {
       .def_static(
           "from_json",
           [](const std::string& text, const std::string& source) {
-            nlohmann::json j;
-            try {
-              j = nlohmann::json::parse(text);
-            } catch (const nlohmann::json::exception& e) {
-              throw Error(source, std::string("not JSON: ") + e.what());
-            }
-            return templateStoreFromJson(j, source);
+            return templateStoreFromJson(parseJson(text, source), source);
           },
           py::arg("text"), py::arg("source") = "<json>",
           "A store from its JSON text; segcat.Error naming `source` when it is not valid.")

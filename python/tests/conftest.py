@@ -40,9 +40,10 @@ CABINET_FLAGS = dict(color="raw_imgs/%04d_rgb_raw.jpg", depth="depth_imgs/%04d_d
 
 @pytest.fixture(scope="session")
 def segcat_cli():
-    """Runs `segcat ARGS...`; skips when the command line was not built."""
-    binary = os.environ.get("SEGCAT_BINARY")
-    if not binary or not os.path.exists(binary):
+    """Runs `segcat ARGS...` ($SEGCAT_BINARY, else build/bin/segcat); skips when the command line
+    was not built."""
+    binary = os.environ.get("SEGCAT_BINARY") or SOURCE_DIR / "build" / "bin" / "segcat"
+    if not os.path.exists(binary):
         pytest.skip("the segcat command line is not built")
 
     def run(*args):

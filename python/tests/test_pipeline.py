@@ -88,7 +88,7 @@ def test_store_save_list_load(learned, segcat_cli, tmp_path):
     with pytest.raises(segcat.Error) as raised:
         segcat.load_templates(tmp_path / "missing.json")
     assert raised.value.file == str(tmp_path / "missing.json")
-    with pytest.raises(segcat.Error, match="^broken: not JSON"):
+    with pytest.raises(segcat.Error, match="^broken: not valid JSON"):
         segcat.TemplateStore.from_json("{", "broken")
 
 
