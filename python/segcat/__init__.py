@@ -30,15 +30,28 @@ _DEFAULTS = _json.loads(_segcat._default_config_json())
 
 
 class Params:
-    """One stage's parameters: attributes named as in ``segcat config``'s section, with its
-    defaults. ``Params(**fields)`` overrides some; unknown names raise AttributeError."""
+    """One Params struct of the library: attributes named as in its ``segcat config`` section, with
+    its defaults. ``Params(**fields)`` overrides some (a nested struct's field takes its Params
+    object or a dict of some of its fields); unknown names raise AttributeError."""
 
-    _section = None
+    _defaults = {}  # field -> default, as `segcat config` prints it
+    _nested = {}  # field -> Params class of a nested struct
+    _maps = {}  # field -> Params class of the values of a map keyed by name
 
     def __init__(self, **fields):
-        object.__setattr__(self, "_values", _copy.deepcopy(_DEFAULTS[self._section]))
+        object.__setattr__(self, "_values", {})
+        for name, default in self._defaults.items():
+            self._set(name, _copy.deepcopy(default))
         for name, value in fields.items():
             setattr(self, name, value)
+
+    def _set(self, name, value):
+        if name in self._nested and isinstance(value, dict):
+            value = self._nested[name](**value)
+        elif name in self._maps and isinstance(value, dict):
+            cls = self._maps[name]
+            value = {k: v if isinstance(v, cls) else cls(**v) for k, v in value.items()}
+        self._values[name] = value
 
     def __getattr__(self, name):
         values = object.__getattribute__(self, "_values")
@@ -49,10 +62,10 @@ class Params:
     def __setattr__(self, name, value):
         if name not in self._values:
             raise AttributeError(f"{type(self).__name__} has no field {name!r}")
-        self._values[name] = value
+        self._set(name, value)
 
     def __eq__(self, other):
-        return type(self) is type(other) and self._values == other._values
+        return type(self) is type(other) and self.to_dict() == other.to_dict()
 
     def __repr__(self):
         fields = ", ".join(f"{k}={v!r}" for k, v in self._values.items())
@@ -64,16 +77,36 @@ class Params:
     @classmethod
     def fields(cls):
         """The field names, in ``segcat config`` order."""
-        return list(_DEFAULTS[cls._section])
+        return list(cls._defaults)
 
     def to_dict(self):
         """The parameters as a dict (a copy), as in ``segcat config``."""
-        return _copy.deepcopy(self._values)
+        def plain(v):
+            if isinstance(v, Params):
+                return v.to_dict()
+            if isinstance(v, dict):
+                return {k: plain(x) for k, x in v.items()}
+            return _copy.deepcopy(v)
+        return {k: plain(v) for k, v in self._values.items()}
 
 
-def _params_class(name, section, doc):
-    return type(name, (Params,), {"_section": section, "__doc__": doc, "__module__": __name__})
+def _params_class(name, defaults, doc, nested=None, maps=None):
+    return type(name, (Params,), {"_defaults": defaults, "_nested": nested or {},
+                                  "_maps": maps or {}, "__doc__": doc, "__module__": __name__})
 
+
+# The nested structs: TemplateParams (matcher.sigma and the values of matcher.category_sigma),
+# synth's SensorParams and PathParams. Their defaults are the struct's own (matcher.sigma and the
+# synth defaults are default-constructed).
+TemplateParams = _params_class(
+    "TemplateParams", _DEFAULTS["matcher"]["sigma"],
+    "Sigma floors, scale and feature use of a category's matching (objects.hpp).")
+SensorParams = _params_class("SensorParams", _DEFAULTS["synth"]["sensor"],
+                             "The synthetic sensor model of `segcat synth` (synth.hpp).")
+PathParams = _params_class("PathParams", _DEFAULTS["synth"]["path"],
+                           "The synthetic camera path of `segcat synth` (synth.hpp).")
+_NESTED = {"matcher": ({"sigma": TemplateParams}, {"category_sigma": TemplateParams}),
+           "synth": ({"sensor": SensorParams, "path": PathParams}, {})}
 
 # One class per section of `segcat config`, i.e. per Params struct of the C++ library.
 _SECTIONS = {
@@ -92,7 +125,8 @@ if set(_SECTIONS) != set(_DEFAULTS):  # a new Params struct in the library needs
 _CLASSES = {}  # in `segcat config` order
 for _section in _DEFAULTS:
     _name, _doc = _SECTIONS[_section]
-    _CLASSES[_section] = globals()[_name] = _params_class(_name, _section, _doc)
+    _CLASSES[_section] = globals()[_name] = _params_class(
+        _name, _DEFAULTS[_section], _doc, *_NESTED.get(_section, ({}, {})))
 
 
 class Config:
@@ -263,8 +297,9 @@ def learn_from_labels(path, categories=None, config=None, truth=None):
 
 
 __all__ = [
-    "Config", "Error", "FeatureExtractor", "Frame", "Intrinsics", "ObjectTemplate", "Params", "Pipeline",
-    "ParticleTracker", "PipelineResult", "Segmenter", "Source", "TemplateLearner", "TemplateStore",
-    "learn_from_labels", "load_templates", "open", "parameter_ranges", "read_label_image",
-    "select_box", "select_points",
+    "Config", "Error", "FeatureExtractor", "Frame", "Intrinsics", "ObjectTemplate", "Params",
+    "ParticleTracker", "PathParams", "Pipeline", "PipelineResult", "Segmenter", "SensorParams",
+    "Source", "TemplateLearner", "TemplateParams", "TemplateStore", "learn_from_labels",
+    "load_templates", "open", "parameter_ranges", "read_label_image", "select_box",
+    "select_points",
 ] + [name for name, _ in _SECTIONS.values()]

@@ -64,3 +64,26 @@ def test_config_load_and_check(tmp_path, segcat_cli):
     with pytest.raises(segcat.Error) as raised:
         segcat.Config.load(tmp_path / "missing.json")
     assert raised.value.file == str(tmp_path / "missing.json")
+
+
+def test_nested_params_are_params_objects(segcat_cli):
+    printed = json.loads(segcat_cli("config").stdout)
+    matcher = segcat.MatcherParams()
+    assert isinstance(matcher.sigma, segcat.TemplateParams)
+    assert segcat.TemplateParams.fields() == list(printed["matcher"]["sigma"])
+    assert segcat.TemplateParams().to_dict() == printed["matcher"]["sigma"]
+    door = matcher.category_sigma["door"]
+    assert isinstance(door, segcat.TemplateParams) and door.use_hue is False
+    synth = segcat.SynthParams()
+    assert isinstance(synth.sensor, segcat.SensorParams)
+    assert isinstance(synth.path, segcat.PathParams)
+    assert synth.to_dict() == printed["synth"]
+
+    # A map entry's missing fields take TemplateParams' defaults, as in a config file.
+    config = segcat.Config(matcher={"category_sigma": {"door": {"sigma_scale": 2.0}}})
+    config.matcher.sigma.hue_floor = 20.0
+    assert config.matcher.category_sigma["door"].hue_floor == segcat.TemplateParams().hue_floor
+    pipeline = segcat.Pipeline(config)
+    assert pipeline.config == config
+    assert list(pipeline.config.matcher.category_sigma) == ["door"]
+    assert pipeline.config.matcher.sigma.hue_floor == 20.0
