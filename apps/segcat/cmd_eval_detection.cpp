@@ -456,26 +456,13 @@ void runCabinet(const EvalDetectionOptions& o, const GlobalOptions& global) {
 void runScore(const EvalDetectionOptions& o, const GlobalOptions& global) {
   const fs::path out(o.detections);
   synth::GroundTruthReader reader(o.truth);
-  const fs::path jsonl = out / "frames.jsonl";
-  std::ifstream in(jsonl);
-  if (!in) throw Error(jsonl.string(), "cannot open");
+  const std::vector<DetectedFrame> records = readDetectedFrames(out / "frames.jsonl");
   auto source = openSource(o.truth, SourceOptions{});
   DetectionScorer scorer(o.eval);
   RgbdFrame frame;
-  std::string line;
-  int line_no = 0;
   bool have_frame = false;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (line.empty()) continue;
-    nlohmann::json rec;
-    try {
-      rec = nlohmann::json::parse(line);
-    } catch (const nlohmann::json::exception& e) {
-      throw Error(jsonl.string(), "line " + std::to_string(line_no) + ": " + e.what());
-    }
-    const int index = rec.value("frame", -1);
-    if (index < 0) throw Error(jsonl.string(), "line " + std::to_string(line_no) + ": no frame");
+  for (const DetectedFrame& rec : records) {
+    const int index = rec.frame;
     // The depth of the same frame decides "in range".
     while (!have_frame || frame.index < index) {
       if (!source->next(frame)) throw Error(o.truth, "has no frame " + std::to_string(index));
@@ -483,19 +470,12 @@ void runScore(const EvalDetectionOptions& o, const GlobalOptions& global) {
     }
     if (frame.index != index) throw Error(o.truth, "has no frame " + std::to_string(index));
     const synth::SynthGroundTruth g = reader.read(static_cast<std::size_t>(index));
-    std::vector<std::string> categories;
-    for (const auto& d : rec.value("detections", nlohmann::json::array())) {
-      const int m = d.value("instance", 0);
-      if (m < 1) throw Error(jsonl.string(), "line " + std::to_string(line_no) + ": bad instance");
-      if (static_cast<int>(categories.size()) < m) categories.resize(static_cast<std::size_t>(m));
-      categories[static_cast<std::size_t>(m - 1)] = d.value("category", "");
-    }
     const fs::path mask_path = out / "objects" / frameFileName(index);
     const cv::Mat objects = fs::exists(mask_path) ? readLabelImage(mask_path)
                                                   : cv::Mat(g.instances.size(), CV_32S, 0.0);
     const auto truth = synthTruthObjects(g.instances, frame.depth, g.objects, g.world_from_camera,
                                          frame.intrinsics, o.eval);
-    scorer.addFrame(truth, g.instances, objects, categories);
+    scorer.addFrame(truth, g.instances, objects, rec.categories);
   }
   if (global.json) {
     nlohmann::json table = countsToJson(scorer.counts());

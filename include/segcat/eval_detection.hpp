@@ -14,6 +14,7 @@
 #include <opencv2/core.hpp>
 
 #include <cstdint>
+#include <filesystem>
 #include <functional>
 #include <map>
 #include <set>
@@ -85,6 +86,22 @@ struct CategoryCounts {
   double meanBoxIou() const;   // NaN without box_iou_detections
   CategoryCounts& operator+=(const CategoryCounts& other);
 };
+
+// One line of a `segcat detect` frames.jsonl as `eval detection --score` reads it: the frame and
+// the category of each instance of its objects/ mask (`categories[m-1]` for instance m, "" for an
+// instance without a detection record).
+struct DetectedFrame {
+  int frame = 0;
+  std::vector<std::string> categories;
+};
+
+// The instances of an objects/ mask are 16-bit values.
+inline constexpr int kMaxDetectedInstance = 65535;
+
+// Every non-blank line of `frames_jsonl`, in file order. A line that is not a JSON object with a
+// "frame" >= 0 and "detections" whose "instance" is in 1..kMaxDetectedInstance and "category" a
+// string is an Error(file, "line N: ..."); lines are read with LineReader's limits.
+std::vector<DetectedFrame> readDetectedFrames(const std::filesystem::path& frames_jsonl);
 
 // Accumulates Table 6.3 over frames.
 //   FP rate = frames with a false detection of c / frames with any detection of c;

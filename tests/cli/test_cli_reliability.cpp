@@ -208,6 +208,24 @@ TEST_F(CliReliability, MapRefusesAbsurdCoordinatesInsteadOfLoopingForever) {
   EXPECT_FALSE(fs::exists(tmp / "det" / "map.json"));
 }
 
+// Found while writing fuzz/frames_jsonl_fuzzer.cpp: `eval detection --score` read frames.jsonl with
+// nlohmann's value(), which throws a message naming no file on a line that is not an object or a
+// "frame" that is not a number.
+TEST_F(CliReliability, EvalDetectionScoreNamesTheFileAndLineOfABrokenFramesJsonl) {
+  const TempDir tmp;
+  fs::create_directories(tmp / "det");
+  const std::string jsonl = (tmp / "det" / "frames.jsonl").string();
+  for (const auto& [line, message] : std::vector<std::pair<std::string, std::string>>{
+           {"[1]", "line 1: not a JSON object"},
+           {R"({"frame":"x"})", "line 1: no frame"},
+           {R"({"frame":0,"detections":[{"instance":1,"category":7}]})",
+            "line 1: \"category\" is not a string"}}) {
+    std::ofstream(jsonl, std::ios::trunc) << line << "\n";
+    expectOneLine("eval detection --detections " + shellQuote(tmp / "det") + " --truth " + seq(),
+                  jsonl + ": " + message, 10);
+  }
+}
+
 TEST_F(CliReliability, AnInputNameThatIsNotUtf8IsWrittenWithAReplacementCharacter) {
   const TempDir tmp;
   const fs::path odd = tmp / "rec\xff";
