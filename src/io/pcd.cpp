@@ -189,13 +189,16 @@ class PcdSource final : public FrameSource {
   // PCL's readHeader allocates POINTS x point_step bytes as soon as it reads the POINTS line, so
   // the sizes a header claims are checked against the file's size first, from our own reading of
   // the header: the raw data cannot be longer than the file (binary), each ascii number takes at
-  // least two bytes, LZF expands at most ~90 times (binary_compressed).
+  // least two bytes, LZF expands at most ~90 times (binary_compressed). The header is read as PCL
+  // reads it: keys and DATA types match by prefix ("WIDTHS" is WIDTH, "binaryx" binary, any other
+  // DATA type ascii), and every POINTS line allocates, with the point size known at that line.
   static void precheckHeader(const fs::path& file, std::size_t file_size) {
     std::ifstream in(file, std::ios::binary);
     std::string line;
-    unsigned long long width = 0, height = 0, points = 0;
+    unsigned long long width = 0, height = 0, points = 0, step = 0, values = 0;
     std::vector<unsigned long long> sizes, counts;
     std::string data;
+    bool have_data = false;
     std::size_t header_bytes = 0;
     // Every number of these lines must be a whole non-negative number ("WIDTH -3" is not).
     const auto wholeNumber = [&file](const std::string& key, const std::string& token) {
@@ -207,48 +210,74 @@ class PcdSource final : public FrameSource {
       }
       return v;
     };
+    // The largest point size and value count the header has had so far (a later SIZE line may
+    // shrink them, after a POINTS line has allocated).
+    const auto updateStep = [&] {
+      unsigned long long now_step = 0, now_values = 0;
+      for (std::size_t i = 0; i < sizes.size(); ++i) {
+        const unsigned long long count = i < counts.size() ? std::max(1ull, counts[i]) : 1ull;
+        now_step += std::min(sizes[i], 1ull << 20) * std::min(count, 1ull << 20);
+        now_values += std::min(count, 1ull << 20);
+      }
+      step = std::max(step, now_step);
+      values = std::max(values, now_values);
+    };
+    const auto is = [](const std::string& key, const char* name) {
+      return key.rfind(name, 0) == 0;
+    };
     while (header_bytes < (64u << 10) && std::getline(in, line)) {
       header_bytes += line.size() + 1;
       std::istringstream fields(line);
       std::string key, token;
       fields >> key;
-      if (key == "WIDTH" && fields >> token) {
-        width = wholeNumber(key, token);
-      } else if (key == "HEIGHT" && fields >> token) {
-        height = wholeNumber(key, token);
-      } else if (key == "POINTS" && fields >> token) {
-        points = wholeNumber(key, token);
-      } else if (key == "SIZE") {
-        while (fields >> token) sizes.push_back(wholeNumber(key, token));
-      } else if (key == "COUNT") {
-        while (fields >> token) counts.push_back(wholeNumber(key, token));
-      } else if (key == "DATA") {
+      if (key.empty() || key[0] == '#') continue;
+      if (is(key, "SIZE")) {
+        sizes.clear();
+        while (fields >> token) sizes.push_back(wholeNumber("SIZE", token));
+        updateStep();
+      } else if (is(key, "COUNT")) {
+        counts.clear();
+        while (fields >> token) counts.push_back(wholeNumber("COUNT", token));
+        updateStep();
+      } else if (is(key, "WIDTH") && fields >> token) {
+        width = std::max(width, wholeNumber("WIDTH", token));
+      } else if (is(key, "HEIGHT") && fields >> token) {
+        height = std::max(height, wholeNumber("HEIGHT", token));
+      } else if (is(key, "POINTS") && fields >> token) {
+        points = std::max(points, wholeNumber("POINTS", token));
+      } else if (is(key, "DATA")) {
         fields >> data;
+        have_data = true;
         break;
       }
     }
-    if (data.empty()) return;  // PCL reports the broken header
-    const long double count_points =
-        points != 0 ? static_cast<long double>(points)
-                    : static_cast<long double>(width) * static_cast<long double>(height);
-    unsigned long long step = 0, values = 0;
-    for (std::size_t i = 0; i < sizes.size(); ++i) {
-      const unsigned long long count = i < counts.size() ? std::max(1ull, counts[i]) : 1ull;
-      step += std::min(sizes[i], 1ull << 20) * std::min(count, 1ull << 20);
-      values += std::min(count, 1ull << 20);
+    // Without a DATA line PCL reads to the end of the file, allocating at every POINTS line.
+    if (!have_data || data.empty()) {
+      throw Error(file.string(), "cannot read PCD (corrupted header: no DATA line in the first " +
+                                     byteSize(64u << 10) + ")");
     }
+    const std::string kind = is(data, "binary_compressed") ? "binary_compressed"
+                             : is(data, "binary")          ? "binary"
+                                                           : "ascii";
+    const long double count_points =
+        std::max(static_cast<long double>(points),
+                 static_cast<long double>(width) * static_cast<long double>(height));
     const long double claimed = count_points * static_cast<long double>(step);
     const std::size_t body = file_size > header_bytes ? file_size - header_bytes : 0;
     const auto claim = [&] {
-      return "cannot read PCD (header claims " + std::to_string(width) + "x" +
-             std::to_string(height) + " points of " + std::to_string(step) + " bytes, more than ";
+      const std::string what =
+          static_cast<long double>(points) > static_cast<long double>(width) * height
+              ? std::to_string(points)
+              : std::to_string(width) + "x" + std::to_string(height);
+      return "cannot read PCD (header claims " + what + " points of " + std::to_string(step) +
+             " bytes, more than ";
     };
     if (claimed > static_cast<long double>(kMaxImageBytes)) {
       throw Error(file.string(), claim() + byteSize(kMaxImageBytes) + ")");
     }
-    const bool too_short = (data == "binary" && claimed > body) ||
-                           (data == "ascii" && count_points * values * 2 > body + 1.0L) ||
-                           (data == "binary_compressed" && claimed > 100.0L * body + 4096.0L);
+    const bool too_short = (kind == "binary" && claimed > body) ||
+                           (kind == "ascii" && count_points * values * 2 > body + 1.0L) ||
+                           (kind == "binary_compressed" && claimed > 100.0L * body + 4096.0L);
     if (too_short) {
       throw Error(file.string(),
                   claim() + "the " + std::to_string(file_size) + "-byte file can hold)");

@@ -82,6 +82,29 @@ TEST(PcdLimits, AHugeHeaderOnATinyFileIsRefusedBeforeAllocating) {
                 std::to_string(fs::file_size(dir / "binary.pcd")) + "-byte file can hold)");
 }
 
+// Found by fuzz/pcd_fuzzer.cpp: PCL allocates at every POINTS line (keys match by prefix) and,
+// without a DATA line, reads on; the precheck looked at the last exact "POINTS" only, and at
+// nothing without DATA, so these headers allocated 16 GB (std::bad_alloc) before failing.
+TEST(PcdLimits, EveryPointsLineAndAHeaderWithoutDataAreCheckedBeforeAllocating) {
+  test::TempDir dir;
+  const std::string head = std::string(kPcdHeader) + "WIDTH 4\nHEIGHT 3\nVIEWPOINT 0 0 0 1 0 0 0\n";
+  std::string body;  // the 12 points the last POINTS line and WIDTH x HEIGHT promise
+  for (int i = 0; i < 12; ++i) body += "1 2 3 4\n";
+  writeText(dir / "nodata.pcd", head + "POINTS 1000000000\n" + body);
+  EXPECT_EQ(readError((dir / "nodata.pcd").string()),
+            (dir / "nodata.pcd").string() +
+                ": cannot read PCD (corrupted header: no DATA line in the first 64 KiB)");
+  const std::string huge = (dir / "two.pcd").string() +
+                           ": cannot read PCD (header claims 1000000000 points of 16 bytes, more "
+                           "than 256 MiB)";
+  writeText(dir / "two.pcd", head + "POINTS 1000000000\nPOINTS 12\nDATA ascii\n" + body);
+  EXPECT_EQ(readError((dir / "two.pcd").string()), huge);
+  writeText(dir / "two.pcd", head + "POINTSX 1000000000\nPOINTS 12\nDATA ascii\n" + body);
+  EXPECT_EQ(readError((dir / "two.pcd").string()), huge);
+  writeText(dir / "good.pcd", head + "POINTS 12\nDATA ascii\n" + body);
+  EXPECT_EQ(readError((dir / "good.pcd").string()), "");
+}
+
 TEST(PcdLimits, ACompressedSizeBeyondTheFileIsRefused) {
   test::TempDir dir;
   std::string text =
