@@ -1,10 +1,13 @@
 # The two README commands: `make demo` and `make test`. Each installs missing Debian packages first.
 BUILD ?= build
 ASAN_BUILD ?= build-asan
+FUZZ_BUILD ?= build-fuzz
+FUZZ_SECONDS ?= 60
+FUZZ_TARGETS ?=
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
-.PHONY: all deps configure build test test-sanitize demo bench format clean
+.PHONY: all deps configure build test test-sanitize fuzz demo bench format clean
 
 all: build
 
@@ -32,6 +35,13 @@ test-sanitize: deps
 	ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
 	  ctest --test-dir $(ASAN_BUILD) --output-on-failure -j $(JOBS) -LE 'slow|cli'
 
+# libFuzzer targets for every parser (fuzz/), FUZZ_SECONDS each, under ASan + UBSan: a build of its
+# own with clang that compiles only the parsers' sources. FUZZ_TARGETS="pcd config" runs a subset.
+fuzz: deps
+	cmake -S fuzz -B $(FUZZ_BUILD) -DCMAKE_CXX_COMPILER=clang++-14
+	cmake --build $(FUZZ_BUILD) -j $(JOBS)
+	bash fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_SECONDS) ../shared/data $(FUZZ_TARGETS)
+
 demo: build
 	bash scripts/demo.sh $(BUILD)/bin/segcat out/demo
 
@@ -42,4 +52,4 @@ format:
 	clang-format -i $$(git ls-files '*.cpp' '*.hpp')
 
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)

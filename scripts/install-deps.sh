@@ -10,6 +10,7 @@ packages=(
   libopenni2-dev                        # live cameras
   libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang-14 libclang-rt-14-dev           # make fuzz: clang++-14 with libFuzzer, ASan, UBSan
   xvfb xdotool                          # the interactive-selection test
   jq                                    # scripts/eval_persistence.sh (make bench tables)
 )

@@ -1,0 +1,83 @@
+# The libFuzzer targets (docs/reliability.md "Fuzzing"), a project of its own configured only by
+# `make fuzz`: clang, ASan + UBSan, and only the sources the parsers need, so that a cold build
+# stays within CI's budget.
+cmake_minimum_required(VERSION 3.25)
+project(segcat_fuzz LANGUAGES CXX)
+
+if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "the fuzzers need clang's libFuzzer: configure with -DCMAKE_CXX_COMPILER=clang++-14")
+endif()
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+# -O1 with line tables: readable reports, fast enough to fuzz, short to build.
+set(CMAKE_CXX_FLAGS_RELWITHDEBINFO "-O1 -gline-tables-only")
+find_program(SEGCAT_CCACHE ccache)
+if(SEGCAT_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${SEGCAT_CCACHE})
+endif()
+
+get_filename_component(SEGCAT_ROOT ${PROJECT_SOURCE_DIR}/.. ABSOLUTE)
+
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(SEGCAT_PCL REQUIRED IMPORTED_TARGET pcl_common pcl_io)
+
+# A UBSan report must stop the run (libFuzzer then saves the input), not just print.
+set(SEGCAT_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined
+                           -fno-omit-frame-pointer)
+
+# The parsers and what they call, instrumented for coverage. That is every module but eval: the
+# config needs every stage's Params (their from_json lives with the stage's code) and the motion
+# estimator's check, and those files need the rest. Of eval only the frames.jsonl reader.
+set(parser_sources
+    core/core.cpp
+    io/text.cpp io/poses.cpp io/intrinsics.cpp io/images.cpp io/pair_source.cpp
+    io/tum.cpp io/seven_scenes.cpp io/pattern.cpp io/pcd.cpp
+    io/source.cpp io/openni2.cpp io/video.cpp io/output.cpp
+    segmentation/segmenter.cpp
+    features/features.cpp features/sfv_stream.cpp
+    tracking/tracker.cpp tracking/odometry.cpp
+    objects/templates.cpp objects/template_store.cpp objects/matcher.cpp objects/learner.cpp
+    synth/scene.cpp synth/path.cpp synth/sequence.cpp synth/render.cpp synth/presets.cpp
+    pipeline/config.cpp pipeline/learning.cpp pipeline/object_map.cpp pipeline/pipeline.cpp
+    pipeline/detection_output.cpp
+    eval/detected_frames.cpp)
+list(TRANSFORM parser_sources PREPEND ${SEGCAT_ROOT}/src/)
+add_library(segcat_fuzz_parsers STATIC ${parser_sources})
+target_include_directories(segcat_fuzz_parsers PUBLIC ${SEGCAT_ROOT}/include ${SEGCAT_ROOT}/src)
+target_compile_definitions(segcat_fuzz_parsers PUBLIC SEGCAT_WITH_PCL=1 EIGEN_MALLOC_ALREADY_ALIGNED=1)
+# Everything is compiled with coverage for libFuzzer (fuzzer-no-link); only the fuzzers link its
+# main. The same flags everywhere let the fuzzers reuse the library's precompiled headers: the
+# headers (Eigen, OpenCV, nlohmann-json, <regex>) are most of the build time, which CI pays cold.
+# clang's -Wbitwise-conditional-parentheses flags the segmenter's branch-free masks, which g++
+# (the project's compiler, warnings clean) accepts; the fuzz build is not where they are judged.
+target_compile_options(segcat_fuzz_parsers PUBLIC ${SEGCAT_FUZZ_SANITIZERS} -fsanitize=fuzzer-no-link
+                       -Wno-bitwise-conditional-parentheses)
+target_link_libraries(segcat_fuzz_parsers PUBLIC opencv_core opencv_imgproc opencv_imgcodecs
+                      opencv_videoio opencv_rgbd Eigen3::Eigen nlohmann_json::nlohmann_json
+                      ZLIB::ZLIB Threads::Threads PkgConfig::SEGCAT_PCL)
+target_precompile_headers(segcat_fuzz_parsers PRIVATE <Eigen/Geometry> <opencv2/core.hpp>
+                          <nlohmann/json.hpp> <filesystem> <map> <regex> <string> <vector>)
+
+set(SEGCAT_FUZZERS pcd tum trajectory seven_scenes pattern intrinsics config template_store
+                   frames_jsonl sfv_stream)
+foreach(name IN LISTS SEGCAT_FUZZERS)
+  add_executable(fuzz_${name} ${name}_fuzzer.cpp)
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer ${SEGCAT_FUZZ_SANITIZERS})
+  target_link_libraries(fuzz_${name} PRIVATE segcat_fuzz_parsers)
+  target_precompile_headers(fuzz_${name} REUSE_FROM segcat_fuzz_parsers)
+endforeach()
+
+# The seed corpora's generator (fuzz/run.sh runs it); not a fuzzer.
+add_executable(make_seeds make_seeds.cpp)
+target_link_options(make_seeds PRIVATE ${SEGCAT_FUZZ_SANITIZERS})
+target_link_libraries(make_seeds PRIVATE segcat_fuzz_parsers)
+target_precompile_headers(make_seeds REUSE_FROM segcat_fuzz_parsers)
