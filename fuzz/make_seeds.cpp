@@ -2,6 +2,7 @@
 // folder (DATA, ../shared/data) where it has that kind of input, and small inputs made by segcat's
 // and PCL's own writers where it has none (SFV streams, template stores, configs, frames.jsonl,
 // small PCDs in all three encodings). Usage: make_seeds DATA OUT
+#include "objects/sfv_fixtures.hpp"  // tests/: the flat panel SFV of the object tests
 #include "segcat/config.hpp"
 #include "segcat/features.hpp"
 #include "segcat/objects.hpp"
@@ -116,18 +117,7 @@ void pcdSeeds(const fs::path& data) {
 }
 
 SegmentFeatureVector panel(float length, float width, float y) {
-  SegmentFeatureVector s;
-  s.length = length;
-  s.width = width;
-  s.area = length * width;
-  s.flatness = 0.001f;
-  s.elongation = width / length;
-  s.hue = 20;
-  s.sat = 60;
-  s.val = 180;
-  s.normal = {0.0f, 0.0f, -1.0f};
-  s.centroid = {0.1f, y, 2.0f};
-  return s;
+  return test::panelSfv(length, width, {0.1f, y, 2.0f}, 20, 60, 180);
 }
 
 void objectSeeds() {
