@@ -195,7 +195,8 @@ class PcdSource final : public FrameSource {
   static void precheckHeader(const fs::path& file, std::size_t file_size) {
     std::ifstream in(file, std::ios::binary);
     std::string line;
-    unsigned long long width = 0, height = 0, points = 0, step = 0, values = 0;
+    unsigned long long width = 0, height = 0, points = 0;
+    long double step = 0, values = 0;  // sizes multiply beyond 64 bits: no wrap, no cap
     std::vector<unsigned long long> sizes, counts;
     std::string data;
     bool have_data = false;
@@ -213,11 +214,11 @@ class PcdSource final : public FrameSource {
     // The largest point size and value count the header has had so far (a later SIZE line may
     // shrink them, after a POINTS line has allocated).
     const auto updateStep = [&] {
-      unsigned long long now_step = 0, now_values = 0;
+      long double now_step = 0, now_values = 0;
       for (std::size_t i = 0; i < sizes.size(); ++i) {
         const unsigned long long count = i < counts.size() ? std::max(1ull, counts[i]) : 1ull;
-        now_step += std::min(sizes[i], 1ull << 20) * std::min(count, 1ull << 20);
-        now_values += std::min(count, 1ull << 20);
+        now_step += static_cast<long double>(sizes[i]) * static_cast<long double>(count);
+        now_values += static_cast<long double>(count);
       }
       step = std::max(step, now_step);
       values = std::max(values, now_values);
@@ -262,14 +263,15 @@ class PcdSource final : public FrameSource {
     const long double count_points =
         std::max(static_cast<long double>(points),
                  static_cast<long double>(width) * static_cast<long double>(height));
-    const long double claimed = count_points * static_cast<long double>(step);
+    const long double claimed = count_points * step;
     const std::size_t body = file_size > header_bytes ? file_size - header_bytes : 0;
     const auto claim = [&] {
       const std::string what =
           static_cast<long double>(points) > static_cast<long double>(width) * height
               ? std::to_string(points)
               : std::to_string(width) + "x" + std::to_string(height);
-      return "cannot read PCD (header claims " + what + " points of " + std::to_string(step) +
+      return "cannot read PCD (header claims " + what + " points of " +
+             std::to_string(static_cast<unsigned long long>(std::min(step, 1e18L))) +
              " bytes, more than ";
     };
     if (claimed > static_cast<long double>(kMaxImageBytes)) {

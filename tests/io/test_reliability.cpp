@@ -101,6 +101,16 @@ TEST(PcdLimits, EveryPointsLineAndAHeaderWithoutDataAreCheckedBeforeAllocating) 
   EXPECT_EQ(readError((dir / "two.pcd").string()), huge);
   writeText(dir / "two.pcd", head + "POINTSX 1000000000\nPOINTS 12\nDATA ascii\n" + body);
   EXPECT_EQ(readError((dir / "two.pcd").string()), huge);
+  // Found by the fuzzer too: a field SIZE beyond 1 MiB was capped at 1 MiB in the check, so
+  // 12 points of 477777789 bytes passed as 12 MiB and PCL allocated 5.7 GB.
+  writeText(dir / "wide.pcd",
+            "VERSION 0.7\nFIELDS x y z rgba\nSIZE 4 477777777 4 4\nTYPE F F F U\n"
+            "COUNT 1 1 1 1\nWIDTH 4\nHEIGHT 3\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 12\nDATA ascii\n" +
+                body);
+  EXPECT_EQ(readError((dir / "wide.pcd").string()),
+            (dir / "wide.pcd").string() +
+                ": cannot read PCD (header claims 4x3 points of 477777789 bytes, more than 256 "
+                "MiB)");
   writeText(dir / "good.pcd", head + "POINTS 12\nDATA ascii\n" + body);
   EXPECT_EQ(readError((dir / "good.pcd").string()), "");
 }
