@@ -10,6 +10,7 @@ packages=(
   libopenni2-dev                        # live cameras
   libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang-14 libclang-rt-14-dev           # make fuzz: clang++-14 with libFuzzer, ASan, UBSan
   xvfb xdotool                          # the interactive-selection test
   jq                                    # scripts/eval_persistence.sh (make bench tables)
   python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module (python/)
