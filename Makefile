@@ -36,8 +36,11 @@ test-sanitize: deps
 	  ctest --test-dir $(ASAN_BUILD) --output-on-failure -j $(JOBS) -LE 'slow|cli'
 
 # libFuzzer targets for every parser (fuzz/), FUZZ_SECONDS each, under ASan + UBSan: a build of its
-# own with clang that compiles only the parsers' sources. FUZZ_TARGETS="pcd config" runs a subset.
-fuzz: deps
+# own with clang (every module but eval: the config target needs every stage's Params; apps, tests
+# and benchmarks are not built). FUZZ_TARGETS="pcd config" runs a subset. Not part of CI (see
+# docs/reliability.md).
+fuzz:
+	@bash scripts/install-deps.sh fuzz
 	cmake -S fuzz -B $(FUZZ_BUILD) -DCMAKE_CXX_COMPILER=clang++-14
 	cmake --build $(FUZZ_BUILD) -j $(JOBS)
 	bash fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_SECONDS) ../shared/data $(FUZZ_TARGETS)

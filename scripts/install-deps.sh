@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Installs the Debian packages segcat needs to build, test and run. Idempotent: does nothing when all
-# are present. Needs root (or sudo) only when something is missing.
+# are present. Needs root (or sudo) only when something is missing. `install-deps.sh fuzz` adds what
+# `make fuzz` needs.
 set -euo pipefail
 packages=(
   build-essential cmake pkg-config git
@@ -10,11 +11,13 @@ packages=(
   libopenni2-dev                        # live cameras
   libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  clang-14 libclang-rt-14-dev           # make fuzz: clang++-14 with libFuzzer, ASan, UBSan
   xvfb xdotool                          # the interactive-selection test
   jq                                    # scripts/eval_persistence.sh (make bench tables)
   python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module (python/)
 )
+if [ "${1:-}" = fuzz ]; then  # make fuzz only: clang++-14 with libFuzzer, ASan, UBSan
+  packages+=(clang-14 libclang-rt-14-dev)
+fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
