@@ -191,7 +191,9 @@ class PcdSource final : public FrameSource {
   // the header: the raw data cannot be longer than the file (binary), each ascii number takes at
   // least two bytes, LZF expands at most ~90 times (binary_compressed). The header is read as PCL
   // reads it: keys and DATA types match by prefix ("WIDTHS" is WIDTH, "binaryx" binary, any other
-  // DATA type ascii), and every POINTS line allocates, with the point size known at that line.
+  // DATA type ascii), every POINTS line allocates, with the point size known at that line (a
+  // FIELDS line sets 4 bytes per field), and a DATA line does not end the header: PCL reads on
+  // while the lines start with a header key, so a "POINTS" line after DATA allocates too.
   static void precheckHeader(const fs::path& file, std::size_t file_size) {
     std::ifstream in(file, std::ios::binary);
     std::string line;
@@ -200,7 +202,7 @@ class PcdSource final : public FrameSource {
     std::vector<unsigned long long> sizes, counts;
     std::string data;
     bool have_data = false;
-    std::size_t header_bytes = 0;
+    std::size_t header_bytes = 0, data_end = 0;
     // Every number of these lines must be a whole non-negative number ("WIDTH -3" is not).
     const auto wholeNumber = [&file](const std::string& key, const std::string& token) {
       unsigned long long v = 0;
@@ -226,13 +228,20 @@ class PcdSource final : public FrameSource {
     const auto is = [](const std::string& key, const char* name) {
       return key.rfind(name, 0) == 0;
     };
-    while (header_bytes < (64u << 10) && std::getline(in, line)) {
+    // Before DATA the header must end within 64 KiB; after it, the lines PCL still reads are
+    // bounded by the file (≤ kMaxImageBytes), one line in memory at a time, as in PCL.
+    while ((have_data || header_bytes < (64u << 10)) && std::getline(in, line)) {
       header_bytes += line.size() + 1;
       std::istringstream fields(line);
       std::string key, token;
       fields >> key;
       if (key.empty() || key[0] == '#') continue;
-      if (is(key, "SIZE")) {
+      if (is(key, "FIELDS") || is(key, "COLUMNS")) {
+        sizes.clear();
+        counts.clear();
+        while (fields >> token) sizes.push_back(4);
+        updateStep();
+      } else if (is(key, "SIZE")) {
         sizes.clear();
         while (fields >> token) sizes.push_back(wholeNumber("SIZE", token));
         updateStep();
@@ -247,9 +256,13 @@ class PcdSource final : public FrameSource {
       } else if (is(key, "POINTS") && fields >> token) {
         points = std::max(points, wholeNumber("POINTS", token));
       } else if (is(key, "DATA")) {
+        data.clear();
         fields >> data;
         have_data = true;
-        break;
+        data_end = header_bytes;
+      } else if (have_data && !is(key, "VERSION") && !is(key, "TYPE") && !is(key, "VIEWPOINT") &&
+                 !is(key, "WIDTH") && !is(key, "HEIGHT") && !is(key, "POINTS")) {
+        break;  // the first line after DATA that is no header line: PCL stops here
       }
     }
     // Without a DATA line PCL reads to the end of the file, allocating at every POINTS line.
@@ -264,7 +277,7 @@ class PcdSource final : public FrameSource {
         std::max(static_cast<long double>(points),
                  static_cast<long double>(width) * static_cast<long double>(height));
     const long double claimed = count_points * step;
-    const std::size_t body = file_size > header_bytes ? file_size - header_bytes : 0;
+    const std::size_t body = file_size > data_end ? file_size - data_end : 0;
     const auto claim = [&] {
       const std::string what =
           static_cast<long double>(points) > static_cast<long double>(width) * height

@@ -111,6 +111,21 @@ TEST(PcdLimits, EveryPointsLineAndAHeaderWithoutDataAreCheckedBeforeAllocating) 
             (dir / "wide.pcd").string() +
                 ": cannot read PCD (header claims 4x3 points of 477777789 bytes, more than 256 "
                 "MiB)");
+  // Found by the fuzzer (fuzz/findings/pcd-readheader-257gb.pcd): PCL's readHeader goes on after
+  // DATA while the lines start with a header key, so a POINTS line there allocated 257 GB.
+  writeText(dir / "after.pcd",
+            head + "POINTS 12\nDATA binary\nVIEWPOINT 1 0 0 1 0 0 0\nPOINTS 12858417250\n" + body);
+  EXPECT_EQ(readError((dir / "after.pcd").string()),
+            (dir / "after.pcd").string() +
+                ": cannot read PCD (header claims 12858417250 points of 16 bytes, more than 256 "
+                "MiB)");
+  // FIELDS alone gives every field 4 bytes (PCL's default), and POINTS allocates with that.
+  writeText(dir / "fields.pcd",
+            "FIELDS x y z\nWIDTH 4\nHEIGHT 3\nPOINTS 100000000\nPOINTS 12\nDATA ascii\n" + body);
+  EXPECT_EQ(readError((dir / "fields.pcd").string()),
+            (dir / "fields.pcd").string() +
+                ": cannot read PCD (header claims 100000000 points of 12 bytes, more than 256 "
+                "MiB)");
   writeText(dir / "good.pcd", head + "POINTS 12\nDATA ascii\n" + body);
   EXPECT_EQ(readError((dir / "good.pcd").string()), "");
 }
