@@ -249,19 +249,18 @@ class PcdSource final : public FrameSource {
         counts.clear();
         while (fields >> token) counts.push_back(wholeNumber("COUNT", token));
         updateStep();
-      } else if (is(key, "WIDTH") && fields >> token) {
-        width = std::max(width, wholeNumber("WIDTH", token));
-      } else if (is(key, "HEIGHT") && fields >> token) {
-        height = std::max(height, wholeNumber("HEIGHT", token));
-      } else if (is(key, "POINTS") && fields >> token) {
-        points = std::max(points, wholeNumber("POINTS", token));
+      } else if (is(key, "WIDTH")) {
+        if (fields >> token) width = std::max(width, wholeNumber("WIDTH", token));
+      } else if (is(key, "HEIGHT")) {
+        if (fields >> token) height = std::max(height, wholeNumber("HEIGHT", token));
+      } else if (is(key, "POINTS")) {
+        if (fields >> token) points = std::max(points, wholeNumber("POINTS", token));
       } else if (is(key, "DATA")) {
         data.clear();
         fields >> data;
         have_data = true;
         data_end = header_bytes;
-      } else if (have_data && !is(key, "VERSION") && !is(key, "TYPE") && !is(key, "VIEWPOINT") &&
-                 !is(key, "WIDTH") && !is(key, "HEIGHT") && !is(key, "POINTS")) {
+      } else if (have_data && !is(key, "VERSION") && !is(key, "TYPE") && !is(key, "VIEWPOINT")) {
         break;  // the first line after DATA that is no header line: PCL stops here
       }
     }
