@@ -18,6 +18,11 @@ struct ObjectMapParams {
   double merge_radius = 0.5;  // m: a sighting joins the nearest object of its category whose mean
                               // position is this close (our choice: detection centroids of one
                               // door or cabinet move ~0.2 m with the visible part)
+  bool along_floor = true;    // merge_radius is measured along the floor (height left out, the
+                              // up axis from the cameras), and a sighting that stands more than
+                              // merge_radius above or below an object already seen in the same
+                              // frame is a piece of it (a door split by a chair in front of it);
+                              // false = 3-D distance and one object per detection of a frame
   int min_sightings = 1;      // objects seen fewer times stay out of map.json "objects" and the
                               // picture (1 = every object; raise it to drop one-frame detections)
   int picture_size = 900;     // px, longer side of the map area of map.png
@@ -45,10 +50,12 @@ struct MapObject {
 };
 
 // Fuses sightings frame by frame. Rule: each sighting of a frame, in the given order, joins the
-// nearest object of the same category whose mean lies within merge_radius and that no earlier
-// sighting of the same frame has joined (two detections of one frame are two objects); otherwise
-// it starts a new object. Different categories never merge. The object's position is the running
-// mean of its sightings.
+// nearest object of the same category whose mean lies within merge_radius (along the floor when
+// along_floor) and that no earlier sighting of the same frame has joined (two detections of one
+// frame are two objects) — unless, with along_floor, the sighting lies more than merge_radius above
+// or below that object's mean (pieces of one tall object, not two objects side by side);
+// otherwise it starts a new object. Different categories never merge. The object's position is
+// the running mean of its sightings.
 class ObjectMap {
  public:
   explicit ObjectMap(ObjectMapParams params = {});

@@ -15,8 +15,8 @@ namespace segcat {
 
 namespace json_detail {
 // The macro defines inline functions; the exported ones below forward to them.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ObjectMapParams, merge_radius, min_sightings,
-                                                picture_size)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ObjectMapParams, merge_radius, along_floor,
+                                                min_sightings, picture_size)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const ObjectMapParams& p) {
@@ -104,16 +104,24 @@ void ObjectMap::addFrame(int frame, const Eigen::Isometry3d& world_from_camera,
   up_sum_ -= world_from_camera.linear().col(1);  // optical −y is up for an upright camera
   frame_claimed_.clear();
   const double radius_sq = params_.merge_radius * params_.merge_radius;
+  // The up axis of the picture so far (this frame's camera included): the world axis nearest the
+  // cameras' mean up, as floor() draws it — a camera pitched down would tilt the mean itself and
+  // mix height into the floor distance. Zero = distances in 3-D.
+  Eigen::Vector3d up = Eigen::Vector3d::Zero();
+  if (params_.along_floor) up[floor().up] = 1.0;
   for (const MapSighting& s : sightings) {
     int best = -1;
     double best_sq = std::numeric_limits<double>::infinity();
     for (std::size_t i = 0; i < objects_.size(); ++i) {
       const MapObject& o = objects_[i];
       if (o.category != s.category) continue;
-      const double d_sq = (o.position - s.world).squaredNorm();
+      const Eigen::Vector3d offset = s.world - o.position;
+      const double height = offset.dot(up);
+      const double d_sq = (offset - height * up).squaredNorm();
       if (d_sq > radius_sq || d_sq >= best_sq) continue;
-      if (std::find(frame_claimed_.begin(), frame_claimed_.end(), static_cast<int>(i)) !=
-          frame_claimed_.end()) {
+      const bool stacked = up.squaredNorm() > 0.0 && std::abs(height) > params_.merge_radius;
+      if (!stacked && std::find(frame_claimed_.begin(), frame_claimed_.end(),
+                                static_cast<int>(i)) != frame_claimed_.end()) {
         continue;
       }
       best = static_cast<int>(i);

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <limits>
 
@@ -21,6 +22,15 @@ Eigen::Isometry3d cameraAt(double x, double y) {
   r.col(2) = Eigen::Vector3d(1, 0, 0);   // optical z → world +x
   pose.linear() = r;
   pose.translation() = Eigen::Vector3d(x, y, 1.4);
+  return pose;
+}
+
+// The same camera pitched down by `degrees` (its up vector tilts towards +x).
+Eigen::Isometry3d pitchedCameraAt(double x, double y, double degrees) {
+  const double p = degrees * 3.14159265358979 / 180.0;
+  Eigen::Isometry3d pose = cameraAt(x, y);
+  pose.linear().col(1) = Eigen::Vector3d(-std::sin(p), 0, -std::cos(p));  // optical y (down)
+  pose.linear().col(2) = Eigen::Vector3d(std::cos(p), 0, -std::sin(p));   // optical z
   return pose;
 }
 
@@ -69,6 +79,53 @@ TEST(ObjectMap, TwoDetectionsOfOneFrameAreTwoObjects) {
   ASSERT_EQ(map.objects().size(), 2u);
   EXPECT_NEAR(map.objects()[0].position.x(), 0.99, 1e-12);
   EXPECT_NEAR(map.objects()[1].position.x(), 1.31, 1e-12);
+}
+
+TEST(ObjectMap, PiecesOfOneTallObjectAreOneObjectAlongTheFloor) {
+  // A door's panel (centroid 1.25 m up) and, in the same frame, its lower part seen below a chair
+  // in front of it (0.2 m up, 0.39 m along the wall): one door on the floor map.
+  const MapSighting f0[] = {sighting(0, "door", 8.6, 1.49, 1.25),
+                            sighting(0, "door", 8.99, 1.49, 0.2)};
+  ObjectMap map;
+  map.addFrame(0, cameraAt(5, 0), f0);
+  ASSERT_EQ(map.objects().size(), 1u);
+  EXPECT_EQ(map.objects()[0].sightings, 2);
+  EXPECT_NEAR(map.objects()[0].position.x(), 8.795, 1e-12);
+  EXPECT_NEAR(map.objects()[0].position.z(), 0.725, 1e-12);
+  // Later frames of either piece join it, whatever their height.
+  const MapSighting f1[] = {sighting(1, "door", 8.8, 1.49, 0.2)};
+  map.addFrame(1, cameraAt(5.1, 0), f1);
+  ASSERT_EQ(map.objects().size(), 1u);
+  EXPECT_EQ(map.objects()[0].sightings, 3);
+
+  // A camera pitched down 20° (as a walking robot's looks at the floor ahead): the floor is still
+  // the world's x–y, so pieces 0.45 m apart along it and 1.05 m apart in height are one door
+  // (along the tilted camera up they would be 0.78 m apart).
+  const MapSighting pitched[] = {sighting(0, "door", 8.6, 1.49, 1.25),
+                                 sighting(0, "door", 9.05, 1.49, 0.2)};
+  ObjectMap from_pitched;
+  from_pitched.addFrame(0, pitchedCameraAt(5, 0, 20), pitched);
+  EXPECT_EQ(from_pitched.floor().up, 2);
+  EXPECT_EQ(from_pitched.objects().size(), 1u);
+
+  // In 3-D (along_floor off) the pieces are 1.12 m apart: two doors.
+  ObjectMapParams params;
+  params.along_floor = false;
+  ObjectMap in_3d(params);
+  in_3d.addFrame(0, cameraAt(5, 0), f0);
+  EXPECT_EQ(in_3d.objects().size(), 2u);
+}
+
+TEST(ObjectMap, SideBySideObjectsOfOneFrameStayTwo) {
+  // Two chairs 0.4 m apart at the same height in one frame: within merge_radius along the floor,
+  // but neither stands above the other, so they are two chairs.
+  const MapSighting f0[] = {sighting(0, "chair", 3.0, 0.0, 0.5),
+                            sighting(0, "chair", 3.0, 0.4, 0.5)};
+  ObjectMap map;
+  map.addFrame(0, cameraAt(0, 0), f0);
+  ASSERT_EQ(map.objects().size(), 2u);
+  EXPECT_EQ(map.objects()[0].sightings, 1);
+  EXPECT_EQ(map.objects()[1].sightings, 1);
 }
 
 TEST(ObjectMap, MinSightingsAndJson) {
