@@ -19,9 +19,9 @@ struct ObjectMapParams {
                               // position is this close (our choice: detection centroids of one
                               // door or cabinet move ~0.2 m with the visible part)
   bool along_floor = true;    // merge_radius is measured along the floor (height left out, the
-                              // up axis from the cameras), and a sighting that stands more than
-                              // merge_radius above or below an object already seen in the same
-                              // frame is a piece of it (a door split by a chair in front of it);
+                              // up axis from the cameras), and a sighting that lies more above
+                              // or below the detections of its frame that joined an object than
+                              // beside them is a piece of it (a door split by a chair in front);
                               // false = 3-D distance and one object per detection of a frame
   int min_sightings = 1;      // objects seen fewer times stay out of map.json "objects" and the
                               // picture (1 = every object; raise it to drop one-frame detections)
@@ -52,8 +52,8 @@ struct MapObject {
 // Fuses sightings frame by frame. Rule: each sighting of a frame, in the given order, joins the
 // nearest object of the same category whose mean lies within merge_radius (along the floor when
 // along_floor) and that no earlier sighting of the same frame has joined (two detections of one
-// frame are two objects) — unless, with along_floor, the sighting lies more than merge_radius above
-// or below that object's mean (pieces of one tall object, not two objects side by side);
+// frame are two objects) — unless, with along_floor, the sighting lies more above or below each of
+// those detections than beside it (pieces of one object, not two objects side by side);
 // otherwise it starts a new object. Different categories never merge. The object's position is
 // the running mean of its sightings.
 class ObjectMap {
@@ -94,7 +94,6 @@ class ObjectMap {
   std::vector<int> sighting_object_;  // per sighting: index into objects_
   std::vector<Eigen::Vector3d> trajectory_;
   Eigen::Vector3d up_sum_ = Eigen::Vector3d::Zero();
-  std::vector<int> frame_claimed_;  // objects_ indices joined in the current frame
 };
 
 // Rebuilds the map from a detect run's frames.jsonl ("pose" and detections' "world"); Error

@@ -101,14 +101,20 @@ void ObjectMap::addFrame(int frame, const Eigen::Isometry3d& world_from_camera,
     }
   }
   trajectory_.push_back(world_from_camera.translation());
-  up_sum_ -= world_from_camera.linear().col(1);  // optical −y is up for an upright camera
-  frame_claimed_.clear();
+  up_sum_ -= world_from_camera.linear().col(1);       // optical −y is up for an upright camera
+  const std::size_t frame_start = sightings_.size();  // this frame's sightings follow
   const double radius_sq = params_.merge_radius * params_.merge_radius;
   // The up axis of the picture so far (this frame's camera included): the world axis nearest the
   // cameras' mean up, as floor() draws it — a camera pitched down would tilt the mean itself and
   // mix height into the floor distance. Zero = distances in 3-D.
   Eigen::Vector3d up = Eigen::Vector3d::Zero();
   if (params_.along_floor) up[floor().up] = 1.0;
+  // More above or below than beside: a piece of the same object (a door's panel and its part below
+  // a chair, a chair's back and seat), not a second object standing next to it.
+  auto stacked = [&](const Eigen::Vector3d& offset) {
+    const double height = offset.dot(up);
+    return up.squaredNorm() > 0.0 && height * height > (offset - height * up).squaredNorm();
+  };
   for (const MapSighting& s : sightings) {
     int best = -1;
     double best_sq = std::numeric_limits<double>::infinity();
@@ -119,11 +125,13 @@ void ObjectMap::addFrame(int frame, const Eigen::Isometry3d& world_from_camera,
       const double height = offset.dot(up);
       const double d_sq = (offset - height * up).squaredNorm();
       if (d_sq > radius_sq || d_sq >= best_sq) continue;
-      const bool stacked = up.squaredNorm() > 0.0 && std::abs(height) > params_.merge_radius;
-      if (!stacked && std::find(frame_claimed_.begin(), frame_claimed_.end(),
-                                static_cast<int>(i)) != frame_claimed_.end()) {
-        continue;
+      // An object that a detection of this frame has joined takes another only as a piece of it.
+      bool taken = false;
+      for (std::size_t j = frame_start; j < sightings_.size() && !taken; ++j) {
+        taken =
+            sighting_object_[j] == static_cast<int>(i) && !stacked(s.world - sightings_[j].world);
       }
+      if (taken) continue;
       best = static_cast<int>(i);
       best_sq = d_sq;
     }
@@ -144,7 +152,6 @@ void ObjectMap::addFrame(int frame, const Eigen::Isometry3d& world_from_camera,
       o.spread = std::sqrt(o.sum_sq / o.sightings);
       o.last_frame = frame;
     }
-    frame_claimed_.push_back(best);
     sightings_.push_back(s);
     sighting_object_.push_back(best);
   }

@@ -116,6 +116,16 @@ TEST(ObjectMap, PiecesOfOneTallObjectAreOneObjectAlongTheFloor) {
   EXPECT_EQ(in_3d.objects().size(), 2u);
 }
 
+TEST(ObjectMap, AChairsBackAndSeatInOneFrameAreOneChair) {
+  // Back 0.83 m up, seat 0.51 m up and 0.28 m in front: more below than beside, one chair.
+  const MapSighting f0[] = {sighting(0, "chair", 7.36, 1.30, 0.83),
+                            sighting(0, "chair", 7.31, 1.02, 0.51)};
+  ObjectMap map;
+  map.addFrame(0, cameraAt(5, 0), f0);
+  ASSERT_EQ(map.objects().size(), 1u);
+  EXPECT_EQ(map.objects()[0].sightings, 2);
+}
+
 TEST(ObjectMap, SideBySideObjectsOfOneFrameStayTwo) {
   // Two chairs 0.4 m apart at the same height in one frame: within merge_radius along the floor,
   // but neither stands above the other, so they are two chairs.
