@@ -8,3 +8,7 @@ foreach(src ${sources})
   target_compile_definitions(${name} PRIVATE SEGCAT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)
 endforeach()
+# The soak run (bench/soak.cpp): a plain program, run by scripts/soak.sh from `make bench`.
+add_executable(soak soak.cpp)
+target_link_libraries(soak PRIVATE segcat_eval)
+set_target_properties(soak PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bench)

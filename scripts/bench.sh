@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# `make bench`: every Google Benchmark program under BUILD/bench, then the peer comparisons.
+# `make bench`: every Google Benchmark program under BUILD/bench, the peer comparisons, then the
+# soak run (scripts/soak.sh; SOAK_FRAMES=1000 shortens it).
 set -euo pipefail
 build=${1:-build}
 shopt -s nullglob
@@ -9,3 +10,4 @@ for b in "$build"/bench/bench_*; do
 done
 bash "$(dirname "$0")/eval_tracking.sh" "$build"
 bash "$(dirname "$0")/eval_detection.sh" "$build"
+bash "$(dirname "$0")/soak.sh" "$build"
