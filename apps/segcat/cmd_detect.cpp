@@ -4,10 +4,13 @@
 #include "commands.hpp"
 #include "progress.hpp"
 #include "segcat/config.hpp"
+#include "segcat/frame_images.hpp"
 #include "segcat/io.hpp"
 #include "segcat/object_map.hpp"
 #include "segcat/output.hpp"
 #include "segcat/pipeline.hpp"
+#include "segcat/result_copy.hpp"
+#include "segcat/runner.hpp"
 
 #include <opencv2/highgui.hpp>
 #include <opencv2/imgproc.hpp>
@@ -37,6 +40,7 @@ struct DetectOptions {
   bool map = false;
   SourceOptions source;
   VideoOptions video;
+  RunOptions run;
 };
 
 // The store's categories named by --category (all when none is named). Every failure names the
@@ -147,6 +151,17 @@ class LiveView {
   int shown_ = 0;
 };
 
+// One frame's buffers in the stream runner: the frame, the pipeline's result copied out of the
+// Pipeline, and what the writer side makes of it.
+struct DetectSlot {
+  RgbdFrame frame;
+  PipelineResult result;
+  std::vector<Detection> detections;  // result.detections points here
+  cv::Mat overlay, scratch16;
+  nlohmann::json record;  // frames.jsonl line, without the real-time latency
+  int index = 0;          // output frame number
+};
+
 void runDetect(const DetectOptions& o, const GlobalOptions& global) {
   const Config config = loadCommandConfig(global);
   const TemplateStore store = chooseCategories(loadTemplateStore(o.store), o.store, o.categories);
@@ -166,33 +181,54 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
 
   ProgressBar bar("detect", source->size(), global.quiet);
   StageTimes times;
-  RgbdFrame frame;
-  cv::Mat overlay;
-  int frames = 0, frames_with_pose = 0;
+  int frames = 0, frames_with_pose = 0, processed = 0;
   std::map<std::string, int> detections, frames_with;
   MotionTally motion;
   for (const Category& c : store.categories) detections[c.name] = frames_with[c.name] = 0;
-  while (source->next(frame)) {
-    const PipelineResult& r = pipeline.process(frame);
-    folder.writeLabels(frames, r.segmentation.labels);
-    folder.writeObjects(frames, r.objects);
-    if (!o.no_overlay || view || video) drawDetectionOverlay(frame.color, r, overlay);
-    if (!o.no_overlay) folder.writeOverlay(frames, overlay);
-    if (video) video->add(overlay, frame.timestamp);
-    const nlohmann::json timing = timingToJson(r.timing_ms, true);
+
+  const RunnerParams run_params = runnerParams(o.run, *source);
+  FrameRunner runner(run_params);
+  std::vector<DetectSlot> slots(static_cast<std::size_t>(runner.slots()));
+  const FrameImageWriter images(folder);
+  const bool draw = !o.no_overlay || view || video;
+  RealtimeReport realtime;
+  RunnerStages stages;
+  stages.read = [&](int s) { return source->next(slots[s].frame); };
+  stages.skip = [&] { return source->skip(); };
+  stages.timestamp = [&](int s) { return slots[s].frame.timestamp; };
+  stages.process = [&](int s) {
+    DetectSlot& slot = slots[s];
+    copyPipelineResult(pipeline.process(slot.frame), slot.result, slot.detections);
+    slot.index = processed++;
+  };
+  stages.encode = [&](int s) {
+    DetectSlot& slot = slots[s];
+    const PipelineResult& r = slot.result;
+    images.writeLabels(slot.index, r.segmentation.labels, slot.scratch16);
+    images.writeObjects(slot.index, r.objects, slot.scratch16);
+    if (draw) drawDetectionOverlay(slot.frame.color, r, slot.overlay);
+    if (!o.no_overlay) images.writeOverlay(slot.index, slot.overlay);
     nlohmann::json record = {
-        {"frame", frames}, {"name", frame.name}, {"timestamp", frame.timestamp}};
-    if (frame.world_from_camera) {
-      record["pose"] = poseJson(*frame.world_from_camera);
-      ++frames_with_pose;
-    }
+        {"frame", slot.index}, {"name", slot.frame.name}, {"timestamp", slot.frame.timestamp}};
+    if (slot.frame.world_from_camera) record["pose"] = poseJson(*slot.frame.world_from_camera);
     record["segments"] = segmentsToJson(r);
     record["detections"] = detectionsToJson(r);
     record["motion"] = motionToJson(r.motion);
-    record["timing_ms"] = timing;
-    folder.appendFrame(record);
+    record["timing_ms"] = timingToJson(r.timing_ms, true);
+    slot.record = std::move(record);
+  };
+  stages.finish = [&](int s, const FrameTimes& t) {
+    DetectSlot& slot = slots[s];
+    const PipelineResult& r = slot.result;
+    if (run_params.realtime) {
+      slot.record["index"] = slot.frame.index;
+      slot.record["latency_ms"] = realtime.add(t);
+    }
+    folder.appendFrame(slot.record);
+    if (video) video->add(slot.overlay, slot.frame.timestamp);
+    if (slot.frame.world_from_camera) ++frames_with_pose;
     motion.add(r.motion);
-    times.add(timing);
+    times.add(slot.record["timing_ms"]);
     std::set<std::string> seen;
     sightings.clear();
     for (const Detection& d : r.detections) {
@@ -201,11 +237,13 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
       if (d.world) sightings.push_back({frames, d.category, *d.world, d.score});
     }
     for (const std::string& c : seen) ++frames_with[c];
-    if (frame.world_from_camera) map.addFrame(frames, *frame.world_from_camera, sightings);
+    if (slot.frame.world_from_camera)
+      map.addFrame(frames, *slot.frame.world_from_camera, sightings);
     ++frames;
     bar.tick();
-    if (view && !view->show(frame, r, overlay)) break;
-  }
+    return !(view && !view->show(slot.frame, r, slot.overlay));
+  };
+  const RunnerStats run_stats = runner.run(stages);
   bar.finish();
   if (frames == 0) throw Error(o.input, "no frames to detect in");
   if (o.map) {
@@ -230,7 +268,9 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
                             {"detections", detections},
                             {"frames_with_detection", frames_with},
                             {"motion", motion.json(config.motion)},
-                            {"config", configToJson(config)}};
+                            {"config", configToJson(config)},
+                            {"run", runJson(run_params)}};
+  if (run_params.realtime) summary["realtime"] = realtime.json(run_stats);
   if (o.map) summary["map"] = {{"objects", map.mappedObjectCount()}};
   if (video) {
     video->finish();
@@ -239,6 +279,7 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
   folder.writeSummary(summary);
   folder.commit();
   if (video) video->commit();
+  if (run_params.realtime) realtime.print("detect", run_stats);
 }
 
 }  // namespace
@@ -259,6 +300,7 @@ void addDetectCommand(CLI::App& app, GlobalOptions& global) {
   cmd->add_flag("--overwrite", o->overwrite, "replace an existing output folder");
   cmd->add_flag("--no-overlay", o->no_overlay, "do not write overlay/ images");
   addVideoOptions(*cmd, o->video);
+  addRunOptions(*cmd, o->run);
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file");
   addMotionOption(*cmd, global);
   cmd->add_flag("--quiet", global.quiet, "no progress bar");

@@ -3,6 +3,7 @@
 #include "commands.hpp"
 #include "progress.hpp"
 #include "segcat/config.hpp"
+#include "segcat/frame_images.hpp"
 #include "segcat/output.hpp"
 #include "segcat/segmentation.hpp"
 
@@ -20,6 +21,7 @@ struct SegmentOptions {
   bool overlay = true;
   SourceOptions source;
   VideoOptions video;
+  RunOptions run;
 };
 
 nlohmann::json timingJson(const SegmenterTiming& t) {
@@ -41,40 +43,74 @@ void run(const SegmentOptions& options, const GlobalOptions& global) {
                                           inputs, &out);
   }
   Segmenter segmenter(config.segmenter);
-  Segmentation segmentation;
   StageTimes times;
-  RgbdFrame frame;
-  cv::Mat overlay, cuts;
   std::size_t frames = 0, segments = 0;
+  int processed = 0;
   ProgressBar bar("segment", source->size(), global.quiet);
-  while (source->next(frame)) {
-    segmenter.segment(frame, segmentation);
-    const int index = static_cast<int>(frames);
-    out.writeLabels(index, segmentation.labels);
-    if (options.overlay || video) {
-      drawLabelOverlay(frame.color, segmentation.labels, nullptr, 0.5, overlay);
-      segmenter.depthCutMask(cuts);
-      overlay.setTo(cv::Scalar(255, 255, 255), cuts);
-      if (options.overlay) out.writeOverlay(index, overlay);
-      if (video) video->add(overlay, frame.timestamp);
+
+  // One frame's buffers in the stream runner.
+  struct Slot {
+    RgbdFrame frame;
+    Segmentation segmentation;
+    SegmenterTiming timing;
+    cv::Mat cuts, overlay, scratch16;
+    nlohmann::json record;  // frames.jsonl line, without the real-time latency
+    int index = 0;
+  };
+  const RunnerParams run_params = runnerParams(options.run, *source);
+  FrameRunner runner(run_params);
+  std::vector<Slot> slots(static_cast<std::size_t>(runner.slots()));
+  const FrameImageWriter images(out);
+  const bool draw = options.overlay || video;
+  RealtimeReport realtime;
+  RunnerStages stages;
+  stages.read = [&](int s) { return source->next(slots[s].frame); };
+  stages.skip = [&] { return source->skip(); };
+  stages.timestamp = [&](int s) { return slots[s].frame.timestamp; };
+  stages.process = [&](int s) {
+    Slot& slot = slots[s];
+    segmenter.segment(slot.frame, slot.segmentation);
+    if (draw) segmenter.depthCutMask(slot.cuts);
+    slot.timing = segmenter.lastTiming();
+    slot.index = processed++;
+  };
+  stages.encode = [&](int s) {
+    Slot& slot = slots[s];
+    images.writeLabels(slot.index, slot.segmentation.labels, slot.scratch16);
+    if (draw) {
+      drawLabelOverlay(slot.frame.color, slot.segmentation.labels, nullptr, 0.5, slot.overlay);
+      slot.overlay.setTo(cv::Scalar(255, 255, 255), slot.cuts);
+      if (options.overlay) images.writeOverlay(slot.index, slot.overlay);
     }
     nlohmann::json record;
-    record["frame"] = index;
-    record["name"] = frame.name;
-    record["timestamp"] = frame.timestamp;
+    record["frame"] = slot.index;
+    record["name"] = slot.frame.name;
+    record["timestamp"] = slot.frame.timestamp;
     nlohmann::json list = nlohmann::json::array();
-    for (int l = 1; l <= segmentation.count(); ++l) {
-      const SegmentInfo& s = segmentation.segments[l - 1];
-      list.push_back({{"label", l}, {"pixels", s.pixels}, {"touches_border", s.touches_border}});
+    for (int l = 1; l <= slot.segmentation.count(); ++l) {
+      const SegmentInfo& info = slot.segmentation.segments[l - 1];
+      list.push_back(
+          {{"label", l}, {"pixels", info.pixels}, {"touches_border", info.touches_border}});
     }
     record["segments"] = std::move(list);
-    record["timing_ms"] = timingJson(segmenter.lastTiming());
-    times.add(record["timing_ms"]);
-    out.appendFrame(record);
-    segments += static_cast<std::size_t>(segmentation.count());
+    record["timing_ms"] = timingJson(slot.timing);
+    slot.record = std::move(record);
+  };
+  stages.finish = [&](int s, const FrameTimes& t) {
+    Slot& slot = slots[s];
+    if (run_params.realtime) {
+      slot.record["index"] = slot.frame.index;
+      slot.record["latency_ms"] = realtime.add(t);
+    }
+    if (video) video->add(slot.overlay, slot.frame.timestamp);
+    times.add(slot.record["timing_ms"]);
+    out.appendFrame(slot.record);
+    segments += static_cast<std::size_t>(slot.segmentation.count());
     ++frames;
     bar.tick();
-  }
+    return true;
+  };
+  const RunnerStats run_stats = runner.run(stages);
   bar.finish();
   if (frames == 0) throw Error(options.input, "no frames to segment");
   nlohmann::json summary;
@@ -84,6 +120,8 @@ void run(const SegmentOptions& options, const GlobalOptions& global) {
   summary["mean_segments"] = static_cast<double>(segments) / static_cast<double>(frames);
   summary["timing_ms"] = times.summary();
   summary["segmenter"] = config.segmenter;
+  summary["run"] = runJson(run_params);
+  if (run_params.realtime) summary["realtime"] = realtime.json(run_stats);
   if (video) {
     video->finish();
     summary["video"] = videoJson(*video);
@@ -91,6 +129,7 @@ void run(const SegmentOptions& options, const GlobalOptions& global) {
   out.writeSummary(summary);
   out.commit();
   if (video) video->commit();
+  if (run_params.realtime) realtime.print("segment", run_stats);
 }
 
 }  // namespace
@@ -105,6 +144,7 @@ void addSegmentCommand(CLI::App& app, GlobalOptions& global) {
   cmd->add_flag("--overwrite", options->overwrite, "replace an existing output folder");
   cmd->add_flag("!--no-overlay", options->overlay, "do not write overlay/ pictures");
   addVideoOptions(*cmd, options->video);
+  addRunOptions(*cmd, options->run);
   addSourceOptions(*cmd, options->source);
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file first");
   cmd->add_flag("--quiet", global.quiet, "no progress bar");

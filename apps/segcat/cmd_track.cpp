@@ -4,9 +4,11 @@
 #include "progress.hpp"
 #include "segcat/config.hpp"
 #include "segcat/features.hpp"
+#include "segcat/frame_images.hpp"
 #include "segcat/io.hpp"
 #include "segcat/output.hpp"
 #include "segcat/pipeline.hpp"
+#include "segcat/result_copy.hpp"
 
 #include <algorithm>
 #include <fstream>
@@ -23,6 +25,7 @@ struct TrackOptions {
   std::string sfv_stream;  // optional: SFVs in the framed 47-byte stream format
   SourceOptions source;
   VideoOptions video;
+  RunOptions run;
 };
 
 nlohmann::json timingJson(const PipelineTiming& t) {
@@ -51,43 +54,75 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
   Pipeline pipeline(config);
   ProgressBar bar("track", source->size(), global.quiet);
   StageTimes times;
-  RgbdFrame frame;
-  cv::Mat overlay;
-  int frames = 0;
+  int frames = 0, processed = 0;
   std::size_t segments = 0, consistent = 0, consistent_pixels = 0, pixels = 0;
   // Distinct track IDs, counted without keeping them (a set grew by ~10 KB per frame): the tracker
   // hands out new IDs in increasing order, so an ID above every earlier frame's is a new one.
   std::size_t track_ids = 0;
   std::int64_t highest_id = 0;
   MotionTally motion;
-  while (source->next(frame)) {
-    const PipelineResult& r = pipeline.process(frame);
-    folder.writeLabels(frames, r.segmentation.labels);
-    if (!o.no_overlay || video) drawTrackOverlay(frame.color, r, overlay);
-    if (!o.no_overlay) folder.writeOverlay(frames, overlay);
-    if (video) video->add(overlay, frame.timestamp);
-    if (sfv_out.is_open()) {
-      writeSfvFrame(sfv_out, static_cast<std::uint32_t>(frames), frame.timestamp, r.sfvs);
+
+  // One frame's buffers in the stream runner.
+  struct Slot {
+    RgbdFrame frame;
+    PipelineResult result;
+    std::vector<Detection> detections;
+    cv::Mat overlay, scratch16;
+    nlohmann::json record;  // frames.jsonl line, without the real-time latency
+    int index = 0;
+  };
+  const RunnerParams run_params = runnerParams(o.run, *source);
+  FrameRunner runner(run_params);
+  std::vector<Slot> slots(static_cast<std::size_t>(runner.slots()));
+  const FrameImageWriter images(folder);
+  const bool draw = !o.no_overlay || video;
+  RealtimeReport realtime;
+  RunnerStages stages;
+  stages.read = [&](int s) { return source->next(slots[s].frame); };
+  stages.skip = [&] { return source->skip(); };
+  stages.timestamp = [&](int s) { return slots[s].frame.timestamp; };
+  stages.process = [&](int s) {
+    Slot& slot = slots[s];
+    copyPipelineResult(pipeline.process(slot.frame), slot.result, slot.detections);
+    slot.index = processed++;
+  };
+  stages.encode = [&](int s) {
+    Slot& slot = slots[s];
+    const PipelineResult& r = slot.result;
+    images.writeLabels(slot.index, r.segmentation.labels, slot.scratch16);
+    if (draw) drawTrackOverlay(slot.frame.color, r, slot.overlay);
+    if (!o.no_overlay) images.writeOverlay(slot.index, slot.overlay);
+    slot.record = {{"frame", slot.index},
+                   {"name", slot.frame.name},
+                   {"timestamp", slot.frame.timestamp},
+                   {"segments", segmentsToJson(r)},
+                   {"detections", nlohmann::json::array()},
+                   {"motion", motionToJson(r.motion)},
+                   {"timing_ms", timingJson(r.timing_ms)}};
+  };
+  stages.finish = [&](int s, const FrameTimes& t) {
+    Slot& slot = slots[s];
+    const PipelineResult& r = slot.result;
+    if (run_params.realtime) {
+      slot.record["index"] = slot.frame.index;
+      slot.record["latency_ms"] = realtime.add(t);
     }
-    const nlohmann::json timing = timingJson(r.timing_ms);
-    folder.appendFrame({{"frame", frames},
-                        {"name", frame.name},
-                        {"timestamp", frame.timestamp},
-                        {"segments", segmentsToJson(r)},
-                        {"detections", nlohmann::json::array()},
-                        {"motion", motionToJson(r.motion)},
-                        {"timing_ms", timing}});
-    times.add(timing);
+    if (video) video->add(slot.overlay, slot.frame.timestamp);
+    if (sfv_out.is_open()) {
+      writeSfvFrame(sfv_out, static_cast<std::uint32_t>(frames), slot.frame.timestamp, r.sfvs);
+    }
+    folder.appendFrame(slot.record);
+    times.add(slot.record["timing_ms"]);
     motion.add(r.motion);
     std::int64_t frame_highest = highest_id;
-    for (std::size_t s = 0; s < r.tracked.segments.size(); ++s) {
-      const int n = r.segmentation.segments[s].pixels;
-      const std::int64_t id = r.tracked.segments[s].id;
+    for (std::size_t i = 0; i < r.tracked.segments.size(); ++i) {
+      const int n = r.segmentation.segments[i].pixels;
+      const std::int64_t id = r.tracked.segments[i].id;
       if (id > highest_id) ++track_ids;  // IDs within a frame are distinct
       frame_highest = std::max(frame_highest, id);
       ++segments;
       pixels += static_cast<std::size_t>(n);
-      if (r.tracked.segments[s].consistent) {
+      if (r.tracked.segments[i].consistent) {
         ++consistent;
         consistent_pixels += static_cast<std::size_t>(n);
       }
@@ -95,7 +130,9 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
     highest_id = frame_highest;
     ++frames;
     bar.tick();
-  }
+    return true;
+  };
+  const RunnerStats run_stats = runner.run(stages);
   bar.finish();
   if (frames == 0) throw Error(o.input, "no frames to track");
   if (sfv_out.is_open()) {
@@ -114,7 +151,9 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
       {"consistent_pixel_share", pixels ? static_cast<double>(consistent_pixels) / pixels : 0.0},
       {"detections", nlohmann::json::object()},
       {"motion", motion.json(config.motion)},
-      {"config", configToJson(config)}};
+      {"config", configToJson(config)},
+      {"run", runJson(run_params)}};
+  if (run_params.realtime) summary["realtime"] = realtime.json(run_stats);
   if (video) {
     video->finish();
     summary["video"] = videoJson(*video);
@@ -122,6 +161,7 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
   folder.writeSummary(summary);
   folder.commit();
   if (video) video->commit();
+  if (run_params.realtime) realtime.print("track", run_stats);
 }
 
 }  // namespace
@@ -136,6 +176,7 @@ void addTrackCommand(CLI::App& app, GlobalOptions& global) {
   cmd->add_flag("--overwrite", o->overwrite, "replace an existing output folder");
   cmd->add_flag("--no-overlay", o->no_overlay, "do not write overlay/ images");
   addVideoOptions(*cmd, o->video);
+  addRunOptions(*cmd, o->run);
   cmd->add_option("--sfv-stream", o->sfv_stream,
                   "also write every frame's SFVs to this file (framed 47-byte records)");
   cmd->add_option("--config", global.config_file, "load parameters from this JSON file");

@@ -5,6 +5,7 @@
 #include "segcat/io.hpp"
 #include "segcat/json_text.hpp"
 #include "segcat/output.hpp"
+#include "segcat/runner.hpp"
 
 #include <CLI/CLI.hpp>
 
@@ -40,6 +41,30 @@ struct VideoOptions {
 void addVideoOptions(CLI::App& cmd, VideoOptions& video);
 // summary.json's "video": file, frames, fps, fourcc.
 nlohmann::json videoJson(const VideoOutput& video);
+
+// --threads N and --realtime on the stream commands (segment, track, detect): run options, not
+// config keys (docs/architecture.md "The stream runner").
+struct RunOptions {
+  int threads = RunnerParams{}.threads;  // --threads: threads sharing the stages
+  bool realtime = false;                 // --realtime: pace by timestamps, drop when behind
+};
+void addRunOptions(CLI::App& cmd, RunOptions& run);
+// The runner's parameters; a live source (openni2) always runs in real time.
+RunnerParams runnerParams(const RunOptions& run, const FrameSource& source);
+
+// The real-time figures of a run: frames captured, processed and dropped, and the latency from
+// capture to the result (pipeline done) and to the frame's images written.
+struct RealtimeReport {
+  LatencyStats result_ms, written_ms;
+  // frames.jsonl's "latency_ms" of one frame (ms) and adds it to the percentiles.
+  nlohmann::json add(const FrameTimes& times);
+  // summary.json's "realtime".
+  nlohmann::json json(const RunnerStats& stats) const;
+  // One line on stdout: captured, processed, dropped, latency p50/p99.
+  void print(const std::string& command, const RunnerStats& stats) const;
+};
+// summary.json's "run": threads, realtime (and "realtime" when it was on).
+nlohmann::json runJson(const RunnerParams& params);
 
 // Adds --motion to a command that tracks.
 void addMotionOption(CLI::App& cmd, GlobalOptions& global);

@@ -136,6 +136,52 @@ void addVideoOptions(CLI::App& cmd, VideoOptions& video) {
       ->needs(file);
 }
 
+void addRunOptions(CLI::App& cmd, RunOptions& run) {
+  cmd.add_option("--threads", run.threads,
+                 "threads sharing reading, the pipeline and writing (1 = one thread; default " +
+                     std::to_string(RunnerParams{}.threads) + ")")
+      ->check(inRange(1, 64));
+  cmd.add_flag("--realtime", run.realtime,
+               "deliver the recording at the pace of its timestamps, as a camera would, and drop "
+               "the frames the pipeline is too busy to take (counted in summary.json)");
+}
+
+RunnerParams runnerParams(const RunOptions& run, const FrameSource& source) {
+  RunnerParams params;
+  params.threads = run.threads;
+  params.realtime = run.realtime || source.format() == "openni2";
+  return params;
+}
+
+nlohmann::json RealtimeReport::add(const FrameTimes& times) {
+  const double result = 1000.0 * (times.processed - times.captured);
+  const double written = 1000.0 * (times.encoded - times.captured);
+  result_ms.add(result);
+  written_ms.add(written);
+  return {{"result", result}, {"written", written}};
+}
+
+nlohmann::json RealtimeReport::json(const RunnerStats& stats) const {
+  return {{"frames_captured", stats.read},
+          {"frames_processed", stats.finished},
+          {"dropped", stats.dropped},
+          {"latency_ms", {{"result", result_ms.json()}, {"written", written_ms.json()}}}};
+}
+
+void RealtimeReport::print(const std::string& command, const RunnerStats& stats) const {
+  std::printf(
+      "%s: real time: %lld frames processed, %lld dropped; latency capture -> written "
+      "p50 %.1f ms, p99 %.1f ms, max %.1f ms\n",
+      command.c_str(), static_cast<long long>(stats.finished),
+      static_cast<long long>(stats.dropped), written_ms.quantile(0.5), written_ms.quantile(0.99),
+      written_ms.max());
+  std::fflush(stdout);
+}
+
+nlohmann::json runJson(const RunnerParams& params) {
+  return {{"threads", params.threads}, {"realtime", params.realtime}};
+}
+
 nlohmann::json videoJson(const VideoOutput& video) {
   return {{"file", video.path().string()},
           {"frames", video.frames()},

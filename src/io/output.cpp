@@ -1,5 +1,7 @@
 #include "segcat/output.hpp"
 
+#include "segcat/frame_images.hpp"
+
 #include "detail.hpp"
 #include "segcat/core.hpp"
 #include "segcat/json_text.hpp"
@@ -291,7 +293,6 @@ OutputFolder::OutputFolder(fs::path dir, bool overwrite, const std::vector<std::
     unregisterStaging(signal_slot_);
     throw Error(staging_.string(), "cannot create output folder: " + ec.message());
   }
-  png_params_ = {cv::IMWRITE_PNG_COMPRESSION, 1};  // fast; labels compress well anyway
 }
 
 OutputFolder::~OutputFolder() {
@@ -303,19 +304,22 @@ OutputFolder::~OutputFolder() {
   unregisterStaging(signal_slot_);
 }
 
-void OutputFolder::writePng(const std::string& sub, int frame, const cv::Mat& image) {
-  const fs::path folder = staging_ / sub;
+namespace {
+
+void writeFramePng(const fs::path& staging, const std::string& sub, int frame,
+                   const cv::Mat& image) {
+  const fs::path folder = staging / sub;
   std::error_code ec;
-  fs::create_directories(folder, ec);
+  fs::create_directories(folder, ec);  // concurrent calls: the folder exists for every caller
   const fs::path file = folder / frameFileName(frame);
-  if (!cv::imwrite(file.string(), image, png_params_)) {
+  if (!cv::imwrite(file.string(), image, framePngParams())) {
     throw Error(file.string(), "cannot write image");
   }
 }
 
-void OutputFolder::writeLabels(int frame, const cv::Mat& labels) {
+void writeLabelPng(const fs::path& staging, int frame, const cv::Mat& labels, cv::Mat& scratch16) {
   if (labels.type() == CV_16U) {
-    writePng("labels", frame, labels);
+    writeFramePng(staging, "labels", frame, labels);
     return;
   }
   if (labels.type() != CV_32S) {
@@ -327,27 +331,65 @@ void OutputFolder::writeLabels(int frame, const cv::Mat& labels) {
     throw Error("labels/" + frameFileName(frame),
                 "label " + std::to_string(static_cast<long>(max_label)) + " does not fit 16 bits");
   }
-  labels.convertTo(scratch16_, CV_16U);
-  writePng("labels", frame, scratch16_);
+  labels.convertTo(scratch16, CV_16U);
+  writeFramePng(staging, "labels", frame, scratch16);
 }
 
-void OutputFolder::writeObjects(int frame, const cv::Mat& mask) {
+void writeObjectPng(const fs::path& staging, int frame, const cv::Mat& mask, cv::Mat& scratch16) {
   if (mask.type() == CV_16U) {
-    writePng("objects", frame, mask);
+    writeFramePng(staging, "objects", frame, mask);
     return;
   }
   if (mask.type() != CV_32S) {
     throw Error("objects/" + frameFileName(frame), "object mask must be CV_32S or CV_16U");
   }
-  mask.convertTo(scratch16_, CV_16U);
-  writePng("objects", frame, scratch16_);
+  mask.convertTo(scratch16, CV_16U);
+  writeFramePng(staging, "objects", frame, scratch16);
 }
 
-void OutputFolder::writeOverlay(int frame, const cv::Mat& bgr) {
+void writeOverlayPng(const fs::path& staging, int frame, const cv::Mat& bgr) {
   if (bgr.type() != CV_8UC3) {
     throw Error("overlay/" + frameFileName(frame), "overlay must be CV_8UC3");
   }
-  writePng("overlay", frame, bgr);
+  writeFramePng(staging, "overlay", frame, bgr);
+}
+
+}  // namespace
+
+const std::vector<int>& framePngParams() {
+  // Measured (docs/architecture.md "PNG settings"): OpenCV's preset without parameters encodes a
+  // 7-Scenes overlay in ~60 % and a label image in ~35 % of the time of {COMPRESSION, 1}, at the
+  // same size (labels, overlays) or smaller (object masks).
+  static const std::vector<int> params;
+  return params;
+}
+
+void FrameImageWriter::writeLabels(int frame, const cv::Mat& labels, cv::Mat& scratch16) const {
+  writeLabelPng(staging_, frame, labels, scratch16);
+}
+
+void FrameImageWriter::writeObjects(int frame, const cv::Mat& mask, cv::Mat& scratch16) const {
+  writeObjectPng(staging_, frame, mask, scratch16);
+}
+
+void FrameImageWriter::writeOverlay(int frame, const cv::Mat& bgr) const {
+  writeOverlayPng(staging_, frame, bgr);
+}
+
+void OutputFolder::writePng(const std::string& sub, int frame, const cv::Mat& image) {
+  writeFramePng(staging_, sub, frame, image);
+}
+
+void OutputFolder::writeLabels(int frame, const cv::Mat& labels) {
+  writeLabelPng(staging_, frame, labels, scratch16_);
+}
+
+void OutputFolder::writeObjects(int frame, const cv::Mat& mask) {
+  writeObjectPng(staging_, frame, mask, scratch16_);
+}
+
+void OutputFolder::writeOverlay(int frame, const cv::Mat& bgr) {
+  writeOverlayPng(staging_, frame, bgr);
 }
 
 void OutputFolder::appendFrame(const nlohmann::json& record) {

@@ -1,0 +1,36 @@
+// The per-frame images of an output folder (labels/, objects/, overlay/), written from any thread:
+// the stream runner encodes several frames at once (docs/architecture.md "The stream runner").
+#pragma once
+
+#include "segcat/output.hpp"
+
+#include <opencv2/core.hpp>
+
+#include <filesystem>
+#include <vector>
+
+namespace segcat {
+
+// The PNG settings of every frame image segcat writes: OpenCV's speed preset (no parameters:
+// the SUB filter, zlib level 1, the RLE strategy), chosen by measurement on real 7-Scenes frames
+// (docs/architecture.md "PNG settings"). Empty: cv::imwrite's defaults.
+const std::vector<int>& framePngParams();
+
+// Writes one OutputFolder's frame images into its staging folder, exactly as OutputFolder's
+// writeLabels/writeObjects/writeOverlay do (same files, bytes and errors), but without shared
+// scratch buffers: calls for different frames may run concurrently. The folder must outlive it.
+class FrameImageWriter {
+ public:
+  explicit FrameImageWriter(const OutputFolder& folder) : staging_(folder.staging()) {}
+  // labels/NNNNNN.png from CV_32S or CV_16U labels; `scratch16` is the caller's buffer.
+  void writeLabels(int frame, const cv::Mat& labels, cv::Mat& scratch16) const;
+  // objects/NNNNNN.png from a CV_16U (or CV_32S) mask.
+  void writeObjects(int frame, const cv::Mat& mask, cv::Mat& scratch16) const;
+  // overlay/NNNNNN.png from a CV_8UC3 picture.
+  void writeOverlay(int frame, const cv::Mat& bgr) const;
+
+ private:
+  std::filesystem::path staging_;
+};
+
+}  // namespace segcat
