@@ -7,5 +7,6 @@ for b in "$build"/bench/bench_*; do
   echo "== $(basename "$b")"
   "$b" --benchmark_counters_tabular=true
 done
+bash "$(dirname "$0")/bench_end_to_end.sh" "$build"
 bash "$(dirname "$0")/eval_tracking.sh" "$build"
 bash "$(dirname "$0")/eval_detection.sh" "$build"

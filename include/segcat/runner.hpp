@@ -16,9 +16,11 @@ namespace segcat {
 
 // Run options of the stream commands (`--threads`, `--realtime`): flags only, not config keys.
 struct RunnerParams {
-  int threads = 2;           // threads sharing the stages; 1 = every stage on the calling thread
-  int frames_in_flight = 0;  // slots (frame buffers) cycling through the stages; 0 = threads + 3
-  bool realtime = false;     // pace by timestamps on a capture thread; drop frames when behind
+  int threads = 2;  // threads sharing the stages; 1 = every stage on the calling thread
+  // Slots (frame buffers) cycling through the stages; 0 = threads + 1 (real time: threads + 3,
+  // for the frame being read, the one waiting for the pipeline and the one it processes).
+  int frames_in_flight = 0;
+  bool realtime = false;  // pace by timestamps on a capture thread; drop frames when behind
   double default_interval = 1.0 / 30.0;  // s: capture interval where timestamps do not increase
 };
 

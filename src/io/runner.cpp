@@ -320,7 +320,8 @@ FrameRunner::FrameRunner(RunnerParams params, RunnerClock* clock)
   if (!(params_.default_interval > 0.0) || !std::isfinite(params_.default_interval)) {
     params_.default_interval = 1.0 / 30.0;
   }
-  slots_ = params_.frames_in_flight > 0 ? params_.frames_in_flight : params_.threads + 3;
+  const int automatic = params_.threads + (params_.realtime ? 3 : 1);
+  slots_ = params_.frames_in_flight > 0 ? params_.frames_in_flight : automatic;
   slots_ = std::max(slots_, params_.realtime ? 3 : 1);
 }
 

@@ -2,6 +2,7 @@
 // then detect it in later frames of the same orbit.
 #include "segcat/learning.hpp"
 #include "segcat/pipeline.hpp"
+#include "segcat/result_copy.hpp"
 #include "segcat/synth.hpp"
 
 #include <gtest/gtest.h>
@@ -133,6 +134,47 @@ TEST_F(PipelineMatch, DetectsTheLearnedCabinetInsideItsGroundTruth) {
   }
   std::printf("cabinet detected in %d of %d later frames\n", frames_with_detection, later_frames);
   EXPECT_GE(frames_with_detection, later_frames * 3 / 4);
+}
+
+// The stream runner's copy of a result stays what it was while the Pipeline goes on, and equals
+// the result member by member (labels, objects, detections, segments, tracking).
+TEST_F(PipelineMatch, ACopiedResultSurvivesTheNextFrame) {
+  const ObjectTemplate learned = learnCabinet(*frames_, 16);
+  ASSERT_GE(learned.segmentCount(), 1);
+  TemplateStore store;
+  store.category("file_cabinet").templates.push_back(learned);
+  Pipeline pipeline;
+  pipeline.setTemplates(store);
+  PipelineResult copy;
+  std::vector<Detection> detections;
+  int compared = 0, with_detections = 0;
+  for (std::size_t i = 16; i < frames_->size(); ++i) {
+    const PipelineResult& r = pipeline.process((*frames_)[i].frame);
+    copyPipelineResult(r, copy, detections);
+    const cv::Mat labels = r.segmentation.labels.clone();
+    const cv::Mat objects = r.objects.clone();
+    const std::vector<Detection> expected(r.detections.begin(), r.detections.end());
+    const std::size_t segments = r.segmentation.segments.size();
+    if (i + 1 < frames_->size()) pipeline.process((*frames_)[i + 1].frame);  // overwrites r
+    EXPECT_EQ(cv::countNonZero(copy.segmentation.labels != labels), 0);
+    EXPECT_EQ(cv::countNonZero(copy.objects != objects), 0);
+    EXPECT_EQ(copy.segmentation.segments.size(), segments);
+    EXPECT_EQ(copy.tracked.segments.size(), segments);
+    EXPECT_EQ(copy.candidates.size(), segments);
+    EXPECT_EQ(copy.sfvs.size(), segments);
+    ASSERT_EQ(copy.detections.size(), expected.size());
+    EXPECT_EQ(copy.detections.data(), detections.data());
+    for (std::size_t d = 0; d < expected.size(); ++d) {
+      EXPECT_EQ(copy.detections[d].category, expected[d].category);
+      EXPECT_EQ(copy.detections[d].instance, expected[d].instance);
+      EXPECT_EQ(copy.detections[d].labels, expected[d].labels);
+      EXPECT_EQ(copy.detections[d].score, expected[d].score);
+    }
+    with_detections += expected.empty() ? 0 : 1;
+    ++compared;
+  }
+  EXPECT_EQ(compared, 20);
+  EXPECT_GE(with_detections, 10);  // the copy of detections was exercised
 }
 
 TEST_F(PipelineMatch, AnEmptyStoreOrNoStoreDetectsNothing) {
