@@ -80,7 +80,10 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
   RunnerStages stages;
   stages.read = [&](int s) { return source->next(slots[s].frame); };
   stages.skip = [&] { return source->skip(); };
-  stages.timestamp = [&](int s) { return slots[s].frame.timestamp; };
+  // A camera (openni2) gets no timestamp callback: its frames are captured as they come.
+  if (source->format() != "openni2") {
+    stages.timestamp = [&](int s) { return slots[s].frame.timestamp; };
+  }
   stages.process = [&](int s) {
     Slot& slot = slots[s];
     copyPipelineResult(pipeline.process(slot.frame), slot.result, slot.detections);

@@ -225,8 +225,12 @@ class Run {
           break;
         }
         const double now = clock_.now();
-        const double capture = pacer.capture(stages_.timestamp(slot), now);
-        if (pacer.superseded(capture, now)) {
+        // Without a timestamp callback the source is a live camera: a frame is captured when read()
+        // returns it (the camera's clock drifts from ours and its driver already paces the
+        // stream), never held back and never found late.
+        const bool live = !stages_.timestamp;
+        const double capture = live ? now : pacer.capture(stages_.timestamp(slot), now);
+        if (!live && pacer.superseded(capture, now)) {
           const int skip = pacer.framesToSkip(capture, now);
           int skipped = 0;
           bool more = true;

@@ -400,6 +400,31 @@ TEST(FrameRunner, RealtimeWithASlowStageDropsAndAccountsForEveryFrame) {
   }
 }
 
+// A live camera (no timestamp callback): frames are captured when read, never held back or found
+// late whatever their timestamps; every frame is finished or dropped.
+TEST(FrameRunner, RealtimeFromALiveCameraCapturesFramesWhenRead) {
+  TestClock clock;
+  clock.advanceTo(5.0);
+  RunnerParams params;
+  params.threads = 2;
+  params.realtime = true;
+  FrameRunner runner(params, &clock);
+  FakeStream stream(30, runner.slots());
+  RunnerStages stages = stream.stages();
+  stages.timestamp = nullptr;
+  std::vector<double> captured;
+  const auto finish = stages.finish;
+  stages.finish = [&](int slot, const FrameTimes& t) {
+    captured.push_back(t.captured);
+    return finish(slot, t);
+  };
+  const RunnerStats stats = runner.run(stages);  // never sleeps: the test clock never moves
+  EXPECT_EQ(stats.read, 30);
+  EXPECT_EQ(stats.finished + stats.dropped, 30);
+  ASSERT_FALSE(captured.empty());
+  for (const double c : captured) EXPECT_DOUBLE_EQ(c, 5.0);
+}
+
 TEST(LatencyStats, PercentilesOfTheSamples) {
   LatencyStats stats;
   EXPECT_TRUE(std::isnan(stats.quantile(0.5)));
