@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# `make bench`: every Google Benchmark program under BUILD/bench, the peer comparisons, then the
-# soak run (scripts/soak.sh; SOAK_FRAMES=1000 shortens it).
+# `make bench`: every Google Benchmark program under BUILD/bench, detect end to end, the peer
+# comparisons, then the soak run (scripts/soak.sh; SOAK_FRAMES=2000 shortens it).
 set -euo pipefail
 build=${1:-build}
 shopt -s nullglob
