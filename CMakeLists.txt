@@ -36,6 +36,7 @@ option(SEGCAT_BUILD_APPS "Build the segcat command line and its end-to-end tests
        ${PROJECT_IS_TOP_LEVEL})
 option(SEGCAT_WITH_PCL "PCD input and the PCL benchmark peer" ON)
 option(SEGCAT_WITH_OPENNI2 "Live OpenNI2 cameras" ON)
+option(SEGCAT_WITH_ROSBAG "ROS 1 bag input (Debian's rosbag_storage; off when it is missing)" ON)
 option(SEGCAT_INSTALL "Install the headers, libraries, CMake package and segcat.pc"
        ${PROJECT_IS_TOP_LEVEL})
 
@@ -90,6 +91,13 @@ if(SEGCAT_WITH_OPENNI2)
   if(NOT SEGCAT_OPENNI2_FOUND)
     message(STATUS "OpenNI2 not found: live cameras disabled")
     set(SEGCAT_WITH_OPENNI2 OFF)
+  endif()
+endif()
+if(SEGCAT_WITH_ROSBAG)
+  include(cmake/segcat_rosbag.cmake)
+  if(NOT SEGCAT_ROSBAG_FOUND)
+    message(STATUS "rosbag_storage or the ROS message headers not found: ROS bag input disabled")
+    set(SEGCAT_WITH_ROSBAG OFF)
   endif()
 endif()
 

@@ -10,6 +10,13 @@ if(SEGCAT_WITH_OPENNI2 AND io_type STREQUAL "STATIC_LIBRARY")
   target_compile_definitions(segcat_io PRIVATE SEGCAT_WITH_OPENNI2=1)
   target_link_libraries(segcat_io PRIVATE PkgConfig::SEGCAT_OPENNI2)
 endif()
+# rosbag_file.cpp is the only C++17 file: ROS 1's message headers do not compile as C++20.
+set_source_files_properties(${PROJECT_SOURCE_DIR}/src/io/rosbag_file.cpp PROPERTIES COMPILE_OPTIONS
+                                                                                   -std=c++17)
+if(SEGCAT_WITH_ROSBAG AND io_type STREQUAL "STATIC_LIBRARY")
+  target_compile_definitions(segcat_io PRIVATE SEGCAT_WITH_ROSBAG=1)
+  target_link_libraries(segcat_io PRIVATE segcat_deps::rosbag)
+endif()
 segcat_module(segmentation segcat_core)
 # No errno from sqrt and no FP-trap semantics: lets the per-pixel kernels vectorise (same results).
 target_compile_options(segcat_segmentation PRIVATE -fno-math-errno -fno-trapping-math)

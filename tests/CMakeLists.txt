@@ -32,6 +32,20 @@ segcat_test(eval segcat_eval)
 if(SEGCAT_BUILD_APPS)  # end-to-end tests of the command line
   segcat_test(cli segcat_eval)
 endif()
+# The bag tests write bags with rosbag_storage (io/rosbag_writer.cpp, C++17 like the reader).
+set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/io/rosbag_writer.cpp PROPERTIES
+                            COMPILE_OPTIONS -std=c++17)
+if(SEGCAT_WITH_ROSBAG)
+  foreach(target IN ITEMS test_io test_cli)
+    if(TARGET ${target})
+      target_compile_definitions(${target} PRIVATE SEGCAT_WITH_ROSBAG=1)
+      target_link_libraries(${target} PRIVATE segcat_deps::rosbag)
+    endif()
+  endforeach()
+  if(TARGET test_cli)
+    target_sources(test_cli PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/io/rosbag_writer.cpp)
+  endif()
+endif()
 
 # The installed package (cmake --install) used by a project outside the tree, through
 # find_package(segcat) and pkg-config, on a real frame (tests/package/run_consumer.sh).

@@ -71,8 +71,8 @@ CLI::Validator positive() {
 
 void addSourceOptions(CLI::App& cmd, SourceOptions& o) {
   cmd.add_option("--format", o.format,
-                 "input format (default: detected): tum|7scenes|pattern|pcd|openni2")
-      ->check(CLI::IsMember({"", "tum", "7scenes", "pattern", "pcd", "openni2"}));
+                 "input format (default: detected): tum|7scenes|pattern|pcd|rosbag|openni2")
+      ->check(CLI::IsMember({"", "tum", "7scenes", "pattern", "pcd", "rosbag", "openni2"}));
   cmd.add_option("--depth-scale", o.depth_scale, "raw depth units per metre (TUM 5000, mm 1000)")
       ->check(positive());
   cmd.add_option_function<std::string>(
@@ -113,6 +113,19 @@ void addSourceOptions(CLI::App& cmd, SourceOptions& o) {
                  "TUM trajectory file, one line per frame (pattern input)");
   cmd.add_option("--depth-encoding", o.depth_encoding, "dataset depth encoding: nyu-raw|sun")
       ->check(CLI::IsMember({"", "nyu-raw", "sun"}));
+  cmd.add_option("--color-topic", o.color_topic,
+                 "ROS bag: sensor_msgs/Image colour topic (rgb8|bgr8|mono8)")
+      ->capture_default_str();
+  cmd.add_option("--depth-topic", o.depth_topic,
+                 "ROS bag: sensor_msgs/Image depth topic (16UC1 mm, or --depth-scale; 32FC1 m)")
+      ->capture_default_str();
+  cmd.add_option("--info-topic", o.info_topic, "ROS bag: sensor_msgs/CameraInfo topic (K)")
+      ->capture_default_str();
+  cmd.add_option("--pose-topic", o.pose_topic,
+                 "ROS bag: geometry_msgs/PoseStamped (world-from-camera) or tf topic");
+  cmd.add_option("--pose-frames", o.pose_frames,
+                 "ROS bag, tf --pose-topic: PARENT,CHILD frame ids of the world-from-camera "
+                 "transform");
   cmd.add_option("--start", o.start, "first frame index")->check(inRange(0, 1 << 30));
   cmd.add_option("--count", o.count, "number of frames (-1 = all)")->check(inRange(-1, 1 << 30));
   cmd.add_option("--step", o.step, "take every N-th frame")->check(inRange(1, 1 << 30));

@@ -21,7 +21,7 @@ class FrameSource {
   virtual std::optional<std::size_t> size() const = 0;
   // Human-readable name of the source (its path or device URI).
   virtual std::string name() const = 0;
-  // The detected format: "tum", "7scenes", "pattern", "pcd", "openni2", ...
+  // The detected format: "tum", "7scenes", "pattern", "pcd", "rosbag", "openni2", ...
   virtual std::string format() const = 0;
   // Steps over the next frame without delivering it; false at the end. Readers override this to
   // skip without decoding (used by --start/--step).
@@ -35,7 +35,8 @@ class FrameSource {
 
 // Everything the command line can say about how to read an input (reader flags, SPEC §7).
 struct SourceOptions {
-  std::string format;  // "" = auto-detect from the path; else tum|7scenes|pattern|pcd|openni2
+  std::string
+      format;  // "" = auto-detect from the path; else tum|7scenes|pattern|pcd|rosbag|openni2
   std::optional<double>
       depth_scale;  // raw depth units per metre (TUM 5000, mm 1000); reader default if unset
   std::optional<std::array<double, 4>> intrinsics;  // fx, fy, cx, cy overriding the reader's
@@ -44,9 +45,14 @@ struct SourceOptions {
   std::string depth_pattern;    // printf pattern for depth images
   std::string poses_file;       // TUM trajectory lines, one per frame (pattern input)
   std::string depth_encoding;   // "" | "nyu-raw" | "sun" (dataset depth encodings)
-  int start = 0;                // first frame index to deliver
-  int count = -1;               // frames to deliver, -1 = all
-  int step = 1;                 // deliver every step-th frame
+  std::string color_topic = "/camera/rgb/image_color";  // ROS bag: sensor_msgs/Image colour topic
+  std::string depth_topic = "/camera/depth/image";      // ROS bag: sensor_msgs/Image depth topic
+  std::string info_topic = "/camera/rgb/camera_info";   // ROS bag: sensor_msgs/CameraInfo (K)
+  std::string pose_topic;   // ROS bag: geometry_msgs/PoseStamped or tf2_msgs/TFMessage; "" = none
+  std::string pose_frames;  // ROS bag, tf pose topic: "PARENT,CHILD" (world, camera) frame ids
+  int start = 0;            // first frame index to deliver
+  int count = -1;           // frames to deliver, -1 = all
+  int step = 1;             // deliver every step-th frame
 };
 
 // A file name with one frame number, like "gt/instances/%06d.png": text around exactly one `%d` or

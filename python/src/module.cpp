@@ -354,8 +354,11 @@ void bindCore(py::module_& m) {
       [](const std::filesystem::path& path, const std::string& format,
          std::optional<double> depth_scale, std::optional<std::array<double, 4>> intrinsics,
          const std::string& intrinsics_file, const std::string& color, const std::string& depth,
-         const std::string& poses, const std::string& depth_encoding, int start, int count,
-         int step) {
+         const std::string& poses, const std::string& depth_encoding,
+         const std::optional<std::string>& color_topic,
+         const std::optional<std::string>& depth_topic,
+         const std::optional<std::string>& info_topic, const std::string& pose_topic,
+         const std::string& pose_frames, int start, int count, int step) {
         SourceOptions o;
         o.format = format;
         if (depth_scale) {
@@ -378,6 +381,11 @@ void bindCore(py::module_& m) {
         o.depth_pattern = depth;
         o.poses_file = poses;
         o.depth_encoding = depth_encoding;
+        if (color_topic) o.color_topic = *color_topic;
+        if (depth_topic) o.depth_topic = *depth_topic;
+        if (info_topic) o.info_topic = *info_topic;
+        o.pose_topic = pose_topic;
+        o.pose_frames = pose_frames;
         requireRange(start, 0, 1 << 30, "start");
         requireRange(count, -1, 1 << 30, "count");
         requireRange(step, 1, 1 << 30, "step");
@@ -394,13 +402,19 @@ void bindCore(py::module_& m) {
       py::arg("path"), py::kw_only(), py::arg("format") = "", py::arg("depth_scale") = py::none(),
       py::arg("intrinsics") = py::none(), py::arg("intrinsics_file") = "", py::arg("color") = "",
       py::arg("depth") = "", py::arg("poses") = "", py::arg("depth_encoding") = "",
+      py::arg("color_topic") = py::none(), py::arg("depth_topic") = py::none(),
+      py::arg("info_topic") = py::none(), py::arg("pose_topic") = "", py::arg("pose_frames") = "",
       py::arg("start") = 0, py::arg("count") = -1, py::arg("step") = 1,
       "open(path, **reader_flags) -> Source: a recording (TUM or 7-Scenes folder, pattern "
-      "folder, .pcd, openni2://) as an iterable of Frames. The keyword arguments are the CLI's "
-      "reader flags: format (tum|7scenes|pattern|pcd|openni2, default detected), depth_scale "
+      "folder, .pcd, ROS 1 .bag, openni2://) as an iterable of Frames. The keyword arguments are "
+      "the CLI's reader flags: format (tum|7scenes|pattern|pcd|rosbag|openni2, default detected), "
+      "depth_scale "
       "(raw units per metre), intrinsics ((fx, fy, cx, cy), overriding the reader's), "
       "intrinsics_file, color and depth (image patterns like 'raw_imgs/%04d_rgb_raw.jpg'), poses "
-      "(TUM trajectory file), depth_encoding (nyu-raw|sun), start, count (-1 = all), step. "
+      "(TUM trajectory file), depth_encoding (nyu-raw|sun), color_topic, depth_topic, "
+      "info_topic (ROS bag topics; default /camera/rgb/image_color, /camera/depth/image, "
+      "/camera/rgb/camera_info), pose_topic (PoseStamped or tf), pose_frames ('PARENT,CHILD' "
+      "for tf), start, count (-1 = all), step. "
       "Raises segcat.Error when the input cannot be read.");
 
   m.def(

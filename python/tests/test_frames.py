@@ -115,3 +115,14 @@ def test_docstrings_everywhere():
         for attr, member in vars(obj).items() if isinstance(obj, type) else []:
             if not attr.startswith("_") and callable(member):
                 assert member.__doc__, f"{name}.{attr}"
+
+
+def test_a_bad_ros_bag_raises_one_line_error_with_the_bag_reader_flags(tmp_path):
+    bag = tmp_path / "broken.bag"
+    bag.write_bytes(b"#ROSBAG V2.0\nnot really a bag")
+    with pytest.raises(segcat.Error) as raised:
+        segcat.open(bag, color_topic="/rgb", depth_topic="/depth", info_topic="/info",
+                    pose_topic="/tf", pose_frames="world,camera")
+    e = raised.value
+    assert e.file == str(bag)
+    assert "ROS" in e.reason and "\n" not in str(e)

@@ -161,6 +161,10 @@ class ImageDecoder {
   // Depth image (16-bit PNG/TIFF/PGM; 32-bit float images are taken as metres) as CV_32F metres,
   // 0 = no reading.
   void readDepth(const fs::path& file, const DepthDecoding& decoding, cv::Mat& depth);
+  // The same conversion of a decoded single-channel image (CV_16U raw units, CV_32F metres with
+  // NaN/inf/<= 0 = no reading); errors name `where`.
+  void convertDepth(const cv::Mat& raw, const DepthDecoding& decoding, cv::Mat& depth,
+                    const std::string& where);
 
  private:
   void load(const fs::path& file, int flags, cv::Mat& out);
@@ -169,6 +173,17 @@ class ImageDecoder {
   std::vector<float> table_;  // raw 16-bit value -> metres for table_decoding_
   DepthDecoding table_decoding_;
 };
+
+// ---- pairing by time ---------------------------------------------------------------------------
+
+// Colour and depth stamps closer than this are paired (s; TUM's associate.py default).
+inline constexpr double kMaxAssociationDifference = 0.02;
+
+// Nearest-timestamp association as TUM's associate.py: every (colour, depth) pair closer than
+// kMaxAssociationDifference, taken greedily by increasing |dt|, each stamp used once. Returns
+// (colour index, depth index) pairs sorted by colour time (stable for equal times).
+std::vector<std::pair<std::size_t, std::size_t>> associateByTime(const std::vector<double>& color,
+                                                                 const std::vector<double>& depth);
 
 // ---- sources ----------------------------------------------------------------------------------
 
@@ -204,6 +219,9 @@ std::unique_ptr<FrameSource> openPattern(const fs::path& folder, const SourceOpt
 // PCD files directly in `path` or below it (natural order); `path` itself when it is a .pcd.
 std::vector<fs::path> listPcdFiles(const fs::path& path);
 std::unique_ptr<FrameSource> openPcd(const fs::path& path, const SourceOptions& options);
+
+// A ROS 1 bag (rosbag.cpp; an Error when segcat is built without rosbag_storage).
+std::unique_ptr<FrameSource> openRosbag(const fs::path& file, const SourceOptions& options);
 
 std::unique_ptr<FrameSource> openOpenNI2(const std::string& uri, const SourceOptions& options);
 

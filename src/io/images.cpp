@@ -154,14 +154,19 @@ void ImageDecoder::readColor(const fs::path& file, cv::Mat& color) {
 
 void ImageDecoder::readDepth(const fs::path& file, const DepthDecoding& decoding, cv::Mat& depth) {
   load(file, cv::IMREAD_UNCHANGED, raw_);
-  if (raw_.channels() != 1) {
-    throw Error(file.string(),
-                "depth image has " + std::to_string(raw_.channels()) + " channels (expected 1)");
+  convertDepth(raw_, decoding, depth, file.string());
+}
+
+void ImageDecoder::convertDepth(const cv::Mat& raw, const DepthDecoding& decoding, cv::Mat& depth,
+                                const std::string& where) {
+  if (raw.channels() != 1) {
+    throw Error(where,
+                "depth image has " + std::to_string(raw.channels()) + " channels (expected 1)");
   }
-  depth.create(raw_.size(), CV_32F);
-  switch (raw_.depth()) {
+  depth.create(raw.size(), CV_32F);
+  switch (raw.depth()) {
     case CV_8U:
-      throw Error(file.string(), "8-bit depth image (a 16-bit depth image is required)");
+      throw Error(where, "8-bit depth image (a 16-bit depth image is required)");
     case CV_16U: {
       if (table_decoding_.encoding != decoding.encoding ||
           table_decoding_.units_per_metre != decoding.units_per_metre || table_.empty()) {
@@ -169,27 +174,26 @@ void ImageDecoder::readDepth(const fs::path& file, const DepthDecoding& decoding
         table_decoding_ = decoding;
       }
       const float* table = table_.data();
-      for (int r = 0; r < raw_.rows; ++r) {
-        const auto* in = raw_.ptr<std::uint16_t>(r);
+      for (int r = 0; r < raw.rows; ++r) {
+        const auto* in = raw.ptr<std::uint16_t>(r);
         auto* out = depth.ptr<float>(r);
-        for (int c = 0; c < raw_.cols; ++c) out[c] = table[in[c]];
+        for (int c = 0; c < raw.cols; ++c) out[c] = table[in[c]];
       }
       break;
     }
     case CV_32F:
       if (decoding.encoding != DepthDecoding::Encoding::kScaled) {
-        throw Error(file.string(), "float depth image cannot have a --depth-encoding");
+        throw Error(where, "float depth image cannot have a --depth-encoding");
       }
       // Float depth images hold metres already.
-      for (int r = 0; r < raw_.rows; ++r) {
-        const auto* in = raw_.ptr<float>(r);
+      for (int r = 0; r < raw.rows; ++r) {
+        const auto* in = raw.ptr<float>(r);
         auto* out = depth.ptr<float>(r);
-        for (int c = 0; c < raw_.cols; ++c)
-          out[c] = std::isfinite(in[c]) && in[c] > 0 ? in[c] : 0.f;
+        for (int c = 0; c < raw.cols; ++c) out[c] = std::isfinite(in[c]) && in[c] > 0 ? in[c] : 0.f;
       }
       break;
     default:
-      throw Error(file.string(), "unsupported depth image type (expected 16-bit unsigned)");
+      throw Error(where, "unsupported depth image type (expected 16-bit unsigned)");
   }
 }
 

@@ -69,15 +69,17 @@ std::unique_ptr<FrameSource> openUnsubset(const std::string& path, const SourceO
   if (options.format == "tum") return openTum(p, options);
   if (options.format == "7scenes") return openSevenScenes(p, options);
   if (options.format == "pcd") return openPcd(p, options);
+  if (options.format == "rosbag") return openRosbag(p, options);
   if (!options.format.empty()) {
     throw Error("--format", "unknown format '" + options.format +
-                                "' (expected tum, 7scenes, pattern, pcd or openni2)");
+                                "' (expected tum, 7scenes, pattern, pcd, rosbag or openni2)");
   }
   if (!fs::is_directory(p, ec)) {
     if (lower(p.extension().string()) == ".pcd") return openPcd(p, options);
+    if (lower(p.extension().string()) == ".bag") return openRosbag(p, options);
     throw Error(path,
-                "not a recognised input file (a .pcd file, or a folder; image pairs need "
-                "--color and --depth)");
+                "not a recognised input file (a .pcd file, a .bag ROS bag, or a folder; image "
+                "pairs need --color and --depth)");
   }
   if (looksLikeTum(p)) return openTum(p, options);
   if (looksLikeSevenScenes(p)) return openSevenScenes(p, options);

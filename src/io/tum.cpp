@@ -9,8 +9,7 @@
 namespace segcat::io {
 namespace {
 
-constexpr double kMaxAssociationDifference = 0.02;  // s, TUM associate.py default
-constexpr double kTumDepthUnitsPerMetre = 5000.0;   // TUM convention
+constexpr double kTumDepthUnitsPerMetre = 5000.0;  // TUM convention
 
 const char* const kAssociationNames[] = {"associations.txt", "association.txt", "associate.txt"};
 
@@ -33,36 +32,17 @@ std::vector<Stamped> readFileList(const fs::path& list, const fs::path& folder) 
   return items;
 }
 
-// Nearest-timestamp association as TUM's associate.py: all pairs closer than the maximum
-// difference, taken greedily by increasing |dt|, each stamp used once; sorted by colour time.
-std::vector<PairEntry> associate(std::vector<Stamped> rgb, std::vector<Stamped> depth) {
-  const auto by_time = [](const Stamped& a, const Stamped& b) { return a.timestamp < b.timestamp; };
-  std::stable_sort(rgb.begin(), rgb.end(), by_time);
-  std::stable_sort(depth.begin(), depth.end(), by_time);
-  std::vector<std::tuple<double, std::size_t, std::size_t>> candidates;
-  for (std::size_t i = 0; i < rgb.size(); ++i) {
-    const double t = rgb[i].timestamp;
-    auto j = static_cast<std::size_t>(
-        std::lower_bound(depth.begin(), depth.end(), t - kMaxAssociationDifference,
-                         [](const Stamped& s, double time) { return s.timestamp < time; }) -
-        depth.begin());
-    for (; j < depth.size() && depth[j].timestamp < t + kMaxAssociationDifference; ++j) {
-      const double dt = std::abs(depth[j].timestamp - t);
-      if (dt < kMaxAssociationDifference) candidates.emplace_back(dt, i, j);
-    }
-  }
-  std::sort(candidates.begin(), candidates.end());
-  std::vector<char> rgb_used(rgb.size(), 0), depth_used(depth.size(), 0);
-  std::vector<std::pair<std::size_t, std::size_t>> matches;
-  for (const auto& [dt, i, j] : candidates) {
-    if (rgb_used[i] || depth_used[j]) continue;
-    rgb_used[i] = depth_used[j] = 1;
-    matches.emplace_back(i, j);
-  }
-  std::sort(matches.begin(), matches.end());
+// rgb.txt/depth.txt entries paired by associateByTime().
+std::vector<PairEntry> associate(const std::vector<Stamped>& rgb,
+                                 const std::vector<Stamped>& depth) {
+  const auto times = [](const std::vector<Stamped>& items) {
+    std::vector<double> t;
+    t.reserve(items.size());
+    for (const Stamped& s : items) t.push_back(s.timestamp);
+    return t;
+  };
   std::vector<PairEntry> entries;
-  entries.reserve(matches.size());
-  for (const auto& [i, j] : matches) {
+  for (const auto& [i, j] : associateByTime(times(rgb), times(depth))) {
     PairEntry e;
     e.color = rgb[i].file;
     e.depth = depth[j].file;
@@ -154,6 +134,46 @@ std::optional<fs::path> associationFile(const fs::path& folder) {
 }
 
 }  // namespace
+
+std::vector<std::pair<std::size_t, std::size_t>> associateByTime(const std::vector<double>& color,
+                                                                 const std::vector<double>& depth) {
+  // Both sorted by time (stable: equal times keep their order), as associate.py does.
+  const auto order = [](const std::vector<double>& t) {
+    std::vector<std::size_t> idx(t.size());
+    for (std::size_t i = 0; i < idx.size(); ++i) idx[i] = i;
+    std::stable_sort(idx.begin(), idx.end(),
+                     [&t](std::size_t a, std::size_t b) { return t[a] < t[b]; });
+    return idx;
+  };
+  const std::vector<std::size_t> rgb = order(color), dep = order(depth);
+  std::vector<double> dt_sorted(dep.size());
+  for (std::size_t j = 0; j < dep.size(); ++j) dt_sorted[j] = depth[dep[j]];
+  std::vector<std::tuple<double, std::size_t, std::size_t>> candidates;  // |dt|, rank i, rank j
+  for (std::size_t i = 0; i < rgb.size(); ++i) {
+    const double t = color[rgb[i]];
+    auto j = static_cast<std::size_t>(
+        std::lower_bound(dt_sorted.begin(), dt_sorted.end(), t - kMaxAssociationDifference) -
+        dt_sorted.begin());
+    for (; j < dt_sorted.size() && dt_sorted[j] < t + kMaxAssociationDifference; ++j) {
+      const double dt = std::abs(dt_sorted[j] - t);
+      if (dt < kMaxAssociationDifference) candidates.emplace_back(dt, i, j);
+    }
+  }
+  std::sort(candidates.begin(), candidates.end());
+  std::vector<char> rgb_used(rgb.size(), 0), depth_used(dep.size(), 0);
+  std::vector<std::pair<std::size_t, std::size_t>> matches;
+  for (const auto& [dt, i, j] : candidates) {
+    if (rgb_used[i] || depth_used[j]) continue;
+    rgb_used[i] = depth_used[j] = 1;
+    matches.emplace_back(i, j);
+  }
+  std::sort(matches.begin(), matches.end());  // by colour rank
+  for (auto& [i, j] : matches) {
+    i = rgb[i];
+    j = dep[j];
+  }
+  return matches;
+}
 
 bool looksLikeTum(const fs::path& folder) {
   std::error_code ec;
