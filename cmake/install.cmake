@@ -23,6 +23,9 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/segcatConfigVersion.cmake
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/segcatConfig.cmake ${PROJECT_BINARY_DIR}/segcatConfigVersion.cmake
         DESTINATION ${SEGCAT_CMAKE_DIR})
+if(SEGCAT_WITH_ROSBAG)
+  install(FILES ${PROJECT_SOURCE_DIR}/cmake/segcat_rosbag.cmake DESTINATION ${SEGCAT_CMAKE_DIR})
+endif()
 
 # segcat.pc, relocatable: the prefix is found from the .pc file's own place (${pcfiledir}).
 file(RELATIVE_PATH SEGCAT_PC_TO_PREFIX /prefix/${CMAKE_INSTALL_LIBDIR}/pkgconfig /prefix)
@@ -43,6 +46,10 @@ if(SEGCAT_WITH_PCL)
 endif()
 if(SEGCAT_WITH_OPENNI2)
   string(APPEND SEGCAT_PC_REQUIRES " libopenni2")
+endif()
+if(SEGCAT_WITH_ROSBAG)  # Debian's rosbag_storage.pc is unusable (it requires a missing pluginlib.pc)
+  string(APPEND SEGCAT_PC_LIBS " -lrosbag_storage -lroscpp_serialization -lrostime -lcpp_common"
+         " -lconsole_bridge")
 endif()
 configure_file(${PROJECT_SOURCE_DIR}/cmake/segcat.pc.in ${PROJECT_BINARY_DIR}/segcat.pc @ONLY)
 install(FILES ${PROJECT_BINARY_DIR}/segcat.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)

@@ -9,6 +9,7 @@ packages=(
                                         # rgbd, ximgproc (benchmark peer)
   libeigen3-dev libpcl-dev              # PCD input, OpenNI2 grabber, benchmark peer
   libopenni2-dev                        # live cameras
+  librosbag-storage-dev libsensor-msgs-dev libgeometry-msgs-dev libtf2-msgs-dev  # ROS 1 bags
   libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   xvfb xdotool                          # the interactive-selection test

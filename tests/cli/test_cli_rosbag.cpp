@@ -79,8 +79,9 @@ void writeBagFrom(const fs::path& folder, const fs::path& file) {
   ASSERT_EQ(n, kFrames);
 }
 
-// Compares two JSON values: numbers to `tolerance` (bag stamps are whole nanoseconds, poses went
-// through a quaternion), everything else exactly; `timing_ms` and `name` are left out.
+// Compares two JSON values: numbers to `tolerance` (bag stamps are whole nanoseconds), under
+// "pose" and "world" to 3e-4 (see the test; world is written to 0.1 mm), everything else exactly;
+// `timing_ms` and `name` are left out.
 void expectSameJson(const nlohmann::json& a, const nlohmann::json& b, const std::string& where,
                     double tolerance) {
   if (a.is_number() && b.is_number()) {
@@ -93,7 +94,8 @@ void expectSameJson(const nlohmann::json& a, const nlohmann::json& b, const std:
     for (auto it = a.begin(); it != a.end(); ++it) {
       if (it.key() == "timing_ms" || it.key() == "name") continue;
       ASSERT_TRUE(b.contains(it.key())) << where << "." << it.key();
-      expectSameJson(it.value(), b[it.key()], where + "." + it.key(), tolerance);
+      const bool posed = it.key() == "pose" || it.key() == "world";
+      expectSameJson(it.value(), b[it.key()], where + "." + it.key(), posed ? 3e-4 : tolerance);
     }
   } else if (a.is_array()) {
     ASSERT_EQ(a.size(), b.size()) << where;
@@ -125,13 +127,18 @@ TEST(CliRosbag, DetectOnABagOfTheSevenScenesFramesEqualsDetectOnTheFolder) {
                 " --frame 0 --select-box 380,160,200,200 --count 10 --quiet");
   ASSERT_EQ(learn.exit_code, 0) << learn.err;
 
-  const CommandResult a = runSegcat("detect " + shellQuote(folder) + " -t " + shellQuote(store) +
-                                    " -o " + shellQuote(tmp / "folder") + " --count " +
-                                    std::to_string(kFrames) + " --no-overlay --quiet");
+  // The 7-Scenes pose matrices are orthonormal only to ~1e-5 and a PoseStamped carries a unit
+  // quaternion, so the bag's poses differ from the folder's by up to ~2e-5 (compared to 3e-4);
+  // tracking with them (--motion pose, the default here) moves a particle or two, so both runs use
+  // odometry, which sees the same pixels.
+  const CommandResult a =
+      runSegcat("detect " + shellQuote(folder) + " -t " + shellQuote(store) + " -o " +
+                shellQuote(tmp / "folder") + " --count " + std::to_string(kFrames) +
+                " --motion odometry --no-overlay --quiet");
   ASSERT_EQ(a.exit_code, 0) << a.err;
   const CommandResult b =
       runSegcat("detect " + shellQuote(bag) + " --pose-topic /pose -t " + shellQuote(store) +
-                " -o " + shellQuote(tmp / "bag") + " --no-overlay --quiet");
+                " -o " + shellQuote(tmp / "bag") + " --motion odometry --no-overlay --quiet");
   ASSERT_EQ(b.exit_code, 0) << b.err;
   EXPECT_EQ(b.err, "");
   const std::vector<nlohmann::json> fa = readJsonLines(tmp / "folder" / "frames.jsonl");
@@ -188,7 +195,7 @@ TEST(CliRosbag, BadBagsAreOneLineWithExitStatusOne) {
                        ": no topic /camera/depth/image (--depth-topic); the bag has /rgb "
                        "(sensor_msgs/Image)\n");
   EXPECT_FALSE(fs::exists(tmp / "out"));
-  r = runSegcat("track " + shellQuote(tmp / "one.bag") +
+  r = runSegcat("track " + shellQuote(tmp / "one.bag") + " --intrinsics 500,500,1,0.5" +
                 " --color-topic /rgb --depth-topic /rgb -o " + shellQuote(tmp / "out"));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_EQ(r.err, "segcat: " + (tmp / "one.bag").string() +
