@@ -64,12 +64,7 @@ void run(const SegmentOptions& options, const GlobalOptions& global) {
   const bool draw = options.overlay || video;
   RealtimeReport realtime;
   RunnerStages stages;
-  stages.read = [&](int s) { return source->next(slots[s].frame); };
-  stages.skip = [&] { return source->skip(); };
-  // A camera (openni2) gets no timestamp callback: its frames are captured as they come.
-  if (source->format() != "openni2") {
-    stages.timestamp = [&](int s) { return slots[s].frame.timestamp; };
-  }
+  addReadStages(stages, *source, slots);
   stages.process = [&](int s) {
     Slot& slot = slots[s];
     segmenter.segment(slot.frame, slot.segmentation);

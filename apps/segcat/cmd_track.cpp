@@ -78,12 +78,7 @@ void runTrack(const TrackOptions& o, const GlobalOptions& global) {
   const bool draw = !o.no_overlay || video;
   RealtimeReport realtime;
   RunnerStages stages;
-  stages.read = [&](int s) { return source->next(slots[s].frame); };
-  stages.skip = [&] { return source->skip(); };
-  // A camera (openni2) gets no timestamp callback: its frames are captured as they come.
-  if (source->format() != "openni2") {
-    stages.timestamp = [&](int s) { return slots[s].frame.timestamp; };
-  }
+  addReadStages(stages, *source, slots);
   stages.process = [&](int s) {
     Slot& slot = slots[s];
     copyPipelineResult(pipeline.process(slot.frame), slot.result, slot.detections);

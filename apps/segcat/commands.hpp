@@ -66,6 +66,18 @@ struct RealtimeReport {
 // summary.json's "run": threads, realtime (and "realtime" when it was on).
 nlohmann::json runJson(const RunnerParams& params);
 
+// The reading stages of a stream command whose slots hold a `frame`: read into the slot, skip
+// without decoding, and the recording's timestamps for --realtime (a camera, openni2, gets none:
+// its frames are captured as they come).
+template <class Slot>
+void addReadStages(RunnerStages& stages, FrameSource& source, std::vector<Slot>& slots) {
+  stages.read = [&source, &slots](int s) { return source.next(slots[s].frame); };
+  stages.skip = [&source] { return source.skip(); };
+  if (source.format() != "openni2") {
+    stages.timestamp = [&slots](int s) { return slots[s].frame.timestamp; };
+  }
+}
+
 // Adds --motion to a command that tracks.
 void addMotionOption(CLI::App& cmd, GlobalOptions& global);
 // The config file's parameters (defaults without --config) with the command line's --motion.
