@@ -64,8 +64,13 @@ std::optional<Eigen::Isometry3d> readPoseMatrix(const fs::path& file) {
   if (!isPlausiblePosition(m.topRightCorner<3, 1>())) {
     throw Error(file.string(), "position is beyond 1e6 m");
   }
+  // The file's rotation is orthonormal only to about its printed digits (7-Scenes: 1-2e-4); the
+  // pose keeps the rotation of its unit quaternion, so Isometry3d's inverse (the transpose) is
+  // exact and the pose is the one a quaternion-based format (TUM trajectory, ROS PoseStamped)
+  // stores.
   Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
-  pose.matrix() = m;
+  pose.linear() = Eigen::Quaterniond(r).normalized().toRotationMatrix();
+  pose.translation() = m.topRightCorner<3, 1>();
   return pose;
 }
 

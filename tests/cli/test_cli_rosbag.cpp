@@ -127,18 +127,15 @@ TEST(CliRosbag, DetectOnABagOfTheSevenScenesFramesEqualsDetectOnTheFolder) {
                 " --frame 0 --select-box 380,160,200,200 --count 10 --quiet");
   ASSERT_EQ(learn.exit_code, 0) << learn.err;
 
-  // The 7-Scenes pose matrices are orthonormal only to ~1e-5 and a PoseStamped carries a unit
-  // quaternion, so the bag's poses differ from the folder's by up to ~2e-5 (compared to 3e-4);
-  // tracking with them (--motion pose, the default here) moves a particle or two, so both runs use
-  // odometry, which sees the same pixels.
-  const CommandResult a =
-      runSegcat("detect " + shellQuote(folder) + " -t " + shellQuote(store) + " -o " +
-                shellQuote(tmp / "folder") + " --count " + std::to_string(kFrames) +
-                " --motion odometry --no-overlay --quiet");
+  // The default motion (the poses): the folder's 4×4 matrices are read as the rotation of their
+  // unit quaternion, which is what the bag's PoseStamped carries.
+  const CommandResult a = runSegcat("detect " + shellQuote(folder) + " -t " + shellQuote(store) +
+                                    " -o " + shellQuote(tmp / "folder") + " --count " +
+                                    std::to_string(kFrames) + " --no-overlay --quiet");
   ASSERT_EQ(a.exit_code, 0) << a.err;
   const CommandResult b =
       runSegcat("detect " + shellQuote(bag) + " --pose-topic /pose -t " + shellQuote(store) +
-                " -o " + shellQuote(tmp / "bag") + " --motion odometry --no-overlay --quiet");
+                " -o " + shellQuote(tmp / "bag") + " --no-overlay --quiet");
   ASSERT_EQ(b.exit_code, 0) << b.err;
   EXPECT_EQ(b.err, "");
   const std::vector<nlohmann::json> fa = readJsonLines(tmp / "folder" / "frames.jsonl");

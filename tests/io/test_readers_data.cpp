@@ -32,8 +32,12 @@ TEST(SevenScenes, ReadsAllFramesWithDepthIntrinsicsAndPoses) {
   EXPECT_DOUBLE_EQ(f.intrinsics.fx, 585.0);              // camera-intrinsics.txt
   EXPECT_DOUBLE_EQ(f.intrinsics.cy, 240.0);
   ASSERT_TRUE(f.world_from_camera.has_value());
-  EXPECT_DOUBLE_EQ(f.world_from_camera->matrix()(0, 0), 9.093128999999999795e-01);
+  // The translation as printed; the rotation is the file's (0.9093129 at (0, 0), orthonormal to
+  // ~1e-4) made exactly orthonormal through its unit quaternion.
   EXPECT_DOUBLE_EQ(f.world_from_camera->matrix()(0, 3), -3.404563400000000239e-01);
+  EXPECT_NEAR(f.world_from_camera->matrix()(0, 0), 0.9093129, 1e-4);
+  const Eigen::Matrix3d r = f.world_from_camera->linear();
+  EXPECT_LT((r * r.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_TRUE(test::depthIsClean(f.depth));
   // The last frame (the CLI test reads all 300).
   SourceOptions last;
