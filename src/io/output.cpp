@@ -3,6 +3,7 @@
 #include "segcat/frame_images.hpp"
 
 #include "detail.hpp"
+#include "reservoir.hpp"
 #include "segcat/core.hpp"
 #include "segcat/json_text.hpp"
 
@@ -517,17 +518,7 @@ void StageTimes::add(const std::string& stage, double ms) {
   s.max = s.count == 0 ? ms : std::max(s.max, ms);
   s.sum += ms;
   ++s.count;
-  if (s.samples.size() < kMaxSamples) {
-    s.samples.push_back(ms);
-    return;
-  }
-  // Reservoir sampling (Algorithm R): every value so far is kept with the same probability.
-  std::uint64_t z = (s.random += 0x9E3779B97F4A7C15ull);  // splitmix64
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  z ^= z >> 31;
-  const std::uint64_t slot = z % s.count;
-  if (slot < kMaxSamples) s.samples[slot] = ms;
+  io::reservoirAdd(s.samples, s.random, s.count, kMaxSamples, ms);
 }
 
 void StageTimes::add(const nlohmann::json& timing_ms) {
@@ -537,13 +528,6 @@ void StageTimes::add(const nlohmann::json& timing_ms) {
 }
 
 namespace {
-double quantile(std::vector<double> v, double q) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const auto k =
-      static_cast<std::size_t>(std::clamp(q * (v.size() - 1) + 0.5, 0.0, v.size() - 1.0));
-  std::nth_element(v.begin(), v.begin() + k, v.end());
-  return v[k];
-}
 double medianOf(std::vector<double> v) {
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
   const std::size_t n = v.size();
@@ -565,7 +549,7 @@ nlohmann::json StageTimes::summary() const {
   for (const auto& [stage, s] : stages_) {
     j[stage] = {{"mean", s.sum / static_cast<double>(s.count)},
                 {"median", medianOf(s.samples)},
-                {"p90", quantile(s.samples, 0.9)},
+                {"p90", io::sampleQuantile(s.samples, 0.9)},
                 {"max", s.max},
                 {"frames", s.count}};
   }

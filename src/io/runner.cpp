@@ -3,6 +3,8 @@
 // paces the recording and drops what the pipeline cannot take.
 #include "segcat/runner.hpp"
 
+#include "reservoir.hpp"
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -10,7 +12,6 @@
 #include <condition_variable>
 #include <deque>
 #include <exception>
-#include <limits>
 #include <mutex>
 #include <thread>
 
@@ -394,25 +395,11 @@ int RealtimePacer::framesToSkip(double capture, double now) const {
 void LatencyStats::add(double ms) {
   max_ = count_ == 0 ? ms : std::max(max_, ms);
   ++count_;
-  if (samples_.size() < kMaxSamples) {
-    samples_.push_back(ms);
-    return;
-  }
-  std::uint64_t z = (random_ += 0x9E3779B97F4A7C15ull);  // splitmix64, Algorithm R
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  z ^= z >> 31;
-  const std::uint64_t slot = z % count_;
-  if (slot < kMaxSamples) samples_[slot] = ms;
+  io::reservoirAdd(samples_, random_, count_, kMaxSamples, ms);
 }
 
 double LatencyStats::quantile(double q) const {
-  if (samples_.empty()) return std::numeric_limits<double>::quiet_NaN();
-  std::vector<double> v = samples_;
-  const auto k = static_cast<std::size_t>(
-      std::clamp(q * static_cast<double>(v.size() - 1) + 0.5, 0.0, v.size() - 1.0));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
+  return io::sampleQuantile(samples_, q);
 }
 
 nlohmann::json LatencyStats::json() const {
