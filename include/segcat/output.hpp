@@ -59,7 +59,6 @@ class OutputFolder {
   std::filesystem::path dir_;
   std::filesystem::path staging_;
   std::ofstream frames_;
-  std::vector<int> png_params_;
   cv::Mat scratch16_;
   bool committed_ = false;
   int signal_slot_ = -1;  // registration for the SIGINT/SIGTERM cleanup
