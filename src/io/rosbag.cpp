@@ -1,6 +1,7 @@
 // ROS 1 bags (docs/input-formats.md "ROS bags"): sensor_msgs/Image colour and depth topics paired
-// by stamp as the TUM folders, intrinsics from sensor_msgs/CameraInfo, poses from a PoseStamped or
-// tf topic. The bag itself is read by rosbag_storage behind rosbag_file.hpp.
+// by stamp as the TUM folders, intrinsics from sensor_msgs/CameraInfo, poses from a PoseStamped
+// topic or a chain of tf transforms (with /tf_static). The bag itself is read by rosbag_storage
+// behind rosbag_file.hpp.
 #include "io/detail.hpp"
 
 #if SEGCAT_WITH_ROSBAG
@@ -11,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #endif
 
 namespace segcat::io {
@@ -40,9 +42,159 @@ std::string topicList(const bag::BagFile& file) {
   return text.empty() ? "no topics" : text;
 }
 
-// World-from-camera samples of the pose topic, sorted by time.
-std::vector<StampedPose> readPoses(const bag::BagFile& file, const std::string& path,
-                                   const SourceOptions& options) {
+// One pose message as parent-from-child (checked: finite, within 1e6 m, non-zero quaternion).
+StampedPose checkedPose(const bag::PoseMessage& m, const std::string& path,
+                        const std::string& topic) {
+  const Eigen::Vector3d t(m.position[0], m.position[1], m.position[2]);
+  Eigen::Quaterniond q(m.rotation[3], m.rotation[0], m.rotation[1], m.rotation[2]);
+  const bool finite = std::isfinite(m.stamp) && q.coeffs().allFinite();
+  if (!finite || !isPlausiblePosition(t) || q.norm() < 1e-6) {
+    throw Error(path, "topic " + topic + ": pose at " + std::to_string(m.stamp) +
+                          " s is not finite, beyond 1e6 m, or has a zero quaternion");
+  }
+  q.normalize();
+  StampedPose s;
+  s.timestamp = m.stamp;
+  s.world_from_camera = Eigen::Isometry3d::Identity();
+  s.world_from_camera.linear() = q.toRotationMatrix();
+  s.world_from_camera.translation() = t;
+  return s;
+}
+
+void sortByTime(std::vector<StampedPose>& samples) {
+  std::stable_sort(samples.begin(), samples.end(), [](const StampedPose& a, const StampedPose& b) {
+    return a.timestamp < b.timestamp;
+  });
+}
+
+std::vector<bag::PoseMessage> poseMessages(const bag::BagFile& file, const std::string& path,
+                                           const std::string& topic) {
+  try {
+    return file.poses(topic);
+  } catch (const bag::BagError& e) {
+    throw Error(path, e.what());
+  }
+}
+
+// The tf tree of a tf topic plus the bag's /tf_static: each frame's parent and the transforms
+// parent-from-frame over time (tf's rule: a frame has one parent).
+class TfTree {
+  static constexpr const char* kStaticTopic = "/tf_static";
+
+ private:
+  struct Edge {
+    std::string parent;
+    std::vector<StampedPose> samples;  // parent-from-frame, sorted by time
+    bool is_static = false;            // from /tf_static: holds at every time
+
+    std::optional<Eigen::Isometry3d> at(double t) const {
+      if (is_static) return samples.back().world_from_camera;
+      return poseAt(samples, t);
+    }
+  };
+
+ public:
+  TfTree(const bag::BagFile& file, const std::string& path, const std::string& topic)
+      : path_(path) {
+    add(poseMessages(file, path, topic), topic, false);
+    if (topic != kStaticTopic && file.datatype(kStaticTopic)) {
+      add(poseMessages(file, path, kStaticTopic), kStaticTopic, true);
+    }
+  }
+
+  // world_from_camera at `t` for the chain parent → … → child (up from `child` to the frames'
+  // common ancestor, then down to `parent`); nullopt when an edge has no transform near `t`.
+  class Chain {
+   public:
+    std::optional<Eigen::Isometry3d> at(double t) const {
+      Eigen::Isometry3d ancestor_from_child = Eigen::Isometry3d::Identity();
+      for (const Edge* e : up_from_child_) {
+        const std::optional<Eigen::Isometry3d> p = e->at(t);
+        if (!p) return std::nullopt;
+        ancestor_from_child = *p * ancestor_from_child;
+      }
+      Eigen::Isometry3d ancestor_from_parent = Eigen::Isometry3d::Identity();
+      for (const Edge* e : up_from_parent_) {
+        const std::optional<Eigen::Isometry3d> p = e->at(t);
+        if (!p) return std::nullopt;
+        ancestor_from_parent = *p * ancestor_from_parent;
+      }
+      return ancestor_from_parent.inverse() * ancestor_from_child;
+    }
+
+   private:
+    friend class TfTree;
+    std::vector<const Edge*> up_from_child_, up_from_parent_;
+  };
+
+  Chain chain(const std::string& parent, const std::string& child, const std::string& topic) const {
+    const std::vector<std::string> above_child = ancestors(child);
+    const std::vector<std::string> above_parent = ancestors(parent);
+    for (std::size_t i = 0; i < above_child.size(); ++i) {
+      const auto common = std::find(above_parent.begin(), above_parent.end(), above_child[i]);
+      if (common == above_parent.end()) continue;
+      Chain c;
+      for (std::size_t k = 0; k < i; ++k) c.up_from_child_.push_back(&edges_.at(above_child[k]));
+      for (auto k = above_parent.begin(); k != common; ++k) {
+        c.up_from_parent_.push_back(&edges_.at(*k));
+      }
+      return c;
+    }
+    std::string frames;
+    for (const auto& [frame, edge] : edges_) {
+      if (frames.size() > 200) {
+        frames += ", ...";
+        break;
+      }
+      frames += (frames.empty() ? "" : ", ") + edge.parent + " -> " + frame;
+    }
+    throw Error(path_, "pose topic " + topic +
+                           (static_present_ ? " and " + std::string(kStaticTopic) + " have"
+                                            : std::string(" has")) +
+                           " no chain of transforms " + parent + " -> " + child +
+                           " (transforms: " + (frames.empty() ? "none" : frames) + ")");
+  }
+
+  void add(const std::vector<bag::PoseMessage>& messages, const std::string& topic,
+           bool is_static) {
+    static_present_ = static_present_ || is_static;
+    for (const bag::PoseMessage& m : messages) {
+      const std::string parent = frameId(m.parent), child = frameId(m.child);
+      if (parent.empty() || child.empty() || parent == child) continue;
+      Edge& e = edges_[child];
+      if (e.samples.empty()) {
+        e.parent = parent;
+        e.is_static = is_static;
+      } else if (e.parent != parent) {
+        throw Error(path_, "topic " + topic + ": frame " + child + " has two parents, " + e.parent +
+                               " and " + parent + " (a tf frame has one)");
+      }
+      e.samples.push_back(checkedPose(m, path_, topic));
+    }
+    for (auto& [frame, e] : edges_) sortByTime(e.samples);
+  }
+
+  // `frame`, its parent, its parent's parent, ... up to a root (a cycle ends the walk).
+  std::vector<std::string> ancestors(const std::string& frame) const {
+    std::vector<std::string> up{frame};
+    for (auto e = edges_.find(frame); e != edges_.end() && up.size() <= edges_.size();
+         e = edges_.find(e->second.parent)) {
+      if (std::find(up.begin(), up.end(), e->second.parent) != up.end()) break;
+      up.push_back(e->second.parent);
+    }
+    return up;
+  }
+
+  std::string path_;
+  std::map<std::string, Edge> edges_;  // by child frame
+  bool static_present_ = false;
+};
+
+// World-from-camera at each of `stamps` (nullopt where the topic has no pose near that time).
+std::vector<std::optional<Eigen::Isometry3d>> readPoses(const bag::BagFile& file,
+                                                        const std::string& path,
+                                                        const SourceOptions& options,
+                                                        const std::vector<double>& stamps) {
   const std::string& topic = options.pose_topic;
   const std::optional<std::string> type = file.datatype(topic);
   if (!type) {
@@ -61,50 +213,27 @@ std::vector<StampedPose> readPoses(const bag::BagFile& file, const std::string& 
     throw Error(path, "pose topic " + topic + " is " + *type +
                           ": --pose-frames PARENT,CHILD names the transform to use");
   }
-  std::vector<bag::PoseMessage> messages;
-  try {
-    messages = file.poses(topic);
-  } catch (const bag::BagError& e) {
-    throw Error(path, e.what());
+  std::vector<std::optional<Eigen::Isometry3d>> poses;
+  poses.reserve(stamps.size());
+  if (tf) {
+    const TfTree tree(file, path, topic);
+    const TfTree::Chain chain = tree.chain(parent, child, topic);
+    for (double t : stamps) poses.push_back(chain.at(t));
+    return poses;
   }
   std::vector<StampedPose> trajectory;
-  for (const bag::PoseMessage& m : messages) {
-    bool inverse = false;
-    if (tf) {
-      const std::string p = frameId(m.parent), c = frameId(m.child);
-      if (p == child && c == parent) {
-        inverse = true;
-      } else if (p != parent || c != child) {
-        continue;
-      }
-    } else if (!parent.empty() && frameId(m.parent) != parent) {
-      continue;
+  for (const bag::PoseMessage& m : poseMessages(file, path, topic)) {
+    if (parent.empty() || frameId(m.parent) == parent) {
+      trajectory.push_back(checkedPose(m, path, topic));
     }
-    const Eigen::Vector3d t(m.position[0], m.position[1], m.position[2]);
-    Eigen::Quaterniond q(m.rotation[3], m.rotation[0], m.rotation[1], m.rotation[2]);
-    const bool finite = std::isfinite(m.stamp) && q.coeffs().allFinite();
-    if (!finite || !isPlausiblePosition(t) || q.norm() < 1e-6) {
-      throw Error(path, "topic " + topic + ": pose at " + std::to_string(m.stamp) +
-                            " s is not finite, beyond 1e6 m, or has a zero quaternion");
-    }
-    q.normalize();
-    StampedPose s;
-    s.timestamp = m.stamp;
-    s.world_from_camera = Eigen::Isometry3d::Identity();
-    s.world_from_camera.linear() = q.toRotationMatrix();
-    s.world_from_camera.translation() = t;
-    if (inverse) s.world_from_camera = s.world_from_camera.inverse();
-    trajectory.push_back(s);
   }
   if (trajectory.empty()) {
     throw Error(path, "pose topic " + topic + " has no " +
-                          (tf || !parent.empty() ? "transform " + parent + " -> " + child
-                                                 : std::string("poses")));
+                          (parent.empty() ? std::string("poses") : "poses in frame " + parent));
   }
-  std::stable_sort(
-      trajectory.begin(), trajectory.end(),
-      [](const StampedPose& a, const StampedPose& b) { return a.timestamp < b.timestamp; });
-  return trajectory;
+  sortByTime(trajectory);
+  for (double t : stamps) poses.push_back(poseAt(trajectory, t));
+  return poses;
 }
 
 // The CameraInfo's K as intrinsics at its resolution; nullopt when the topic is missing or K is
@@ -185,7 +314,11 @@ class BagSource final : public FrameSource {
       k = primeSenseDefault();
     }
     intrinsics_ = *k;
-    if (!options.pose_topic.empty()) trajectory_ = readPoses(*file_, path_, options);
+    if (!options.pose_topic.empty()) {
+      std::vector<double> stamps;
+      for (const Pair& p : pairs_) stamps.push_back(p.timestamp);
+      poses_ = readPoses(*file_, path_, options, stamps);
+    }
   }
 
   bool next(RgbdFrame& frame) override {
@@ -201,7 +334,7 @@ class BagSource final : public FrameSource {
     }
     frame.intrinsics = intrinsics_.forImage(frame.color.cols, frame.color.rows);
     frame.timestamp = p.timestamp;
-    frame.world_from_camera = trajectory_.empty() ? std::nullopt : poseAt(trajectory_, p.timestamp);
+    frame.world_from_camera = poses_.empty() ? std::nullopt : poses_[position_];
     char name[32];
     std::snprintf(name, sizeof name, "%.6f", p.timestamp);  // as TUM's rgb/ file names
     frame.name = name;
@@ -290,7 +423,7 @@ class BagSource final : public FrameSource {
   std::unique_ptr<bag::BagFile> file_;
   std::vector<Pair> pairs_;
   IntrinsicsSpec intrinsics_;
-  std::vector<StampedPose> trajectory_;
+  std::vector<std::optional<Eigen::Isometry3d>> poses_;  // per pair; empty without --pose-topic
   Warnings warnings_;
   ImageDecoder decoder_;
   std::size_t position_ = 0;

@@ -382,7 +382,92 @@ TEST(Rosbag, PosesFromTfTakeTheNamedTransformOrItsInverse) {
     openSource(file.string(), o);
     FAIL() << "a missing transform was accepted";
   } catch (const Error& e) {
-    EXPECT_NE(std::string(e.what()).find("pose topic /tf has no transform world -> camera"),
+    EXPECT_NE(
+        std::string(e.what()).find("pose topic /tf has no chain of transforms world -> camera"),
+        std::string::npos)
+        << e.what();
+  }
+}
+
+// A TUM-like tree: world -> kinect (motion capture, 10 Hz here), kinect -> openni_camera (on /tf
+// once), openni_camera -> openni_rgb_optical_frame and -> openni_depth_frame (/tf_static).
+TEST(Rosbag, TfChainsAreComposedWithTfStaticAtEachFrameTime) {
+  const test::TempDir tmp;
+  const fs::path file = tmp / "chain.bag";
+  PoseMessage kinect_camera = pose(1.0, 0.0, "kinect", "/openni_camera");
+  kinect_camera.position = {0.0, 0.1, 0.0};
+  kinect_camera.rotation = {0.0, std::sin(0.1), 0.0, std::cos(0.1)};  // 0.2 rad about y
+  PoseMessage optical = pose(0.0, 0.0, "openni_camera", "openni_rgb_optical_frame");
+  optical.position = {0.0, -0.02, 0.0};
+  optical.rotation = {-0.5, 0.5, -0.5, 0.5};  // x right, y down, z forward (REP 103)
+  PoseMessage depth_frame = pose(0.0, 0.0, "openni_camera", "openni_depth_frame");
+  depth_frame.position = {0.0, -0.045, 0.0};
+  depth_frame.rotation = {0.0, 0.0, 0.0, 1.0};
+  {
+    BagWriter w(file.string());
+    w.tf("/tf_static", 0.5, {optical, depth_frame});
+    for (double t : {0.95, 1.05, 1.15}) w.tf("/tf", t, {pose(t, 10 * t, "/world", "kinect")});
+    w.tf("/tf", 1.0, {kinect_camera});
+    writeSimpleBagMessages(w);
+    w.close();
+  }
+  const auto transform = [](const PoseMessage& m) {
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.linear() = Eigen::Quaterniond(m.rotation[3], m.rotation[0], m.rotation[1], m.rotation[2])
+                     .toRotationMatrix();
+    t.translation() = Eigen::Vector3d(m.position[0], m.position[1], m.position[2]);
+    return t;
+  };
+  SourceOptions o;
+  o.pose_topic = "/tf";
+  o.pose_frames = "/world,openni_rgb_optical_frame";
+  std::vector<RgbdFrame> frames = readAll(*openSource(file.string(), o));
+  ASSERT_EQ(frames.size(), 2u);
+  ASSERT_TRUE(frames[0].world_from_camera.has_value());
+  // world -> kinect interpolated at 1.0 s (x = 10); the others as recorded.
+  EXPECT_TRUE(frames[0].world_from_camera->isApprox(
+      expectedPose(10.0) * transform(kinect_camera) * transform(optical), 1e-9));
+  // kinect -> openni_camera was sent once, at 1.0 s: at 1.1 s (0.1 s later, more than the 0.02 s
+  // a lone sample is used for) the chain is broken and the frame has no pose.
+  EXPECT_FALSE(frames[1].world_from_camera.has_value());
+
+  // Across the tree: up from the depth frame to openni_camera, down to the optical frame.
+  o.pose_frames = "openni_rgb_optical_frame,openni_depth_frame";
+  frames = readAll(*openSource(file.string(), o));
+  ASSERT_TRUE(frames[1].world_from_camera.has_value());
+  EXPECT_TRUE(frames[1].world_from_camera->isApprox(
+      transform(optical).inverse() * transform(depth_frame), 1e-9));
+
+  // Frames of two trees, and a frame with two parents, are one-line errors.
+  o.pose_frames = "world,elsewhere";
+  const std::string unknown = [&] {
+    try {
+      openSource(file.string(), o);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string();
+  }();
+  EXPECT_NE(unknown.find("pose topic /tf and /tf_static have no chain of transforms world -> "
+                         "elsewhere (transforms: world -> kinect, kinect -> openni_camera, "
+                         "openni_camera -> openni_depth_frame, openni_camera -> "
+                         "openni_rgb_optical_frame)"),
+            std::string::npos)
+      << unknown;
+  const fs::path twice = tmp / "two_parents.bag";
+  {
+    BagWriter w(twice.string());
+    w.tf("/tf", 1.0, {pose(1.0, 1.0, "world", "kinect"), pose(1.0, 1.0, "map", "kinect")});
+    writeSimpleBagMessages(w);
+    w.close();
+  }
+  o.pose_frames = "world,kinect";
+  try {
+    openSource(twice.string(), o);
+    FAIL() << "a frame with two parents was accepted";
+  } catch (const Error& e) {
+    EXPECT_EQ(e.file(), twice.string());
+    EXPECT_NE(std::string(e.what()).find("frame kinect has two parents, world and map"),
               std::string::npos)
         << e.what();
   }
