@@ -85,9 +85,10 @@ double median(std::vector<double> v) {
 // reported as the benchmarks' median_ms, median_cpu_ms and allocs_per_frame counters.
 class StepTimes {
  public:
-  StepTimes() : allocations_(segcat::bench::g_allocations.load()) {
+  StepTimes() {
     ms_.reserve(1 << 16);
     cpu_.reserve(1 << 16);
+    allocations_ = segcat::bench::g_allocations.load();  // after its own two reservations
   }
   template <class Fn>
   void time(Fn&& fn) {
@@ -99,17 +100,18 @@ class StepTimes {
             .count());
     cpu_.push_back(threadCpuMs() - cpu_start);
   }
+  // Reads the allocation count first: the medians' copies and the counters' map nodes allocate.
   void report(benchmark::State& state) const {
+    const std::int64_t allocations = segcat::bench::g_allocations.load() - allocations_;
+    state.counters["allocs_per_frame"] =
+        static_cast<double>(allocations) / static_cast<double>(state.iterations());
     state.counters["median_ms"] = median(ms_);
     state.counters["median_cpu_ms"] = median(cpu_);
-    state.counters["allocs_per_frame"] =
-        static_cast<double>(segcat::bench::g_allocations.load() - allocations_) /
-        static_cast<double>(state.iterations());
   }
 
  private:
   std::vector<double> ms_, cpu_;
-  std::int64_t allocations_;
+  std::int64_t allocations_ = 0;
 };
 
 // The frame order the tracking benchmarks play: forwards then backwards, so that consecutive
@@ -260,7 +262,10 @@ void BM_DetectPipeline(benchmark::State& state) {
   }
   segcat::Pipeline pipeline;
   pipeline.setTemplates(segcat::bench::fiveCategories());
-  for (const segcat::RgbdFrame& frame : f.frames) pipeline.process(frame);
+  // Warm-up: two rounds of the ping-pong order, so that every per-frame buffer (sized by the
+  // segment and region counts, which the tracker's priors keep changing) reaches its capacity.
+  const std::size_t frames = f.frames.size();
+  for (std::size_t k = 0; k < 4 * frames - 4; ++k) pipeline.process(f.frames[pingPong(k, frames)]);
   std::vector<double> segment, features, motion, track, match, total, cpu;
   for (auto* v : {&segment, &features, &motion, &track, &match, &total, &cpu}) v->reserve(1 << 14);
   const std::int64_t allocations = segcat::bench::g_allocations.load();
@@ -282,6 +287,9 @@ void BM_DetectPipeline(benchmark::State& state) {
     ++step;
   }
   const double iterations = static_cast<double>(state.iterations());
+  // Read before the medians' copies and the counters' map nodes, which allocate.
+  const std::int64_t allocated = segcat::bench::g_allocations.load() - allocations;
+  state.counters["allocs_per_frame"] = static_cast<double>(allocated) / iterations;
   state.counters["segment_ms"] = median(segment);
   state.counters["features_ms"] = median(features);
   state.counters["motion_ms"] = median(motion);
@@ -289,8 +297,6 @@ void BM_DetectPipeline(benchmark::State& state) {
   state.counters["match_ms"] = median(match);
   state.counters["total_ms"] = median(total);
   state.counters["median_cpu_ms"] = median(cpu);
-  state.counters["allocs_per_frame"] =
-      static_cast<double>(segcat::bench::g_allocations.load() - allocations) / iterations;
   state.counters["detections"] = detections / iterations;
 }
 

@@ -2,6 +2,8 @@
 
 #include "segcat/core.hpp"
 
+#include "core/buffers.hpp"
+
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
@@ -177,7 +179,7 @@ void FeatureExtractor::extract(const RgbdFrame& frame, const Segmentation& segme
   const int height = labels.rows;
   ray_x_.resize(static_cast<std::size_t>(width));
   for (int u = 0; u < width; ++u) ray_x_[u] = static_cast<float>((u - k.cx) / k.fx);
-  acc_.assign(static_cast<std::size_t>(count), Accumulator{});
+  detail::assignGrowing(acc_, static_cast<std::size_t>(count), Accumulator{});
 
   // The one pass: sums per segment. Labels come in runs along a row; each run is summed in float
   // registers, four pixels at a time, and added to its segment's double accumulator once.

@@ -2,6 +2,8 @@
 #include "segcat/core.hpp"
 #include "segcat/objects.hpp"
 
+#include "core/buffers.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -485,7 +487,7 @@ void Matcher::drawObjectMask(const cv::Mat& labels, cv::Mat& mask) {
   for (std::size_t i = 0; i < detection_count_; ++i) {
     for (int l : detections_[i].labels) max_label = std::max(max_label, l);
   }
-  detection_of_label_.assign(static_cast<std::size_t>(max_label) + 1, 0);
+  detail::assignGrowing(detection_of_label_, static_cast<std::size_t>(max_label) + 1, 0);
   for (std::size_t i = 0; i < detection_count_; ++i) {
     for (int l : detections_[i].labels) {
       if (l > 0) detection_of_label_[l] = static_cast<std::uint16_t>(i + 1);
@@ -493,7 +495,8 @@ void Matcher::drawObjectMask(const cv::Mat& labels, cv::Mat& mask) {
   }
   // Per detection the rows it covers, and in each row its first and last column: the bounding
   // box as [x0, x1] × [y0, y1], empty (x0 > x1) until a pixel is seen.
-  detection_box_.assign(detection_count_, cv::Rect(labels.cols, labels.rows, -1, -1));
+  detail::assignGrowing(detection_box_, detection_count_,
+                        cv::Rect(labels.cols, labels.rows, -1, -1));
   for (int y = 0; y < labels.rows; ++y) {
     const int* in = labels.ptr<int>(y);
     std::uint16_t* out = mask.ptr<std::uint16_t>(y);
@@ -534,7 +537,7 @@ void Matcher::fillEnclosed(cv::Mat& mask, const cv::Rect& box, std::uint16_t ins
   // reaches it along that line): the flood runs only when such an uncovered pixel exists, which
   // most detections (convex faces) do not have. The spans come from scans inwards from the box's
   // edges (short for compact shapes), the test is branch-free over the rows.
-  spans_.assign(2 * static_cast<std::size_t>(box.width + box.height), 0);
+  detail::assignGrowing(spans_, 2 * static_cast<std::size_t>(box.width + box.height), 0);
   int* row_first = spans_.data();
   int* row_last = row_first + box.height;
   int* col_first = row_last + box.height;
@@ -568,7 +571,8 @@ void Matcher::fillEnclosed(cv::Mat& mask, const cv::Rect& box, std::uint16_t ins
   enum : std::uint8_t { kFree = 0, kWall = 1, kReached = 2 };  // kWall == (pixel covered)
   const int stride = box.width + 4;
   const int rows = box.height + 4;
-  outside_.assign(static_cast<std::size_t>(stride) * static_cast<std::size_t>(rows), kFree);
+  detail::assignGrowing(outside_, static_cast<std::size_t>(stride) * static_cast<std::size_t>(rows),
+                        kFree);
   std::uint8_t* state = outside_.data();
   for (int x = 0; x < stride; ++x) state[x] = state[(rows - 1) * stride + x] = kWall;
   for (int y = 0; y < rows; ++y) state[y * stride] = state[y * stride + stride - 1] = kWall;

@@ -2,6 +2,8 @@
 
 #include "segmentation/counting_sort.hpp"
 
+#include "core/buffers.hpp"
+
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
@@ -640,9 +642,9 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
   const float jump_scale = static_cast<float>(2 * cell);
   const std::size_t row_floats = 8 * row_cells;  // 8 planes of one cell row
   const int slots = 2 * radius + 2;              // rows i and i − 2·radius − 1 both held
-  cell_grad_.assign(row_floats, 0.0f);           // cells 0 and gw − 1 stay 0
+  detail::assignGrowing(cell_grad_, row_floats, 0.0f);  // cells 0 and gw − 1 stay 0
   cell_ring_.resize(row_floats * static_cast<std::size_t>(slots));
-  cell_acc_.assign(row_floats, 0.0f);
+  detail::assignGrowing(cell_acc_, row_floats, 0.0f);
   cell_broken_.resize(2 * row_cells);
   row_flags_.resize(static_cast<std::size_t>(w) + 8);
   std::uint8_t* broken_h = cell_broken_.data();
@@ -699,8 +701,8 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
     }
   }
   // Angle scores (1 − cos) across each cell, 0 where a side has no normal or is off the grid.
-  crease_h_.assign(cells, 0.0f);
-  crease_v_.assign(cells, 0.0f);
+  detail::assignGrowing(crease_h_, cells, 0.0f);
+  detail::assignGrowing(crease_v_, cells, 0.0f);
   for (int j = 0; j < gh; ++j) {
     const CellRows row = normals(j);
     const std::size_t c = static_cast<std::size_t>(j) * gw;
@@ -713,7 +715,7 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
   const float threshold = 1.0f - std::cos(params_.crease_deg * 3.14159265f / 180.0f);
   // Peaks along rows (bit 1) and along columns (bit 2), then each widened by a neighbour within
   // 75 % of the peak (bit 4); peaks are few, so only they are visited for the widening.
-  crease_.assign(cells + 8, 0);  // zero tail: whole 8-byte words
+  detail::assignGrowing(crease_, cells + 8, 0);  // zero tail: whole 8-byte words
   std::uint8_t* crease = crease_.data();
   const float* score_h = crease_h_.data();
   const float* score_v = crease_v_.data();
@@ -794,7 +796,7 @@ void Segmenter::sortEdges() {
   const int keys = 2 * bins_;
   const std::size_t stride = static_cast<std::size_t>(keys) + 1;
   const int blocks = static_cast<int>(histogram_.size() / (stride * kHistograms));
-  cursor_.assign(static_cast<std::size_t>(keys) * kSortGroups, 0);
+  detail::assignGrowing(cursor_, static_cast<std::size_t>(keys) * kSortGroups, 0);
   // cursor_[g·keys + k]: edges of key k in group g (summed over the thread blocks) ...
   for (int b = 0; b < blocks; ++b) {
     for (int g = 0; g < kSortGroups; ++g) {
@@ -808,7 +810,7 @@ void Segmenter::sortEdges() {
     }
   }
   // ... then the first place of group g's edges of key k.
-  bin_start_.assign(stride, 0);
+  detail::assignGrowing(bin_start_, stride, 0);
   std::uint32_t next = 0;
   for (int k = 0; k < keys; ++k) {
     bin_start_[k] = next;
@@ -997,7 +999,8 @@ void Segmenter::cleanup(Segmentation& out) {
     auto small = [roots, min_size](int root) { return roots[root].size < min_size; };
     // Per row, a byte mask of the present edges between two segments (branch-free); only those
     // are visited, 8 pixels at a time.
-    row_flags_.assign(static_cast<std::size_t>(w) + 8, 0);  // zero tail: whole 8-byte words
+    detail::assignGrowing(row_flags_, static_cast<std::size_t>(w) + 8,
+                          0);  // zero tail: whole 8-byte words
     std::uint8_t* flags = row_flags_.data();
     flatten_row(0);
     for (int y = 0; y < height_; ++y) {
@@ -1149,7 +1152,8 @@ const cv::Mat& Segmenter::fillDepth(const cv::Mat& depth) {
   const int w = width_, h = height_;
   // Most pixels have depth: per row a byte per pixel marks those without (computed without
   // branches), and only they are visited, 8 bytes at a time.
-  row_flags_.assign(static_cast<std::size_t>(w) + 8, 0);  // zero tail: whole 8-byte words
+  detail::assignGrowing(row_flags_, static_cast<std::size_t>(w) + 8,
+                        0);  // zero tail: whole 8-byte words
   std::uint8_t* no_depth = row_flags_.data();
   for (int y = 0; y < h; ++y) {
     float* z = filled_depth_.ptr<float>(y);
@@ -1166,7 +1170,7 @@ const cv::Mat& Segmenter::fillDepth(const cv::Mat& depth) {
     }
   }
   // Columns, row by row: the pixel above a gap is the last row-filled reading of that column.
-  column_last_.assign(static_cast<std::size_t>(w), -1);
+  detail::assignGrowing(column_last_, static_cast<std::size_t>(w), -1);
   for (int y = 0; y < h; ++y) {
     float* z = filled_depth_.ptr<float>(y);
     noDepthRow(z, w, no_depth);
@@ -1232,9 +1236,9 @@ SEGCAT_CLONES void relabelRow(int* __restrict labels, int w, const int* __restri
 // and, when both are large enough to have a normal, normals within merge_normal_deg).
 void Segmenter::regionPriors(const Segmentation& out, std::span<const PriorSample> prior) {
   const auto regions = static_cast<std::size_t>(out.count()) + 1;
-  region_prior_.assign(regions, 0);
-  region_prior_votes_.assign(regions, 0);
-  region_prior_samples_.assign(regions, 0);
+  detail::assignGrowing(region_prior_, regions, 0);
+  detail::assignGrowing(region_prior_votes_, regions, 0);
+  detail::assignGrowing(region_prior_samples_, regions, 0);
   if (!params_.usesPrior() || prior.empty()) return;
   auto regionOf = [&](const PriorSample& s) {
     if (s.u < 0 || s.v < 0 || s.u >= width_ || s.v >= height_ || s.id <= 0) return 0;
@@ -1278,7 +1282,7 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
   const double cx = in.cx, cy = in.cy;
 
   // 1. Statistics on every second pixel of every second row (plenty for a plane and a mean).
-  region_stats_.assign(regions, RegionStats{});
+  detail::assignGrowing(region_stats_, regions, RegionStats{});
   for (int y = 0; y < h; y += 2) {
     const int* labels = out.labels.ptr<int>(y);
     const float* z = depth.ptr<float>(y);
@@ -1321,7 +1325,7 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
   // 2. Adjacent pairs with their pixel-edge and cut-edge counts (open addressing).
   std::size_t table = 64;
   while (table < 16 * regions) table *= 2;
-  region_pairs_.assign(table, RegionPair{0, 0, 0, 0});
+  detail::assignGrowing(region_pairs_, table, RegionPair{0, 0, 0, 0});
   const std::size_t mask = table - 1;
   std::size_t pairs = 0;
   auto add = [&](int a, int b, int key_value) {
@@ -1344,12 +1348,13 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
       }
     }
   };
-  region_perimeter_.assign(regions, 0);
+  detail::assignGrowing(region_perimeter_, regions, 0);
   int* perimeter = region_perimeter_.data();
   // Per row, a byte per pixel says whether its label differs from the right (1) and the lower
   // (2) neighbour's, computed without branches; the pixels are then visited in raster order only
   // where those bytes are nonzero, 8 at a time (most of a row is inside a segment).
-  row_flags_.assign(static_cast<std::size_t>(w) + 8, 0);  // zero tail: whole 8-byte words
+  detail::assignGrowing(row_flags_, static_cast<std::size_t>(w) + 8,
+                        0);  // zero tail: whole 8-byte words
   std::uint8_t* boundary = row_flags_.data();
   for (int y = 0; y < h && pairs * 2 < table; ++y) {
     const int* labels = out.labels.ptr<int>(y);
@@ -1382,7 +1387,7 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
 
   // 3. Pair weights (mean-colour distance) and their order.
   pair_order_.clear();
-  pair_weight_.assign(table, 0.0f);
+  detail::assignGrowing(pair_weight_, table, 0.0f);
   for (std::size_t i = 0; i < table; ++i) {
     const RegionPair& pr = region_pairs_[i];
     if (pr.key == 0) continue;
@@ -1499,7 +1504,7 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
   // 5. Compact labels again in raster order of first pixel: old labels are in that order, so a
   // merged region's first old label is its smallest. A merged segment's info is the union of its
   // members' (pixels summed, bounding boxes joined, on the border when any member is).
-  region_label_.assign(regions, 0);
+  detail::assignGrowing(region_label_, regions, 0);
   int next = 0;
   for (std::size_t l = 1; l < regions; ++l) {
     const auto root = static_cast<std::size_t>(find(static_cast<int>(l)));
@@ -1507,7 +1512,7 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
     region_label_[l] = region_label_[root];
   }
   if (next == count) return;
-  merged_segments_.assign(static_cast<std::size_t>(next), SegmentInfo{});
+  detail::assignGrowing(merged_segments_, static_cast<std::size_t>(next), SegmentInfo{});
   for (std::size_t l = 1; l < regions; ++l) {
     const SegmentInfo& member = out.segments[l - 1];
     SegmentInfo& merged = merged_segments_[static_cast<std::size_t>(region_label_[l]) - 1];

@@ -1,6 +1,8 @@
 #include "segcat/core.hpp"
 #include "segcat/tracking.hpp"
 
+#include "core/buffers.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -298,7 +300,7 @@ void ParticleTracker::track(const Segmentation& segmentation,
     current_from_slot_[slot] = step * current_from_slot_[slot];
     const Eigen::Matrix3f r = current_from_slot_[slot].rotation();
     const Eigen::Vector3f t = current_from_slot_[slot].translation();
-    compensated_[slot].assign(frames_[slot].begin(), frames_[slot].end());
+    detail::assignGrowing(compensated_[slot], frames_[slot].begin(), frames_[slot].end());
     for (SegmentFeatureVector& f : compensated_[slot]) {
       f.centroid = r * f.centroid + t;
       f.normal = r * f.normal;
@@ -317,14 +319,14 @@ void ParticleTracker::vote(const Segmentation& segmentation,
   const std::size_t particles = segment_of_.size();
 
   // 2. Group the particles by segment (counting sort).
-  segment_start_.assign(segments + 1, 0);
+  detail::assignGrowing(segment_start_, segments + 1, 0);
   for (std::size_t p = 0; p < particles; ++p) {
     if (segment_of_[p] >= 0) ++segment_start_[static_cast<std::size_t>(segment_of_[p]) + 1];
   }
   for (std::size_t s = 0; s < segments; ++s) segment_start_[s + 1] += segment_start_[s];
   {
     // Reuse best_id_ as the fill cursor before it holds IDs.
-    best_id_.assign(segment_start_.begin(), segment_start_.end() - 1);
+    detail::assignGrowing(best_id_, segment_start_.begin(), segment_start_.end() - 1);
     for (std::size_t p = 0; p < particles; ++p) {
       const int s = segment_of_[p];
       if (s >= 0)
@@ -337,11 +339,11 @@ void ParticleTracker::vote(const Segmentation& segmentation,
   // valid while it names the new segment being voted on: each (old frame, old segment, new
   // segment) score is computed once.
   for (int j = 0; j < history; ++j) {
-    memo_[static_cast<std::size_t>(j)].assign(frames_[static_cast<std::size_t>(j)].size(),
-                                              Memo{-1, 0.0f});
+    detail::assignGrowing(memo_[static_cast<std::size_t>(j)],
+                          frames_[static_cast<std::size_t>(j)].size(), Memo{-1, 0.0f});
   }
-  best_id_.assign(segments, 0);
-  normalised_vote_.assign(segments, 0.0);
+  detail::assignGrowing(best_id_, segments, 0);
+  detail::assignGrowing(normalised_vote_, segments, 0.0);
   for (std::size_t s = 0; s < segments; ++s) {
     candidates_.clear();
     std::int64_t votes = 0;
@@ -399,7 +401,7 @@ void ParticleTracker::vote(const Segmentation& segmentation,
   });
   std::size_t table = 16;
   while (table < 2 * segments + 2) table *= 2;
-  taken_.assign(table, 0);
+  detail::assignGrowing(taken_, table, 0);
   const std::uint64_t mask = table - 1;
   out.frame = frame_;
   out.segments.resize(segments);
@@ -455,7 +457,7 @@ void ParticleTracker::vote(const Segmentation& segmentation,
     t.consistent = t.particles > 0 && t.mean_lifetime > params_.min_lifetime;
   }
 
-  frames_[now].assign(sfvs.begin(), sfvs.end());
+  detail::assignGrowing(frames_[now], sfvs.begin(), sfvs.end());
   frame_numbers_[now] = frame_;
   ++frame_;
 }
