@@ -1,10 +1,12 @@
-// The benchmarks' template store: 5 categories, 9 templates, 17 STs (door; file cabinet ×2;
-// chair ×4; refrigerator; paper), each learned from 30 jittered samples of hand-sized parts.
+// The benchmarks' template stores: 5 categories, 9 templates, 17 STs (door; file cabinet ×2;
+// chair ×4; refrigerator; paper), each learned from 30 jittered samples of hand-sized parts; and
+// stores of 1 to 20 categories made from them (issue 12's scaling table).
 #pragma once
 
 #include "segcat/objects.hpp"
 
 #include <random>
+#include <string>
 #include <vector>
 
 namespace segcat::bench {
@@ -69,6 +71,38 @@ inline TemplateStore fiveCategories() {
                                    rng));
   store.category("paper").templates.push_back(
       learned({part(0.28f, 0.216f, 40, 10, 235, f, {0, 0, 1.5f})}, rng));
+  return store;
+}
+
+// `count` categories: the first `count` of fiveCategories() as they are, and beyond five, copies of
+// those five ("door_2", ...) whose parts are 10 % larger and 20 hue steps further on per round, so
+// that every category is matched against each frame as a distinct one.
+inline TemplateStore categories(int count) {
+  const TemplateStore five = fiveCategories();
+  TemplateStore store;
+  for (int k = 0; k < count; ++k) {
+    const Category& source = five.categories[static_cast<std::size_t>(k % 5)];
+    const int round = k / 5;
+    Category& copy =
+        store.category(round == 0 ? source.name : source.name + "_" + std::to_string(round + 1));
+    if (round == 0) {
+      copy.templates = source.templates;
+      continue;
+    }
+    std::mt19937 rng(static_cast<unsigned>(k + 1));
+    for (const ObjectTemplate& t : source.templates) {
+      std::vector<SegmentFeatureVector> parts;
+      for (const SegmentTemplate& st : t.segments) {
+        const float grow = 1.0f + 0.1f * static_cast<float>(round);
+        parts.push_back(part(
+            static_cast<float>(st.mean(kLength)) * grow, static_cast<float>(st.mean(kWidth)) * grow,
+            static_cast<std::uint8_t>((static_cast<int>(st.mean(kHue)) + 20 * round) % 256),
+            static_cast<std::uint8_t>(st.mean(kSat)), static_cast<std::uint8_t>(st.mean(kVal)),
+            {0, 0, -1}, {0, 0.3f * static_cast<float>(parts.size()), 2}));
+      }
+      copy.templates.push_back(learned(std::move(parts), rng));
+    }
+  }
   return store;
 }
 

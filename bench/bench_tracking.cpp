@@ -1,8 +1,8 @@
 // Speed of the feature extractor and the particle tracker on real 640x480 frames (7-Scenes
 // redkitchen, segmented by our Segmenter beforehand), one core. Targets (issue 5): features ≤ 1 ms,
 // tracking ≤ 1.5 ms per frame (median). Also the whole detect pipeline with 5 categories (thesis
-// Table 6.4; issue 6: ≤ 8 ms, matching ≤ 0.5 ms). Counts heap allocations per frame in steady
-// state.
+// Table 6.4; issue 6: ≤ 8 ms, matching ≤ 0.5 ms), and how it scales with the image size and the
+// number of categories (issue 12). Counts heap allocations per frame in steady state.
 #include "segcat/features.hpp"
 #include "segcat/io.hpp"
 #include "segcat/motion.hpp"
@@ -11,6 +11,7 @@
 #include "segcat/tracking.hpp"
 
 #include <benchmark/benchmark.h>
+#include <opencv2/imgproc.hpp>
 
 #include <time.h>
 #include <algorithm>
@@ -300,6 +301,81 @@ void BM_DetectPipeline(benchmark::State& state) {
   state.counters["detections"] = detections / iterations;
 }
 
+// The real frames at `width` × `height` (issue 12's scaling table): colour resized (area or
+// linear), depth by nearest neighbour (no reading is invented), intrinsics scaled with them;
+// 1280×720 is the 1280×960 upsampling with 120 rows cut at the top and bottom (a 16:9 sensor).
+std::vector<segcat::RgbdFrame> resizedFrames(const Frames& f, int width, int height) {
+  std::vector<segcat::RgbdFrame> out;
+  for (const segcat::RgbdFrame& frame : f.frames) {
+    const int scaled_height = frame.color.rows * width / frame.color.cols;
+    const int interpolation = width < frame.color.cols ? cv::INTER_AREA : cv::INTER_LINEAR;
+    segcat::RgbdFrame r = frame;
+    cv::resize(frame.color, r.color, {width, scaled_height}, 0, 0, interpolation);
+    cv::resize(frame.depth, r.depth, {width, scaled_height}, 0, 0, cv::INTER_NEAREST);
+    r.intrinsics = frame.intrinsics.scaled(width, scaled_height);
+    const int cut = (scaled_height - height) / 2;
+    if (cut > 0) {
+      r.color = r.color.rowRange(cut, cut + height).clone();
+      r.depth = r.depth.rowRange(cut, cut + height).clone();
+      r.intrinsics.cy -= cut;
+      r.intrinsics.height = height;
+    }
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+// Pipeline::process on `frames` (played forwards and backwards after one warm-up pass) against
+// `store`: the per-stage wall medians the pipeline reports, the median thread CPU time of the
+// whole call, and that CPU time per megapixel (flat when the cost grows linearly with pixels).
+void runPipeline(benchmark::State& state, const std::vector<segcat::RgbdFrame>& frames,
+                 const segcat::TemplateStore& store) {
+  segcat::Pipeline pipeline;
+  pipeline.setTemplates(store);
+  for (const segcat::RgbdFrame& frame : frames) pipeline.process(frame);
+  std::vector<double> segment, features, track, match, cpu;
+  for (auto* v : {&segment, &features, &track, &match, &cpu}) v->reserve(1 << 14);
+  std::size_t step = 0;
+  for (auto _ : state) {
+    const double cpu_start = threadCpuMs();
+    const segcat::PipelineResult& r = pipeline.process(frames[pingPong(step++, frames.size())]);
+    cpu.push_back(threadCpuMs() - cpu_start);
+    segment.push_back(r.timing_ms.segment);
+    features.push_back(r.timing_ms.features);
+    track.push_back(r.timing_ms.track);
+    match.push_back(r.timing_ms.match);
+  }
+  const double megapixels = frames.front().color.total() * 1e-6;
+  state.counters["segment_ms"] = median(segment);
+  state.counters["features_ms"] = median(features);
+  state.counters["track_ms"] = median(track);
+  state.counters["match_ms"] = median(match);
+  state.counters["median_cpu_ms"] = median(cpu);
+  state.counters["cpu_ms_per_mpx"] = median(cpu) / megapixels;
+}
+
+// Argument: the width (320, 640 or 1280; heights 240, 480, 720), with the 5-category store.
+void BM_PipelineScaling(benchmark::State& state) {
+  const Frames& f = realFrames();
+  if (!f.error.empty()) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  const int width = static_cast<int>(state.range(0));
+  const int height = width == 1280 ? 720 : width * 3 / 4;
+  runPipeline(state, resizedFrames(f, width, height), segcat::bench::fiveCategories());
+}
+
+// Argument: the number of learned categories (1, 5, 20) at 640×480.
+void BM_PipelineCategories(benchmark::State& state) {
+  const Frames& f = realFrames();
+  if (!f.error.empty()) {
+    state.SkipWithError(f.error.c_str());
+    return;
+  }
+  runPipeline(state, f.frames, segcat::bench::categories(static_cast<int>(state.range(0))));
+}
+
 }  // namespace
 
 BENCHMARK(BM_Features)->Unit(benchmark::kMillisecond)->MinTime(2.0);
@@ -307,4 +383,16 @@ BENCHMARK(BM_Tracking)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_TrackingWithMotion)->Unit(benchmark::kMillisecond)->MinTime(2.0);
 BENCHMARK(BM_Odometry)->Unit(benchmark::kMillisecond)->MinTime(2.0)->DenseRange(0, 3);
 BENCHMARK(BM_DetectPipeline)->Unit(benchmark::kMillisecond)->MinTime(3.0);
+BENCHMARK(BM_PipelineScaling)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(3.0)
+    ->Arg(320)
+    ->Arg(640)
+    ->Arg(1280);
+BENCHMARK(BM_PipelineCategories)
+    ->Unit(benchmark::kMillisecond)
+    ->MinTime(3.0)
+    ->Arg(1)
+    ->Arg(5)
+    ->Arg(20);
 BENCHMARK_MAIN();
