@@ -79,6 +79,8 @@ find_package(CLI11 CONFIG QUIET)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(PkgConfig REQUIRED)
+# The frame PNGs' encoder (src/io/png_writer.cpp; docs/architecture.md "PNG settings").
+pkg_check_modules(SEGCAT_DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 if(SEGCAT_WITH_PCL)
   # PCL through pkg-config (target PkgConfig::SEGCAT_PCL): Debian's PCLConfig.cmake pulls in VTK,
   # whose exported VTK::mpi target is broken (MPI::MPI_C missing), and we need no VTK. The SEGCAT_

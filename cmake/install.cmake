@@ -13,8 +13,9 @@ install(FILES ${PROJECT_BINARY_DIR}/include/segcat/version.hpp
 install(EXPORT segcatTargets NAMESPACE segcat:: DESTINATION ${SEGCAT_CMAKE_DIR}
         FILE segcatTargets.cmake)
 
-# The config file finds what the exported targets name: OpenCV, Eigen, nlohmann_json, zlib and,
-# as the libraries are static, the private ones too (OpenCV contrib modules, PCL, OpenNI2).
+# The config file finds what the exported targets name: OpenCV, Eigen, nlohmann_json, zlib,
+# libdeflate and, as the libraries are static, the private ones too (OpenCV contrib modules, PCL,
+# OpenNI2).
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/segcatConfig.cmake.in
                               ${PROJECT_BINARY_DIR}/segcatConfig.cmake
                               INSTALL_DESTINATION ${SEGCAT_CMAKE_DIR})
@@ -39,7 +40,7 @@ foreach(module IN LISTS SEGCAT_MODULES)
   endif()
 endforeach()
 list(REVERSE SEGCAT_MODULES)
-set(SEGCAT_PC_REQUIRES "opencv4 eigen3 nlohmann_json zlib")
+set(SEGCAT_PC_REQUIRES "opencv4 eigen3 nlohmann_json zlib libdeflate")
 if(SEGCAT_WITH_PCL)
   list(JOIN SEGCAT_PCL_MODULES " " pcl)
   string(APPEND SEGCAT_PC_REQUIRES " ${pcl}")

@@ -29,6 +29,7 @@ find_package(ZLIB REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SEGCAT_PCL REQUIRED IMPORTED_TARGET pcl_common pcl_io)
+pkg_check_modules(SEGCAT_DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 
 # A UBSan report must stop the run (libFuzzer then saves the input), not just print.
 set(SEGCAT_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined
@@ -41,7 +42,7 @@ set(parser_sources
     core/core.cpp
     io/text.cpp io/poses.cpp io/intrinsics.cpp io/images.cpp io/pair_source.cpp
     io/tum.cpp io/seven_scenes.cpp io/pattern.cpp io/pcd.cpp
-    io/source.cpp io/openni2.cpp io/video.cpp io/output.cpp
+    io/source.cpp io/openni2.cpp io/video.cpp io/output.cpp io/png_writer.cpp
     segmentation/segmenter.cpp
     features/features.cpp features/sfv_stream.cpp
     tracking/tracker.cpp tracking/odometry.cpp
@@ -63,7 +64,8 @@ target_compile_options(segcat_fuzz_parsers PUBLIC ${SEGCAT_FUZZ_SANITIZERS} -fsa
                        -Wno-bitwise-conditional-parentheses)
 target_link_libraries(segcat_fuzz_parsers PUBLIC opencv_core opencv_imgproc opencv_imgcodecs
                       opencv_videoio opencv_rgbd Eigen3::Eigen nlohmann_json::nlohmann_json
-                      ZLIB::ZLIB Threads::Threads PkgConfig::SEGCAT_PCL)
+                      ZLIB::ZLIB Threads::Threads PkgConfig::SEGCAT_PCL
+                      PkgConfig::SEGCAT_DEFLATE)
 target_precompile_headers(segcat_fuzz_parsers PRIVATE <Eigen/Geometry> <opencv2/core.hpp>
                           <nlohmann/json.hpp> <filesystem> <map> <regex> <string> <vector>)
 

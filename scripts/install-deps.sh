@@ -7,6 +7,7 @@ packages=(
   build-essential cmake pkg-config git
   libopencv-dev libopencv-contrib-dev   # core, imgproc, imgcodecs, videoio (FFmpeg: --video), highgui,
                                         # rgbd, ximgproc (benchmark peer)
+  libdeflate-dev                        # the frame PNGs' encoder
   libeigen3-dev libpcl-dev              # PCD input, OpenNI2 grabber, benchmark peer
   libopenni2-dev                        # live cameras
   librosbag-storage-dev libsensor-msgs-dev libgeometry-msgs-dev libtf2-msgs-dev  # ROS 1 bags

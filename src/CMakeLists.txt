@@ -1,6 +1,6 @@
 # Module order is the dependency order.
 segcat_module(core opencv_core opencv_imgproc Eigen3::Eigen nlohmann_json::nlohmann_json)
-segcat_module(io segcat_core opencv_imgcodecs opencv_videoio)
+segcat_module(io segcat_core opencv_imgcodecs opencv_videoio PkgConfig::SEGCAT_DEFLATE)
 get_target_property(io_type segcat_io TYPE)
 if(SEGCAT_WITH_PCL AND io_type STREQUAL "STATIC_LIBRARY")
   target_compile_definitions(segcat_io PRIVATE SEGCAT_WITH_PCL=1)

@@ -11,14 +11,11 @@
 
 namespace segcat {
 
-// The PNG settings of every frame image segcat writes: OpenCV's speed preset (no parameters:
-// the SUB filter, zlib level 1, the RLE strategy), chosen by measurement on real 7-Scenes frames
-// (docs/architecture.md "PNG settings"). Empty: cv::imwrite's defaults.
-const std::vector<int>& framePngParams();
-
 // Writes one OutputFolder's frame images into its staging folder, exactly as OutputFolder's
 // writeLabels/writeObjects/writeOverlay do (same files, bytes and errors), but without shared
 // scratch buffers: calls for different frames may run concurrently. The folder must outlive it.
+// The PNGs are encoded with libdeflate (the SUB filter, level 1; docs/architecture.md "PNG
+// settings").
 class FrameImageWriter {
  public:
   explicit FrameImageWriter(const OutputFolder& folder) : staging_(folder.staging()) {}

@@ -3,6 +3,7 @@
 #include "segcat/frame_images.hpp"
 
 #include "detail.hpp"
+#include "io/png_writer.hpp"
 #include "reservoir.hpp"
 #include "segcat/core.hpp"
 #include "segcat/json_text.hpp"
@@ -313,8 +314,18 @@ void writeFramePng(const fs::path& staging, const std::string& sub, int frame,
   std::error_code ec;
   fs::create_directories(folder, ec);  // concurrent calls: the folder exists for every caller
   const fs::path file = folder / frameFileName(frame);
-  if (!cv::imwrite(file.string(), image, framePngParams())) {
-    throw Error(file.string(), "cannot write image");
+  if (!io::pngEncodable(image)) {
+    if (!cv::imwrite(file.string(), image)) throw Error(file.string(), "cannot write image");
+    return;
+  }
+  thread_local std::vector<std::uint8_t> png;
+  io::encodePng(image, png);
+  std::FILE* out = std::fopen(file.c_str(), "wb");
+  if (out == nullptr)
+    throw Error(file.string(), std::string("cannot write image: ") + std::strerror(errno));
+  const bool written = std::fwrite(png.data(), 1, png.size(), out) == png.size();
+  if (std::fclose(out) != 0 || !written) {
+    throw Error(file.string(), "cannot write image (disk full?)");
   }
 }
 
@@ -356,14 +367,6 @@ void writeOverlayPng(const fs::path& staging, int frame, const cv::Mat& bgr) {
 }
 
 }  // namespace
-
-const std::vector<int>& framePngParams() {
-  // Measured (docs/architecture.md "PNG settings"): OpenCV's preset without parameters encodes a
-  // 7-Scenes overlay in ~60 % and a label image in ~35 % of the time of {COMPRESSION, 1}, at the
-  // same size (labels, overlays) or smaller (object masks).
-  static const std::vector<int> params;
-  return params;
-}
 
 void FrameImageWriter::writeLabels(int frame, const cv::Mat& labels, cv::Mat& scratch16) const {
   writeLabelPng(staging_, frame, labels, scratch16);

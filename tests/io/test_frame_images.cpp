@@ -1,4 +1,5 @@
 // FrameImageWriter: the same files as OutputFolder's writers, from several threads at once.
+#include "io/png_writer.hpp"
 #include "segcat/core.hpp"
 #include "segcat/frame_images.hpp"
 #include "segcat/output.hpp"
@@ -94,7 +95,36 @@ TEST(FrameImageWriter, RefusesWrongTypesLikeOutputFolder) {
   cv::Mat big(4, 4, CV_32S, cv::Scalar(70000));
   EXPECT_THROW(images.writeLabels(0, big, scratch), Error);
   EXPECT_THROW(images.writeOverlay(0, cv::Mat(4, 4, CV_8U)), Error);
-  EXPECT_TRUE(framePngParams().empty());  // OpenCV's speed preset (docs/architecture.md)
+}
+
+// The libdeflate encoder (io/png_writer.hpp): what OpenCV's decoder reads back is the image, for
+// every type it writes, odd sizes, a single pixel, a non-contiguous view and values that wrap
+// around in the SUB filter (0 next to 255 / 65535).
+TEST(PngWriter, EveryTypeDecodesToTheSameImage) {
+  cv::RNG rng(7);
+  for (const int type : {CV_8UC1, CV_8UC3, CV_16UC1}) {
+    for (const cv::Size size : {cv::Size(1, 1), cv::Size(3, 2), cv::Size(641, 37)}) {
+      cv::Mat image(size, type);
+      rng.fill(image, cv::RNG::UNIFORM, 0, type == CV_16UC1 ? 65536 : 256);
+      image.at<std::uint8_t>(0, 0) = 0;
+      ASSERT_TRUE(io::pngEncodable(image));
+      std::vector<std::uint8_t> png;
+      io::encodePng(image, png);
+      const cv::Mat back = cv::imdecode(png, cv::IMREAD_UNCHANGED);
+      ASSERT_EQ(back.type(), type) << size;
+      EXPECT_EQ(cv::norm(back, image, cv::NORM_INF), 0.0) << type << " " << size;
+    }
+  }
+  const cv::Mat view = overlayImage(3)(cv::Rect(5, 4, 17, 9));  // rows not contiguous
+  std::vector<std::uint8_t> png;
+  io::encodePng(view, png);
+  EXPECT_EQ(cv::norm(cv::imdecode(png, cv::IMREAD_UNCHANGED), view, cv::NORM_INF), 0.0);
+  cv::Mat stripes(4, 6, CV_16UC1);
+  for (int x = 0; x < 6; ++x) stripes.col(x).setTo(x % 2 == 0 ? 0 : 65535);
+  io::encodePng(stripes, png);
+  EXPECT_EQ(cv::norm(cv::imdecode(png, cv::IMREAD_UNCHANGED), stripes, cv::NORM_INF), 0.0);
+  EXPECT_FALSE(io::pngEncodable(cv::Mat(2, 2, CV_32F)));
+  EXPECT_FALSE(io::pngEncodable(cv::Mat()));
 }
 
 }  // namespace
