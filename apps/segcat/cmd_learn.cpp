@@ -97,6 +97,7 @@ void printLabelLearning(const LabelLearningResult& r, bool json) {
       out["categories"].push_back({{"category", c.name},
                                    {"templates", templates},
                                    {"runs", runs},
+                                   {"frames_well_in_view", c.frames_well_in_view},
                                    {"runs_followed_while_in_view", follow.runs_followed},
                                    {"frames_in_view", follow.frames_in_view},
                                    {"frames_followed", follow.frames_followed}});
@@ -114,7 +115,14 @@ void printLabelLearning(const LabelLearningResult& r, bool json) {
     std::printf("%s: %zu template(s)%s%s from %zu run(s)\n", c.name.c_str(), c.templates.size(),
                 kept.empty() ? "" : " (segments/samples ", kept.empty() ? "" : (kept + ")").c_str(),
                 c.runs.size());
-    if (c.runs.empty()) std::printf("  no selection: no instance was well in view\n");
+    if (c.runs.empty() && c.frames_well_in_view == 0) {
+      std::printf("  no selection: no instance was well in view\n");
+    } else if (c.runs.empty()) {
+      std::printf(
+          "  no selection: an instance was well in view in %lld frame(s), but its segments were "
+          "never selectable (tracked, consistent, off the border, covering enough of it)\n",
+          static_cast<long long>(c.frames_well_in_view));
+    }
     for (int i : c.runs) {
       const LearningRun& run = r.runs[i];
       const std::string dropped =

@@ -80,6 +80,9 @@ struct CategoryLearning {
   std::string name;
   std::vector<ObjectTemplate> templates;  // kept runs, most samples first
   std::vector<int> runs;                  // indices into LabelLearningResult::runs
+  // Frames in which at least one of its instances was idle and well in view (a selection was
+  // tried there): runs empty with this > 0 means no selectable segment, not out of view.
+  std::int64_t frames_well_in_view = 0;
 };
 
 struct LabelLearningResult {
@@ -134,6 +137,9 @@ class GroundTruthLearner {
   // Ends the open runs ("end of the sequence") and returns every run (templates not chosen).
   std::vector<LearningRun> finish();
   int frames() const { return frame_ - first_frame_; }
+  // Frames in which target `target` (constructor order) was idle and well in view, so that a
+  // selection was tried (whether or not it found selectable segments).
+  int framesWellInView(std::size_t target) const { return well_in_view_[target]; }
 
  private:
   void select(std::size_t target, const InstanceView& view, const LabelFrame& frame);
@@ -150,6 +156,7 @@ class GroundTruthLearner {
   std::vector<ObjectTemplate> previous_;  // per target: the statistics before the current frame
   std::vector<LearningRun> runs_;
   std::vector<int> in_view_open_;  // runs whose instance has stayed well in view since selection
+  std::vector<int> well_in_view_;  // per target: frames idle and well in view (selection tried)
   int first_frame_ = 0;
   int frame_ = 0;  // stream position of the next frame
 };

@@ -112,6 +112,7 @@ GroundTruthLearner::GroundTruthLearner(std::vector<LearningTarget> targets,
       run_of_(targets_.size(), -1),
       next_selection_(targets_.size(), 0),
       previous_(targets_.size()),
+      well_in_view_(targets_.size(), 0),
       first_frame_(first_frame),
       frame_(first_frame) {}
 
@@ -177,6 +178,7 @@ bool GroundTruthLearner::wellInView(const InstanceView& v, cv::Size image) const
 void GroundTruthLearner::select(std::size_t t, const InstanceView& v, const LabelFrame& frame) {
   const int id = targets_[t].instance;
   if (!wellInView(v, frame.image)) return;
+  ++well_in_view_[t];
   std::vector<std::pair<int, int>> picked;  // (pixels, label)
   for (const MatchCandidate& c : frame.candidates) {
     if (c.pixels <= 0) continue;
@@ -336,7 +338,15 @@ LabelLearningResult learnFromLabels(FrameSource& source, const InstanceMaskProvi
   for (int i = 0; i < static_cast<int>(targets.size()); ++i) slot_of[targets[i].instance] = i;
   const int slots = static_cast<int>(targets.size());
   std::vector<int> ids;
-  for (const LearningTarget& t : targets) ids.push_back(t.instance);
+  std::vector<CategoryLearning*> category_of;  // per slot
+  for (const LearningTarget& t : targets) {
+    ids.push_back(t.instance);
+    category_of.push_back(
+        &*std::find_if(result.categories.begin(), result.categories.end(),
+                       [&t](const CategoryLearning& c) { return c.name == t.category; }));
+  }
+  std::vector<int> in_view(static_cast<std::size_t>(slots), 0);  // framesWellInView so far
+  std::vector<CategoryLearning*> counted;                        // this frame
   GroundTruthLearner learner(std::move(targets), source_name, p, config.learner,
                              config.matcher.sigma);
 
@@ -389,6 +399,15 @@ LabelLearningResult learnFromLabels(FrameSource& source, const InstanceMaskProvi
       }
     }
     learner.addFrame({candidates, label_overlap, views, mask.size(), frame.world_from_camera});
+    counted.clear();  // a category counts a frame once, however many instances were in view
+    for (int s = 0; s < slots; ++s) {
+      const int n = learner.framesWellInView(static_cast<std::size_t>(s));
+      if (n == in_view[s]) continue;
+      in_view[s] = n;
+      if (std::find(counted.begin(), counted.end(), category_of[s]) != counted.end()) continue;
+      counted.push_back(category_of[s]);
+      ++category_of[s]->frames_well_in_view;
+    }
     if (progress) progress(f);
   }
   result.frames = f;

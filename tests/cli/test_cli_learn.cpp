@@ -79,6 +79,28 @@ TEST_F(CliLearn, BrokenStoreIsReportedAndNeverOverwritten) {
   EXPECT_EQ(readFile(store), before);
 }
 
+// The report says why nothing was selected: the instances never well in view, or in view but
+// without a selectable segment.
+TEST_F(CliLearn, FromLabelsSaysWhyNothingWasSelected) {
+  const fs::path store = tmp_ / "t.json";
+  const fs::path config = tmp_ / "config.json";
+  const auto learn = [&](const std::string& json) {
+    { std::ofstream(config) << json; }
+    return runSegcat("learn " + shellQuote(seq()) + " --from-labels --category file_cabinet -t " +
+                     shellQuote(store) + " --config " + shellQuote(config) + " --quiet");
+  };
+  CommandResult r = learn(R"({"label_learning": {"min_area_fraction": 1}})");
+  EXPECT_EQ(r.exit_code, 1);  // nothing learned
+  EXPECT_NE(r.out.find("no selection: no instance was well in view\n"), std::string::npos) << r.out;
+  r = learn(R"({"learner": {"select_min_fraction": 1}})");
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.out.find("no selection: an instance was well in view in 20 frame(s), but its "
+                       "segments were never selectable"),
+            std::string::npos)
+      << r.out;
+  EXPECT_FALSE(fs::exists(store));
+}
+
 // The ground-truth mask of the file cabinet in frame `frame`, as 0/255.
 cv::Mat cabinetMask(const fs::path& seq, int frame) {
   const nlohmann::json scene = nlohmann::json::parse(readFile(seq / "scene.json"));

@@ -137,10 +137,27 @@ TEST(LearnFromLabels, NoSelectionWhenTheInstanceIsTooSmallOrOnTheBorder) {
   LabelLearningResult r = learnCabinet(config);
   EXPECT_TRUE(r.categories[0].runs.empty());
   EXPECT_TRUE(r.categories[0].templates.empty());
+  EXPECT_EQ(r.categories[0].frames_well_in_view, 0);  // `learn`: "no instance was well in view"
   config = Config{};
   config.label_learning.border_margin = 200;  // 320 × 240: nothing is 200 px from every edge
   r = learnCabinet(config);
   EXPECT_TRUE(r.categories[0].runs.empty());
+  EXPECT_EQ(r.categories[0].frames_well_in_view, 0);
+}
+
+// In view but nothing selectable is told apart from out of view (the `learn` report says which).
+TEST(LearnFromLabels, CountsTheFramesInViewWhenNoSegmentWasSelectable) {
+  Config config;
+  config.learner.select_min_fraction = 1.0;  // no segment has more than all its pixels inside
+  LabelLearningResult r = learnCabinet(config);
+  EXPECT_TRUE(r.categories[0].runs.empty());
+  EXPECT_EQ(r.categories[0].frames_well_in_view, kFrames);  // the whole orbit
+
+  // With runs, only the frames in which the cabinet was idle count (a selection was tried).
+  r = learnCabinet(Config{});
+  ASSERT_FALSE(r.categories[0].runs.empty());
+  EXPECT_GE(r.categories[0].frames_well_in_view, r.runs[r.categories[0].runs[0]].selection_frame);
+  EXPECT_LT(r.categories[0].frames_well_in_view, kFrames);
 }
 
 TEST(LearnFromLabels, UnknownCategoriesAndBadMasksAreErrors) {
