@@ -155,6 +155,7 @@ class TfTree {
                            " (transforms: " + (frames.empty() ? "none" : frames) + ")");
   }
 
+ private:
   void add(const std::vector<bag::PoseMessage>& messages, const std::string& topic,
            bool is_static) {
     static_present_ = static_present_ || is_static;
