@@ -240,10 +240,10 @@ void runScripted(const LearnOptions& o, const GlobalOptions& global, const Confi
         labels = selectMaskToLearn(r.segmentation, mask, config, o.mask);
       }
       learner.emplace(candidates, labels, frame.world_from_camera, config.learner,
-                      config.matcher.sigma);
+                      config.matcher.sigma, frame.timestamp);
       selection_frame = f;
     } else {
-      learner->addFrame(candidates, frame.world_from_camera);
+      learner->addFrame(candidates, frame.world_from_camera, frame.timestamp);
     }
     last_frame = f;
     if (learner->status() == TemplateLearner::Status::kStopped) break;

@@ -239,7 +239,7 @@ void runInteractiveLearning(const InteractiveLearning& session, const SourceOpti
 
   // Learning: follow the selection frame by frame until it is lost, the input ends or q.
   TemplateLearner learner(candidates, labelsOf(selected), frame.world_from_camera, config.learner,
-                          config.matcher.sigma);
+                          config.matcher.sigma, frame.timestamp);
   const int selection_frame = f;
   std::string reason;
   for (;;) {
@@ -265,7 +265,7 @@ void runInteractiveLearning(const InteractiveLearning& session, const SourceOpti
       reason = "end of the sequence";
       break;
     }
-    learner.addFrame(candidates, frame.world_from_camera);
+    learner.addFrame(candidates, frame.world_from_camera, frame.timestamp);
   }
   // What was learned, on the last frame, before the window closes.
   const long long samples = learner.samples();

@@ -109,6 +109,7 @@ struct LabelFrame {
   std::span<const InstanceView> views;  // the instances of interest with pixels in this frame
   cv::Size image;                       // the frame's size (for min_area_fraction)
   std::optional<Eigen::Isometry3d> world_from_camera;
+  std::optional<double> timestamp;  // s: the frame's time (LearnerParams::max_missing_seconds)
 };
 
 // An instance the learner follows: its id, category and (optional) object name.

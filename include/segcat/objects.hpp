@@ -448,6 +448,10 @@ struct LearnerParams {
                                         // found, not re-associated: an occlusion, a frame where it
                                         // is split or merged) before learning stops; those frames
                                         // give no sample (0 = the thesis: stop at once)
+  double max_missing_seconds = 1.0;     // s: with frame times, a missing segment is also waited
+                                        // for while it was last seen at most this long ago, so
+                                        // the wait does not shrink with the frame rate (3 frames
+                                        // are 0.1 s at 30 Hz; docs/objects.md); 0 = frames only
   // A selected segment lost before the first sample (a sliver of a face that turns out of view
   // while the tracker warms up) is dropped from the selection instead of stopping, as long as
   // one selected segment remains (ours: no sample holds it yet, so the template stays whole).
@@ -467,12 +471,16 @@ class TemplateLearner {
   enum class Status { kWarmingUp, kSampling, kStopped };
   // `frame` is the selection frame (processed like any other: it gives a sample when the
   // selected segments are already consistent); `labels` the selected segment labels in it.
+  // `timestamp` (s): the frame's time, when the source has one (max_missing_seconds).
   TemplateLearner(std::span<const MatchCandidate> frame, std::span<const int> labels,
                   const std::optional<Eigen::Isometry3d>& world_from_camera,
-                  LearnerParams params = {}, TemplateParams sigma = {});
-  // The next frame of the sequence; returns the status after it.
+                  LearnerParams params = {}, TemplateParams sigma = {},
+                  std::optional<double> timestamp = std::nullopt);
+  // The next frame of the sequence; returns the status after it. Frame times that do not
+  // increase from frame to frame are ignored for good (the wait is then counted in frames).
   Status addFrame(std::span<const MatchCandidate> frame,
-                  const std::optional<Eigen::Isometry3d>& world_from_camera);
+                  const std::optional<Eigen::Isometry3d>& world_from_camera,
+                  std::optional<double> timestamp = std::nullopt);
   Status status() const { return status_; }
   const std::string& stopReason() const { return stop_reason_; }
   std::int64_t samples() const { return template_.samples(); }
@@ -485,7 +493,9 @@ class TemplateLearner {
 
  private:
   void process(std::span<const MatchCandidate> frame,
-               const std::optional<Eigen::Isometry3d>& world_from_camera);
+               const std::optional<Eigen::Isometry3d>& world_from_camera,
+               std::optional<double> timestamp);
+  bool stillWaiting(std::size_t i, std::optional<double> timestamp) const;
   int reassociate(int selected, std::span<const MatchCandidate> frame,
                   const std::optional<Eigen::Isometry3d>& world_from_camera,
                   const std::vector<int>& found) const;
@@ -500,6 +510,9 @@ class TemplateLearner {
   std::vector<SegmentFeatureVector> last_sfv_;  // last observation of each selected segment
   std::vector<std::optional<Eigen::Isometry3d>> last_seen_pose_;  // camera pose of last_sfv_
   std::vector<int> missing_;  // frames in a row each selected segment is missing
+  std::vector<std::optional<double>> last_seen_time_;  // s: frame time of last_sfv_
+  std::optional<double> previous_time_;                // s: the last frame's time
+  bool times_usable_ = true;                           // frame times have increased so far
   std::vector<SegmentFeatureVector> sample_;
   Status status_ = Status::kWarmingUp;
   std::string stop_reason_;

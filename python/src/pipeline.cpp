@@ -167,6 +167,7 @@ struct PyResult {
   std::vector<SegmentFeatureVector> sfvs;
   std::vector<MatchCandidate> candidates;  // candidates[l - 1] = label l: the learner's view
   std::optional<Eigen::Isometry3d> pose;
+  double timestamp = 0.0;  // s: the frame's time (the learner's max_missing_seconds)
   cv::Mat objects;
   nlohmann::json segments, detections, motion, timing;
   std::vector<std::int64_t> track_ids;
@@ -192,6 +193,7 @@ class PyPipeline {
     out->sfvs = r.sfvs;
     matchCandidates(r, out->candidates);
     out->pose = f.frame.world_from_camera;
+    out->timestamp = f.frame.timestamp;
     out->objects = r.objects.empty() ? cv::Mat::zeros(r.segmentation.labels.size(), CV_16U)
                                      : r.objects.clone();
     out->segments = segmentsToJson(r);
@@ -437,14 +439,14 @@ void bindPipeline(py::module_& m) {
                        const std::string& config_json) {
              const Config config = configFromText(config_json, "Config");
              return TemplateLearner(r.candidates, labels, r.pose, config.learner,
-                                    config.matcher.sigma);
+                                    config.matcher.sigma, r.timestamp);
            }),
            py::arg("result"), py::arg("labels"), py::arg("config_json"),
            "Starts on the selection frame's PipelineResult with the selected labels.")
       .def(
           "add",
           [](TemplateLearner& l, const PyResult& r) {
-            return statusName(l.addFrame(r.candidates, r.pose));
+            return statusName(l.addFrame(r.candidates, r.pose, r.timestamp));
           },
           py::arg("result"),
           "Follows the selection into the next frame's PipelineResult; returns the status: "

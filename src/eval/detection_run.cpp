@@ -24,6 +24,7 @@ std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipelin
     RecordedFrame rec;
     matchCandidates(r, rec.candidates);
     rec.world_from_camera = frame.world_from_camera;
+    rec.timestamp = frame.timestamp;
     FrameGroundTruth t = truth(frame);
     rec.truth = std::move(t.objects);
     const cv::Mat& labels = r.segmentation.labels;
@@ -130,7 +131,8 @@ std::vector<LearningRun> learnFromTruth(const std::vector<RecordedFrame>& frames
   GroundTruthLearner gt(std::move(targets), sequence, params, learner, sigma, std::max(first, 0));
   for (int fi = std::max(first, 0); fi <= end; ++fi) {
     const RecordedFrame& f = frames[static_cast<std::size_t>(fi)];
-    gt.addFrame({f.candidates, f.label_overlap, f.views, f.image, f.world_from_camera});
+    gt.addFrame(
+        {f.candidates, f.label_overlap, f.views, f.image, f.world_from_camera, f.timestamp});
   }
   return gt.finish();
 }
@@ -146,7 +148,7 @@ LearningRun learnFromSelection(const std::vector<RecordedFrame>& frames, int sel
   const int end = last_frame < 0 ? n - 1 : std::min(last_frame, n - 1);
   const RecordedFrame& first = frames[static_cast<std::size_t>(selection_frame)];
   TemplateLearner learner(first.candidates, labels, first.world_from_camera, config.learner,
-                          config.matcher.sigma);
+                          config.matcher.sigma, first.timestamp);
   LearningRun run;
   run.category = category;
   run.sequence = sequence;
@@ -156,7 +158,7 @@ LearningRun learnFromSelection(const std::vector<RecordedFrame>& frames, int sel
   for (int fi = selection_frame + 1;
        fi <= end && learner.status() != TemplateLearner::Status::kStopped; ++fi) {
     const RecordedFrame& f = frames[static_cast<std::size_t>(fi)];
-    learner.addFrame(f.candidates, f.world_from_camera);
+    learner.addFrame(f.candidates, f.world_from_camera, f.timestamp);
     run.last_frame = fi;
   }
   run.stop_reason = learner.status() == TemplateLearner::Status::kStopped

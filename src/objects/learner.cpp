@@ -3,6 +3,7 @@
 #include "segcat/objects.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 
 namespace segcat {
@@ -12,7 +13,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(LearnerParams, select_min_fracti
                                                 max_warmup_frames, reassociate,
                                                 reassociate_min_score, reassociate_max_motion,
                                                 max_samples, max_missing_frames,
-                                                drop_lost_in_warmup)
+                                                max_missing_seconds, drop_lost_in_warmup)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const LearnerParams& p) {
@@ -113,7 +114,8 @@ std::vector<int> selectInMask(const Segmentation& seg, const cv::Mat& mask, doub
 
 TemplateLearner::TemplateLearner(std::span<const MatchCandidate> frame, std::span<const int> labels,
                                  const std::optional<Eigen::Isometry3d>& world_from_camera,
-                                 LearnerParams params, TemplateParams sigma)
+                                 LearnerParams params, TemplateParams sigma,
+                                 std::optional<double> timestamp)
     : params_(params), sigma_(sigma) {
   if (labels.empty()) throw Error("", "no segment selected");
   for (int label : labels) {
@@ -137,14 +139,23 @@ TemplateLearner::TemplateLearner(std::span<const MatchCandidate> frame, std::spa
   sample_.resize(track_ids_.size());
   last_seen_pose_.assign(track_ids_.size(), world_from_camera);
   missing_.assign(track_ids_.size(), 0);
-  process(frame, world_from_camera);
+  last_seen_time_.assign(track_ids_.size(), std::nullopt);
+  process(frame, world_from_camera, timestamp);
 }
 
 TemplateLearner::Status TemplateLearner::addFrame(
     std::span<const MatchCandidate> frame,
-    const std::optional<Eigen::Isometry3d>& world_from_camera) {
-  if (status_ != Status::kStopped) process(frame, world_from_camera);
+    const std::optional<Eigen::Isometry3d>& world_from_camera, std::optional<double> timestamp) {
+  if (status_ != Status::kStopped) process(frame, world_from_camera, timestamp);
   return status_;
+}
+
+// Whether missing selected segment i is still waited for: up to max_missing_frames frames, and
+// beyond that while it was last seen at most max_missing_seconds before this frame.
+bool TemplateLearner::stillWaiting(std::size_t i, std::optional<double> timestamp) const {
+  if (missing_[i] <= params_.max_missing_frames) return true;
+  return times_usable_ && timestamp && last_seen_time_[i] &&
+         *timestamp - *last_seen_time_[i] <= params_.max_missing_seconds;
 }
 
 void TemplateLearner::stop(std::string reason) {
@@ -202,6 +213,7 @@ void TemplateLearner::dropSelected(std::size_t i) {
   current_labels_.erase(current_labels_.begin() + at);
   last_sfv_.erase(last_sfv_.begin() + at);
   last_seen_pose_.erase(last_seen_pose_.begin() + at);
+  last_seen_time_.erase(last_seen_time_.begin() + at);
   missing_.erase(missing_.begin() + at);
   sample_.erase(sample_.begin() + at);
   template_ = ObjectTemplate(static_cast<int>(track_ids_.size()));
@@ -209,8 +221,12 @@ void TemplateLearner::dropSelected(std::size_t i) {
 }
 
 void TemplateLearner::process(std::span<const MatchCandidate> frame,
-                              const std::optional<Eigen::Isometry3d>& world_from_camera) {
+                              const std::optional<Eigen::Isometry3d>& world_from_camera,
+                              std::optional<double> timestamp) {
   ++frames_;
+  if (timestamp && !std::isfinite(*timestamp)) timestamp.reset();
+  if (timestamp && previous_time_ && *timestamp <= *previous_time_) times_usable_ = false;
+  if (timestamp) previous_time_ = timestamp;
   std::vector<int> found(track_ids_.size(), -1);
   for (int j = 0; j < static_cast<int>(frame.size()); ++j) {
     for (std::size_t i = 0; i < track_ids_.size(); ++i) {
@@ -235,7 +251,8 @@ void TemplateLearner::process(std::span<const MatchCandidate> frame,
     if (found[i] < 0) {
       current_labels_[i] = 0;
       usable = false;
-      if (++missing_[i] > params_.max_missing_frames) {
+      ++missing_[i];
+      if (!stillWaiting(static_cast<std::size_t>(i), timestamp)) {
         std::fill(current_labels_.begin(), current_labels_.end(), 0);
         stop("selected segment " + std::to_string(i) + " (track ID " +
              std::to_string(track_ids_[i]) + ") was lost after " +
@@ -252,6 +269,7 @@ void TemplateLearner::process(std::span<const MatchCandidate> frame,
     current_labels_[i] = c.label;
     last_sfv_[i] = c.sfv;
     last_seen_pose_[i] = world_from_camera;
+    last_seen_time_[i] = timestamp;
     sample_[i] = c.sfv;
     usable = usable && c.consistent && !c.touches_border;
     ++i;

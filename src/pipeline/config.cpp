@@ -141,6 +141,7 @@ constexpr Range kRanges[] = {
     {"learner.reassociate_min_score", 0, 1},
     {"learner.reassociate_max_motion", 0, 1000},
     {"learner.max_missing_frames", 0, kBig},
+    {"learner.max_missing_seconds", 0, 3600},
     {"learner.max_samples", 0, 1e12},
     // object_map (object_map.hpp)
     {"object_map.merge_radius", 0, 1000},

@@ -131,7 +131,8 @@ void GroundTruthLearner::addFrame(const LabelFrame& frame) {
     if (learners_[t]) {
       TemplateLearner& learner = *learners_[t];
       previous_[t] = learner.objectTemplate();
-      const auto status = learner.addFrame(frame.candidates, frame.world_from_camera);
+      const auto status =
+          learner.addFrame(frame.candidates, frame.world_from_camera, frame.timestamp);
       LearningRun& run = runs_[static_cast<std::size_t>(run_of_[t])];
       run.last_frame = f;
       std::string leaving;
@@ -216,7 +217,8 @@ void GroundTruthLearner::select(std::size_t t, const InstanceView& v, const Labe
   run_of_[t] = static_cast<int>(runs_.size());
   in_view_open_.push_back(run_of_[t]);
   runs_.push_back(std::move(run));
-  learners_[t].emplace(frame.candidates, labels, frame.world_from_camera, learner_params_, sigma_);
+  learners_[t].emplace(frame.candidates, labels, frame.world_from_camera, learner_params_, sigma_,
+                       frame.timestamp);
   TemplateLearner& learner = *learners_[t];
   if (learner.status() == TemplateLearner::Status::kStopped) {
     finishRun(runs_.back(), learner.objectTemplate(), learner.reassociations(),
@@ -398,7 +400,8 @@ LabelLearningResult learnFromLabels(FrameSource& source, const InstanceMaskProvi
         if (overlap[l * slots + s] > 0) list.emplace_back(ids[s], overlap[l * slots + s]);
       }
     }
-    learner.addFrame({candidates, label_overlap, views, mask.size(), frame.world_from_camera});
+    learner.addFrame(
+        {candidates, label_overlap, views, mask.size(), frame.world_from_camera, frame.timestamp});
     counted.clear();  // a category counts a frame once, however many instances were in view
     for (int s = 0; s < slots; ++s) {
       const int n = learner.framesWellInView(static_cast<std::size_t>(s));

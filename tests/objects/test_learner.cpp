@@ -135,6 +135,52 @@ TEST(TemplateLearner, AMissingSegmentIsWaitedForUpToMaxMissingFrames) {
   EXPECT_EQ(learner.samples(), 2);
 }
 
+// With frame times the wait is also max_missing_seconds since the segment was last seen, so it
+// does not shrink to 0.1 s at 30 Hz; times that do not increase fall back to counting frames.
+// 32 Hz: the frame times are exact in binary, so 0.5 s is exactly 16 frames.
+TEST(TemplateLearner, WithFrameTimesAMissingSegmentIsWaitedForMaxMissingSeconds) {
+  const int selected[] = {1, 2};
+  LearnerParams p;  // max_missing_frames 3
+  p.max_missing_seconds = 0.5;
+  std::vector<MatchCandidate> without_drawer_1 = cabinetFrame(2.0f, 0.5f, true);
+  without_drawer_1.erase(without_drawer_1.begin() + 1);
+  int frame = 0;
+  auto at = [&frame] { return 100.0 + frame++ / 32.0; };
+  TemplateLearner learner(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, p, unitFloors(),
+                          at());  // frame 0: seen
+  // Hidden on frames 1-12 (last seen 0.375 s before frame 12): waited for, no sample.
+  for (int k = 0; k < 12; ++k) {
+    ASSERT_EQ(learner.addFrame(without_drawer_1, std::nullopt, at()),
+              TemplateLearner::Status::kSampling)
+        << frame;
+  }
+  EXPECT_EQ(learner.samples(), 1);
+  EXPECT_EQ(learner.addFrame(cabinetFrame(2.0f, 0.5f, true), std::nullopt, at()),
+            TemplateLearner::Status::kSampling);  // frame 13: back, a sample
+  EXPECT_EQ(learner.samples(), 2);
+  // Hidden again from frame 14: frame 29 is 16/32 = 0.5 s after frame 13, still waited for;
+  // frame 30 (0.53 s) stops.
+  for (int k = 14; k <= 29; ++k) {
+    ASSERT_EQ(learner.addFrame(without_drawer_1, std::nullopt, at()),
+              TemplateLearner::Status::kSampling)
+        << frame;
+  }
+  EXPECT_EQ(learner.addFrame(without_drawer_1, std::nullopt, at()),
+            TemplateLearner::Status::kStopped);
+  EXPECT_NE(learner.stopReason().find("(missing 17 frames in a row)"), std::string::npos)
+      << learner.stopReason();
+
+  // Frame times that stand still (a source without times gives 0 to every frame): 3 frames.
+  TemplateLearner frozen(cabinetFrame(2.0f, 0.5f, true), selected, std::nullopt, p, unitFloors(),
+                         0.0);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(frozen.addFrame(without_drawer_1, std::nullopt, 0.0),
+              TemplateLearner::Status::kSampling);
+  }
+  EXPECT_EQ(frozen.addFrame(without_drawer_1, std::nullopt, 0.0),
+            TemplateLearner::Status::kStopped);
+}
+
 TEST(TemplateLearner, AMissingSegmentIsReFoundWhereItWasLastSeen) {
   // The camera moves 2 m left per frame; drawer 1 is hidden in frame 1 and comes back in frame 2
   // under a new track ID, 4 m to the right in the camera frame: its position is predicted from

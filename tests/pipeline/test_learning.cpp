@@ -212,7 +212,7 @@ struct HandMadeFrames {
   }
   LabelFrame frame(int f) const {
     return {candidates[static_cast<std::size_t>(f)], overlap, views, cv::Size(320, 240),
-            Eigen::Isometry3d::Identity()};
+            Eigen::Isometry3d::Identity(), std::nullopt};
   }
 };
 

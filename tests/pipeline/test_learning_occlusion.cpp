@@ -66,10 +66,12 @@ OcclusionScene makeOcclusionScene() {
 // Keyframes 0.2 m apart (a camera at 1 m/s, keyframes at 5 Hz) on a straight line 2.2 m in
 // front of the cabinet, x from −2.0 to +2.8 m, 1 m high, always looking at the cabinet: the
 // chair, 1.1 m from the line, sweeps across the cabinet and hides it on frames 9–11.
-std::vector<Eigen::Isometry3d> pastTheChair() {
+// At `fps` other than 5 the same line at the same 1 m/s, with (kFrames − 1)·fps/5 + 1 frames.
+std::vector<Eigen::Isometry3d> pastTheChair(int fps = 5) {
   std::vector<Eigen::Isometry3d> poses;
-  for (int i = 0; i < kFrames; ++i) {
-    poses.push_back(synth::lookAt({-2.0 + 0.2 * i, 0.6, 1.0}, {0.0, 3.5, 0.3}));
+  const int frames = (kFrames - 1) * fps / 5 + 1;
+  for (int i = 0; i < frames; ++i) {
+    poses.push_back(synth::lookAt({-2.0 + 1.0 / fps * i, 0.6, 1.0}, {0.0, 3.5, 0.3}));
   }
   return poses;
 }
@@ -89,13 +91,15 @@ struct Followed {
 
 // The cabinet's front selected on frame 0, as `learn --frame 0 --select-mask` with its ground-truth
 // mask (the carcass left out: its side face turns out of view within the first frames), then
-// followed. `dropped`: a source frame the pipeline never sees (a dropped frame).
-Followed learnPastTheChair(const Config& config, std::optional<int> dropped = std::nullopt) {
+// followed, with the frame times as `learn` passes them. `dropped`: a source frame the pipeline
+// never sees (a dropped frame). `fps`: 5 (keyframes 0.2 s apart) or a video rate.
+Followed learnPastTheChair(const Config& config, std::optional<int> dropped = std::nullopt,
+                           int fps = 5) {
   const OcclusionScene s = makeOcclusionScene();
   synth::SynthParams params;
   params.setResolution(320, 240);
-  params.path.fps = 5.0;  // keyframes: timestamps 0.2 s apart
-  synth::SynthSource source(s.scene, pastTheChair(), params, 1);
+  params.path.fps = fps;
+  synth::SynthSource source(s.scene, pastTheChair(fps), params, 1);
   Pipeline pipeline(config);
   std::vector<MatchCandidate> candidates;
   std::optional<TemplateLearner> learner;
@@ -116,9 +120,9 @@ Followed learnPastTheChair(const Config& config, std::optional<int> dropped = st
       const std::vector<int> labels =
           selectMaskToLearn(r.segmentation, front, config, "cabinet-behind-chair");
       learner.emplace(candidates, labels, frame.world_from_camera, config.learner,
-                      config.matcher.sigma);
+                      config.matcher.sigma, frame.timestamp);
     } else {
-      learner->addFrame(candidates, frame.world_from_camera);
+      learner->addFrame(candidates, frame.world_from_camera, frame.timestamp);
     }
     if (learner->status() == TemplateLearner::Status::kStopped) {
       out.stop_frame = f;
@@ -205,6 +209,7 @@ TEST(LearnPastAnOccluder, WithoutWaitingAndReassociationTheRunEndsAtTheChair) {
     Config config;
     config.learner.reassociate = v.reassociate;
     config.learner.max_missing_frames = v.max_missing_frames;
+    config.learner.max_missing_seconds = 0.0;  // the wait in frames only
     const Followed run = learnPastTheChair(config);
     SCOPED_TRACE("reassociate " + std::to_string(v.reassociate) + ", max_missing_frames " +
                  std::to_string(v.max_missing_frames));
@@ -216,6 +221,24 @@ TEST(LearnPastAnOccluder, WithoutWaitingAndReassociationTheRunEndsAtTheChair) {
       EXPECT_EQ(run.stop_frame, kFirstHidden);
     }
   }
+}
+
+// The same pass as video at 30 Hz: the cabinet is hidden for 13 frames, and its segment is gone
+// for longer (partly hidden, it splits before it vanishes). Waiting 3 frames (0.1 s) loses it;
+// the wait of max_missing_seconds (1 s) since it was last seen carries the run past the chair.
+TEST(LearnPastAnOccluder, AtThirtyHertzTheWaitInSecondsCarriesTheRunPastTheChair) {
+  const int last_hidden = (kLastHidden + 1) * 6;  // frame 72: the cabinet is back by then
+  Config config;
+  const Followed run = learnPastTheChair(config, std::nullopt, 30);
+  EXPECT_EQ(run.stop_frame, -1) << run.stop_reason;
+  EXPECT_GT(run.waited_frames.size(), 3u);
+  EXPECT_GE(countFrom(run.sample_frames, last_hidden), 20) << "samples after the chair";
+  EXPECT_GE(run.min_share_on_cabinet, 0.95);
+  config.learner.max_missing_seconds = 0.0;
+  const Followed frames_only = learnPastTheChair(config, std::nullopt, 30);
+  EXPECT_GE(frames_only.stop_frame, kFirstHidden * 6 - 6);
+  EXPECT_LE(frames_only.stop_frame, last_hidden);
+  EXPECT_EQ(countFrom(frames_only.sample_frames, last_hidden), 0);
 }
 
 // A dropped keyframe: the pipeline never sees source frame 19 (or 6), so the camera moves 0.4 m
