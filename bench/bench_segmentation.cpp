@@ -66,13 +66,17 @@ int main(int argc, char** argv) {
               frames[0].color.rows);
   Medians medians;
 
-  for (int threads : {1, 2}) {
-    const std::string name = "segcat/threads:" + std::to_string(threads);
+  // Full resolution with 1 and 2 threads, then 2×2 blocks (block mode) with 1 thread; a filter
+  // 'segcat/threads:1' runs both 1-thread entries.
+  for (const auto& [threads, block] : {std::pair{1, 1}, std::pair{2, 1}, std::pair{1, 2}}) {
+    const std::string name = "segcat/threads:" + std::to_string(threads) +
+                             (block > 1 ? "/block:" + std::to_string(block) : std::string());
     benchmark::RegisterBenchmark(
         name.c_str(),
-        [&frames, &medians, threads, name](benchmark::State& state) {
+        [&frames, &medians, threads, block, name](benchmark::State& state) {
           segcat::SegmenterParams params;
           params.threads = threads;
+          params.block = block;
           segcat::Segmenter segmenter(params);
           segcat::Segmentation out;
           std::map<std::string, std::vector<double>> stages;
@@ -92,6 +96,7 @@ int main(int argc, char** argv) {
             stages["joining"].push_back(t.joining);
             stages["cleanup"].push_back(t.cleanup);
             stages["merging"].push_back(t.merging);
+            if (block > 1) stages["blocks"].push_back(t.blocks);
             stages["total"].push_back(t.total);
             benchmark::DoNotOptimize(out.segments.data());
           }

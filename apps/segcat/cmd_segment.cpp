@@ -25,11 +25,17 @@ struct SegmentOptions {
 };
 
 nlohmann::json timingJson(const SegmenterTiming& t) {
-  return {{"graph", t.graph},           {"contour_filter", t.contour_filter},
-          {"creases", t.creases},       {"sort", t.sort},
-          {"union_find", t.union_find}, {"joining", t.joining},
-          {"cleanup", t.cleanup},       {"merging", t.merging},
-          {"segment", t.total},         {"total", t.total}};
+  return {{"graph", t.graph},
+          {"contour_filter", t.contour_filter},
+          {"creases", t.creases},
+          {"sort", t.sort},
+          {"union_find", t.union_find},
+          {"joining", t.joining},
+          {"cleanup", t.cleanup},
+          {"merging", t.merging},
+          {"blocks", t.blocks},
+          {"segment", t.total},
+          {"total", t.total}};
 }
 
 void run(const SegmentOptions& options, const GlobalOptions& global) {

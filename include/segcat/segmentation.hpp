@@ -56,6 +56,8 @@ struct SegmenterParams {
   std::string rule = "felzenszwalb";
   int threads =
       1;  // threads for the per-pixel stages (HSV cone, weights, contour filter); same output
+  // 1 = full resolution; 2 = segment 2×2-pixel blocks, labels returned at full resolution.
+  int block = 1;
 
   // Depth gaps and slanted surfaces (docs/segmentation.md, "Geometry"). All off (0 / false)
   // gives the thesis's contour filter exactly.
@@ -115,6 +117,7 @@ struct SegmenterTiming {
   double joining = 0.0;         // superpixel joining at A
   double cleanup = 0.0;         // small-segment merging, compact labels, segment info
   double merging = 0.0;         // region merging (merge_k > 0)
+  double blocks = 0.0;          // block > 1: reduction to blocks, full-resolution labels
   double total = 0.0;           // the whole call
 };
 
@@ -136,7 +139,9 @@ class Segmenter {
   const SegmenterParams& params() const { return params_; }
 
   // Edge ids (2·pixel + {0 right, 1 down}) of the last frame: the uncut edges by weight, then the
-  // depth-cut ones by weight; and the quantised weight of an edge id (for tests and tools).
+  // depth-cut ones by weight; and the quantised weight of an edge id (for tests and tools). With
+  // block > 1 they are those of the image of blocks (pixel = block); depthCutMask() is at the
+  // frame's resolution in either mode.
   const std::vector<std::uint32_t>& sortedEdges() const { return sorted_; }
   // CV_8U mask (255) of the pixels of the last frame on either side of a depth-cut edge.
   void depthCutMask(cv::Mat& mask) const;
@@ -154,6 +159,8 @@ class Segmenter {
   void cleanup(Segmentation& out);
   const cv::Mat& fillDepth(const cv::Mat& depth);
   void mergeRegions(const RgbdFrame& frame, Segmentation& out, std::span<const PriorSample> prior);
+  void reduceToBlocks(const RgbdFrame& frame);
+  void expandLabels(const RgbdFrame& frame, Segmentation& out);
   void regionPriors(const Segmentation& out, std::span<const PriorSample> prior);
   int find(int x);
   int unite(int a, int b);  // roots a != b; returns the new root
@@ -161,8 +168,10 @@ class Segmenter {
   SegmenterParams params_;
   SegmenterTiming timing_;
   SegmenterTiming cpu_timing_;
-  int width_ = 0;
+  int width_ = 0;  // of the image segmented (the blocks' when block > 1)
   int height_ = 0;
+  int scale_ = 1;  // pixels per block side of the last frame (1: full resolution)
+  int frame_width_ = 0, frame_height_ = 0;  // of the last frame
   int bins_ = 1024;
   float bin_width_ = 0.0f;  // HSV-cone distance per bin
 
@@ -232,6 +241,14 @@ class Segmenter {
   // One byte per pixel of a row (+ 8 zero bytes): cut edges (crease filter), no depth (gap
   // filling), label boundaries (region merging).
   std::vector<std::uint8_t> row_flags_;
+  // Block mode (block > 1): the frame reduced to blocks (mean colour; mean of the valid depth
+  // readings), its segmentation, the map from block labels to the output's labels, and scratch of
+  // the full-resolution boundary refinement.
+  cv::Mat block_color_, block_depth_;
+  Segmentation block_out_;
+  std::vector<int> block_map_;
+  std::vector<float> block_stats_;
+  std::vector<std::uint8_t> block_flags_;
 };
 
 }  // namespace segcat

@@ -75,6 +75,7 @@ constexpr Range kRanges[] = {
     {"segmenter.depth_threshold_min", 0, 100},
     {"segmenter.hsv_bins", 2, 1 << 20},
     {"segmenter.threads", 1, 256},
+    {"segmenter.block", 1, 2},
     {"segmenter.fill_gap", 0, 64},
     {"segmenter.crease_deg", 0, 180},
     {"segmenter.normal_radius", 1, 32},

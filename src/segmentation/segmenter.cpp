@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <thread>
 
 #include <time.h>
@@ -24,7 +25,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SegmenterParams, T, k, A, D, dep
                                                 fill_gap, depth_slope, crease_deg, normal_radius,
                                                 merge_k, merge_plane_coeff, merge_plane_min,
                                                 merge_normal_deg, merge_boundary, merge_max_cut,
-                                                merge_prior_same, merge_prior_different)
+                                                merge_prior_same, merge_prior_different, block)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const SegmenterParams& p) {
@@ -233,6 +234,9 @@ Segmenter::Segmenter(SegmenterParams params) : params_(std::move(params)) {
   if (!(params_.depth_threshold > 0.0f) || params_.D < 0 || params_.threads < 1) {
     throw Error("segmenter", "depth_threshold must be > 0, D >= 0 and threads >= 1");
   }
+  if (params_.block < 1 || params_.block > 2) {
+    throw Error("segmenter", "block must be 1 or 2, got " + std::to_string(params_.block));
+  }
   if (params_.fill_gap < 0 || params_.fill_gap > 64 || !(params_.merge_k >= 0.0f) ||
       !(params_.merge_plane_coeff >= 0.0f) || !(params_.merge_plane_min >= 0.0f) ||
       !(params_.merge_normal_deg >= 0.0f) || !(params_.merge_max_cut >= 0.0f) ||
@@ -258,9 +262,31 @@ int Segmenter::edgeBin(std::uint32_t edge) const {
 }
 
 void Segmenter::depthCutMask(cv::Mat& mask) const {
+  const std::size_t n = static_cast<std::size_t>(width_) * height_;
+  if (scale_ > 1) {
+    // Block mode: every pixel of a block beside a cut edge of the image of blocks.
+    mask.create(frame_height_, frame_width_, CV_8U);
+    mask.setTo(0);
+    if (weight_right_.size() != n || n == 0) return;
+    auto cut = [this](std::uint16_t key) { return key != kAbsent && key >= bins_; };
+    for (int by = 0; by < height_; ++by) {
+      const int y0 = by * scale_, y1 = by + 1 == height_ ? frame_height_ : y0 + scale_;
+      for (int bx = 0; bx < width_; ++bx) {
+        const std::size_t b = static_cast<std::size_t>(by) * width_ + bx;
+        const bool any = cut(weight_right_[b]) || cut(weight_down_[b]) ||
+                         (bx > 0 && cut(weight_right_[b - 1])) ||
+                         (by > 0 && cut(weight_down_[b - static_cast<std::size_t>(width_)]));
+        if (!any) continue;
+        const int x0 = bx * scale_, x1 = bx + 1 == width_ ? frame_width_ : x0 + scale_;
+        for (int y = y0; y < y1; ++y)
+          std::fill(mask.ptr<std::uint8_t>(y) + x0, mask.ptr<std::uint8_t>(y) + x1,
+                    std::uint8_t{255});
+      }
+    }
+    return;
+  }
   mask.create(height_, width_, CV_8U);
   mask.setTo(0);
-  const std::size_t n = static_cast<std::size_t>(width_) * height_;
   if (weight_right_.size() != n || n == 0) return;
   std::uint8_t* m = mask.ptr<std::uint8_t>(0);
   for (std::size_t p = 0; p < n; ++p) {
@@ -290,8 +316,34 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out,
   if (color.type() != CV_8UC3 || depth.type() != CV_32F) {
     throw Error(where, "segmenter needs colour CV_8UC3 and depth CV_32F");
   }
-  width_ = color.cols;
-  height_ = color.rows;
+  frame_width_ = color.cols;
+  frame_height_ = color.rows;
+  // Block mode segments the image of blocks (a few blocks per side needed; smaller images are
+  // segmented at full resolution) and expands its labels to the frame at the end.
+  const int block = params_.block;
+  scale_ = block > 1 && color.cols >= 8 * block && color.rows >= 8 * block ? block : 1;
+  RgbdFrame reduced;  // headers of the blocks' images (members): no allocation
+  const RgbdFrame* image = &frame;
+  double reduce_wall = 0.0, reduce_cpu = 0.0;
+  if (scale_ > 1) {
+    reduceToBlocks(frame);
+    const Intrinsics in =
+        frame.intrinsics.width == frame_width_ && frame.intrinsics.height == frame_height_
+            ? frame.intrinsics
+            : frame.intrinsics.scaled(frame_width_, frame_height_);
+    const double s = scale_;
+    // Pixel centres: block (u, v) is centred on pixel (s·u + (s − 1)/2, s·v + (s − 1)/2).
+    reduced.intrinsics = {
+        in.fx / s,         in.fy / s,        (in.cx + 0.5) / s - 0.5, (in.cy + 0.5) / s - 0.5,
+        block_color_.cols, block_color_.rows};
+    reduced.color = block_color_;
+    reduced.depth = block_depth_;
+    image = &reduced;
+    clock.lap(reduce_wall, reduce_cpu);
+  }
+  Segmentation& target = scale_ > 1 ? block_out_ : out;
+  width_ = image->color.cols;
+  height_ = image->color.rows;
   const std::size_t n = static_cast<std::size_t>(width_) * height_;
   if (cone_x_.size() != n) {
     cone_x_.resize(n);
@@ -305,12 +357,12 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out,
     sorted_.reserve(2 * n);
   }
 
-  buildGraph(color);
+  buildGraph(image->color);
   clock.lap(timing_.graph, cpu_timing_.graph);
-  const cv::Mat& filled = fillDepth(depth);
+  const cv::Mat& filled = fillDepth(image->depth);
   contourFilter(filled);
   clock.lap(timing_.contour_filter, cpu_timing_.contour_filter);
-  if (params_.crease_deg > 0.0f) creaseFilter(filled, frame.intrinsics);
+  if (params_.crease_deg > 0.0f) creaseFilter(filled, image->intrinsics);
   clock.lap(timing_.creases, cpu_timing_.creases);
   sortEdges();
   clock.lap(timing_.sort, cpu_timing_.sort);
@@ -322,10 +374,16 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out,
   clock.lap(timing_.union_find, cpu_timing_.union_find);
   joinSuperpixels();
   clock.lap(timing_.joining, cpu_timing_.joining);
-  cleanup(out);
+  cleanup(target);
   clock.lap(timing_.cleanup, cpu_timing_.cleanup);
-  if (params_.merge_k > 0.0f) mergeRegions(frame, out, prior);
+  if (params_.merge_k > 0.0f) mergeRegions(*image, target, prior);
   clock.lap(timing_.merging, cpu_timing_.merging);
+  if (scale_ > 1) {
+    expandLabels(frame, out);
+    clock.lap(timing_.blocks, cpu_timing_.blocks);
+    timing_.blocks += reduce_wall;
+    cpu_timing_.blocks += reduce_cpu;
+  }
   clock.total(timing_.total, cpu_timing_.total);
 }
 
@@ -871,7 +929,9 @@ int Segmenter::unite(int a, int b) {
 template <bool kThesis>
 void Segmenter::superpixels() {
   const int n = static_cast<int>(parent_.size());
-  const float initial = kThesis ? params_.T : params_.k;  // original: Int(C) = 0, τ = k/1
+  // k/|C| with |C| in blocks: k / block² keeps the threshold of a region of the same area.
+  const float k = params_.k / static_cast<float>(scale_ * scale_);
+  const float initial = kThesis ? params_.T : k;  // original: Int(C) = 0, τ = k/1
   int* parent = parent_.data();
   Root* roots = root_.data();
   for (int i = 0; i < n; ++i) {
@@ -879,7 +939,6 @@ void Segmenter::superpixels() {
     roots[i] = {1, initial};
   }
   const int w = width_;
-  const float k = params_.k;
   const std::uint32_t* edges = sorted_.data();
   const auto uncut = static_cast<std::uint32_t>(uncut_count_);
   // The endpoints' parents are scattered over 1.2 MB and their roots' data over 2.4 MB (edges are
@@ -1142,7 +1201,8 @@ int nextClear(const std::uint8_t* flags, int from, int w) {
 // (of the row-filled depth, never of its own fills), whose two ends would not be cut apart by the
 // contour filter (per pixel of distance), gets the linear interpolation of its ends.
 const cv::Mat& Segmenter::fillDepth(const cv::Mat& depth) {
-  const int gap = params_.fill_gap;
+  // Blocks: a gap of fill_gap pixels is fill_gap / block blocks (rounded up).
+  const int gap = (params_.fill_gap + scale_ - 1) / scale_;
   if (gap <= 0) return depth;
   const DepthThreshold threshold = depthThreshold(params_);
   auto joinable = [&](float a, float b, int distance) {
@@ -1241,8 +1301,10 @@ void Segmenter::regionPriors(const Segmentation& out, std::span<const PriorSampl
   detail::assignGrowing(region_prior_samples_, regions, 0);
   if (!params_.usesPrior() || prior.empty()) return;
   auto regionOf = [&](const PriorSample& s) {
-    if (s.u < 0 || s.v < 0 || s.u >= width_ || s.v >= height_ || s.id <= 0) return 0;
-    return out.labels.at<int>(s.v, s.u);
+    if (s.u < 0 || s.v < 0 || s.u >= frame_width_ || s.v >= frame_height_ || s.id <= 0) return 0;
+    // Block mode: the block the pixel lies in (the last block takes an odd width's last column).
+    return out.labels.at<int>(std::min(s.v / scale_, height_ - 1),
+                              std::min(s.u / scale_, width_ - 1));
   };
   // Boyer–Moore majority vote per region, then a count of the candidate: a region's prior is
   // the ID that more than half of its samples carry.
@@ -1281,9 +1343,11 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
   const double fx = in.fx > 0 ? in.fx : 525.0, fy = in.fy > 0 ? in.fy : 525.0;
   const double cx = in.cx, cy = in.cy;
 
-  // 1. Statistics on every second pixel of every second row (plenty for a plane and a mean).
+  // 1. Statistics on every second pixel of every second row (plenty for a plane and a mean); on
+  // every block in block mode (the same samples per area).
+  const int sample_step = scale_ > 1 ? 1 : 2;
   detail::assignGrowing(region_stats_, regions, RegionStats{});
-  for (int y = 0; y < h; y += 2) {
+  for (int y = 0; y < h; y += sample_step) {
     const int* labels = out.labels.ptr<int>(y);
     const float* z = depth.ptr<float>(y);
     const std::size_t row = static_cast<std::size_t>(y) * w;
@@ -1293,7 +1357,7 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
     // between the samples of a run.
     int run_label = 0;
     RegionStats r{};
-    for (int x = 0; x < w; x += 2) {
+    for (int x = 0; x < w; x += sample_step) {
       const int l = labels[x];
       if (l != run_label) {
         if (run_label != 0) region_stats_[static_cast<std::size_t>(run_label)] = r;
@@ -1524,6 +1588,225 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
   for (int y = 0; y < h; ++y) {
     int* labels = out.labels.ptr<int>(y);
     relabelRow(labels, w, region_label_.data());
+  }
+}
+
+namespace {
+
+// Block mode kernels (2×2 blocks), branch-free over a row of blocks so that they vectorise.
+
+// Colour of the blocks over two rows of BGR pixels: the medoid, the pixel with the smallest sum
+// of L1 distances to the other three (the first on ties). A block across an edge takes one side's
+// colour, not a mixture between the two (the mean made strips of mixed blocks along every edge
+// off the block grid, which bridged the region merging from one surface to the next).
+SEGCAT_CLONES void blockColorRow(const std::uint8_t* __restrict c0,
+                                 const std::uint8_t* __restrict c1, int bw,
+                                 std::uint8_t* __restrict out) {
+  for (int i = 0; i < bw; ++i) {
+    const std::uint8_t* p[4] = {c0 + 6 * i, c0 + 6 * i + 3, c1 + 6 * i, c1 + 6 * i + 3};
+    auto dist = [&](int a, int b) {
+      return std::abs(p[a][0] - p[b][0]) + std::abs(p[a][1] - p[b][1]) +
+             std::abs(p[a][2] - p[b][2]);
+    };
+    const int d01 = dist(0, 1), d02 = dist(0, 2), d03 = dist(0, 3);
+    const int d12 = dist(1, 2), d13 = dist(1, 3), d23 = dist(2, 3);
+    const int s0 = d01 + d02 + d03, s1 = d01 + d12 + d13;
+    const int s2 = d02 + d12 + d23, s3 = d03 + d13 + d23;
+    int best = 0, best_sum = s0;
+    best = s1 < best_sum ? 1 : best;
+    best_sum = std::min(best_sum, s1);
+    best = s2 < best_sum ? 2 : best;
+    best_sum = std::min(best_sum, s2);
+    best = s3 < best_sum ? 3 : best;
+    for (int k = 0; k < 3; ++k) out[3 * i + k] = p[best][k];
+  }
+}
+
+// Depth of the blocks over two rows: the mean of the valid readings within max(fixed, coeff·z²)
+// of the nearest one (the front surface), 0 without readings.
+SEGCAT_CLONES void blockDepthRow(const float* __restrict z0, const float* __restrict z1, int bw,
+                                 float fixed, float coeff, float* __restrict out) {
+  constexpr float kFar = std::numeric_limits<float>::infinity();
+  for (int i = 0; i < bw; ++i) {
+    const float a = z0[2 * i], b = z0[2 * i + 1], c = z1[2 * i], d = z1[2 * i + 1];
+    const float ma = (a > 0.0f) & (a < 1e30f) ? a : kFar;  // validDepth
+    const float mb = (b > 0.0f) & (b < 1e30f) ? b : kFar;
+    const float mc = (c > 0.0f) & (c < 1e30f) ? c : kFar;
+    const float md = (d > 0.0f) & (d < 1e30f) ? d : kFar;
+    const float nearest = std::min(std::min(ma, mb), std::min(mc, md));
+    const float limit = nearest + std::max(fixed, coeff * nearest * nearest);
+    const int ia = ma <= limit, ib = mb <= limit, ic = mc <= limit, id = md <= limit;
+    const float sum = (ia ? a : 0.0f) + (ib ? b : 0.0f) + (ic ? c : 0.0f) + (id ? d : 0.0f);
+    const float count = static_cast<float>(ia + ib + ic + id);
+    out[i] = nearest < kFar ? sum / count : 0.0f;
+  }
+}
+
+// flags[i] = 1 where block i of a row has a label and a 4-neighbour of another nonzero label
+// (`up` / `down`: the rows above and below, or the row itself at the image's edge).
+SEGCAT_CLONES void blockBoundaryRow(const int* __restrict l, const int* __restrict up,
+                                    const int* __restrict down, int bw,
+                                    std::uint8_t* __restrict flags) {
+  auto other = [](int v, int u) { return (u != 0) & (u != v); };
+  for (int i = 1; i + 1 < bw; ++i) {
+    const int v = l[i];
+    flags[i] =
+        (v != 0) & (other(v, l[i - 1]) | other(v, l[i + 1]) | other(v, up[i]) | other(v, down[i]))
+            ? 1
+            : 0;
+  }
+  for (const int i : {0, bw - 1}) {
+    const int v = l[i];
+    const bool side = (i > 0 && other(v, l[i - 1])) || (i + 1 < bw && other(v, l[i + 1]));
+    flags[i] = v != 0 && (side || other(v, up[i]) || other(v, down[i])) ? 1 : 0;
+  }
+}
+
+}  // namespace
+
+// Block mode, reduction (2×2 blocks): per block the rounded mean colour and the mean of the valid
+// depth readings on the nearest surface (those within the contour threshold of the nearest
+// reading), so that a block across an occlusion edge takes the front surface's depth, not one
+// between the two surfaces; 0 without readings. An odd width's or height's last column or row is
+// left out (expandLabels() gives it the labels of the blocks beside it).
+void Segmenter::reduceToBlocks(const RgbdFrame& frame) {
+  const int bw = frame_width_ / 2, bh = frame_height_ / 2;
+  block_color_.create(bh, bw, CV_8UC3);
+  block_depth_.create(bh, bw, CV_32F);
+  const DepthThreshold threshold = depthThreshold(params_);
+  for (int by = 0; by < bh; ++by) {
+    blockColorRow(frame.color.ptr<std::uint8_t>(2 * by), frame.color.ptr<std::uint8_t>(2 * by + 1),
+                  bw, block_color_.ptr<std::uint8_t>(by));
+    blockDepthRow(frame.depth.ptr<float>(2 * by), frame.depth.ptr<float>(2 * by + 1), bw,
+                  threshold.fixed, threshold.coeff, block_depth_.ptr<float>(by));
+  }
+}
+
+// Block mode, expansion: every pixel takes its block's label (0 only where the whole block has
+// no reading and the gap filling did not fill it). In a block beside another segment's block,
+// each pixel is refined: it takes the label of the block beside it towards its corner (left or
+// right, above or below, or the diagonal one) whose mean colour and depth it resembles most:
+// cost = squared BGR distance, + a constant above any colour distance where the depths differ by
+// more than the contour threshold (own block first, so it wins ties). Labels are then compacted
+// in raster order of first pixel and the segment info is computed at full resolution, as
+// cleanup() does.
+void Segmenter::expandLabels(const RgbdFrame& frame, Segmentation& out) {
+  const int bw = width_, bh = height_, fw = frame_width_, fh = frame_height_;
+  const cv::Mat& block_labels = block_out_.labels;
+  const DepthThreshold threshold = depthThreshold(params_);
+  // Blocks with a 4-neighbour block of another segment (label 0 aside), + 8 zero bytes.
+  const auto blocks = static_cast<std::size_t>(bw) * bh;
+  detail::assignGrowing(block_flags_, blocks + 8, std::uint8_t{0});
+  for (int by = 0; by < bh; ++by) {
+    const int* l = block_labels.ptr<int>(by);
+    blockBoundaryRow(l, by > 0 ? block_labels.ptr<int>(by - 1) : l,
+                     by + 1 < bh ? block_labels.ptr<int>(by + 1) : l, bw,
+                     block_flags_.data() + static_cast<std::size_t>(by) * bw);
+  }
+  detail::assignGrowing(block_map_, static_cast<std::size_t>(block_out_.count()) + 1, 0);
+  int* map = block_map_.data();
+  out.labels.create(fh, fw, CV_32S);
+  out.segments.clear();
+  bounds_.clear();
+  constexpr int kFar = 1 << 24;  // above any squared BGR distance (3·255² < 2^18)
+  for (int y = 0; y < fh; ++y) {
+    const int by = std::min(y >> 1, bh - 1);
+    const int vy = y == 2 * by ? by - 1 : by + 1;  // the block row towards this pixel's side
+    const int* l = block_labels.ptr<int>(by);
+    const int* lv = vy >= 0 && vy < bh ? block_labels.ptr<int>(vy) : nullptr;
+    const std::uint8_t* bc = block_color_.ptr<std::uint8_t>(by);
+    const std::uint8_t* bcv = lv ? block_color_.ptr<std::uint8_t>(vy) : nullptr;
+    const float* bz = block_depth_.ptr<float>(by);
+    const float* bzv = lv ? block_depth_.ptr<float>(vy) : nullptr;
+    const std::uint8_t* flags = block_flags_.data() + static_cast<std::size_t>(by) * bw;
+    const std::uint8_t* c = frame.color.ptr<std::uint8_t>(y);
+    const float* z = frame.depth.ptr<float>(y);
+    int* labels = out.labels.ptr<int>(y);
+    // 1. The blocks' labels (block label space), then the refined pixels of boundary blocks.
+    for (int bx = 0; bx < bw; ++bx) labels[2 * bx] = labels[2 * bx + 1] = l[bx];
+    if (fw > 2 * bw) labels[fw - 1] = l[bw - 1];
+    auto cost = [&](int x, const std::uint8_t* mean, float mean_z) {
+      int d = 0;
+      for (int k = 0; k < 3; ++k) {
+        const int e = static_cast<int>(c[3 * x + k]) - static_cast<int>(mean[k]);
+        d += e * e;
+      }
+      const float zz = z[x];
+      const bool apart = (zz > 0.0f) & (zz < 1e30f) &
+                         (std::fabs(zz - mean_z) > threshold.at(0.5f * (zz + mean_z)));
+      return d + (apart ? kFar : 0);  // branch-free: the outcome is unpredictable
+    };
+    auto refine = [&](int bx, int x, int hx) {
+      // Candidates in the order own, beside, above/below, diagonal (a corner pixel whose row
+      // and column neighbours are both mixed); a later one wins only when strictly cheaper.
+      const int own = l[bx];
+      int label = own;
+      int best = cost(x, bc + 3 * bx, bz[bx]);
+      auto consider = [&](int candidate, const std::uint8_t* mean, float mean_z) {
+        if (candidate == 0 || candidate == own) return;
+        const int d = cost(x, mean, mean_z);
+        label = d < best ? candidate : label;
+        best = std::min(best, d);
+      };
+      const bool has_h = hx >= 0 && hx < bw;
+      if (has_h) consider(l[hx], bc + 3 * hx, bz[hx]);
+      if (lv) {
+        consider(lv[bx], bcv + 3 * bx, bzv[bx]);
+        if (has_h) consider(lv[hx], bcv + 3 * hx, bzv[hx]);
+      }
+      labels[x] = label;
+    };
+    for (int b0 = 0; b0 < bw; b0 += 8) {
+      std::uint64_t word;
+      std::memcpy(&word, flags + b0, sizeof word);
+      while (word != 0) {
+        const int byte = __builtin_ctzll(word) / 8;
+        word &= ~(std::uint64_t{0xFF} << (8 * byte));
+        const int bx = b0 + byte;
+        if (bx >= bw) break;
+        refine(bx, 2 * bx, bx - 1);
+        refine(bx, 2 * bx + 1, bx + 1);
+        if (bx == bw - 1 && fw > 2 * bw) refine(bx, fw - 1, bw);
+      }
+    }
+    // 2. Compact labels in raster order of first pixel, and the segment info per run of one
+    // label (a run of one block label is a run of one output label).
+    const bool border_row = y == 0 || y == fh - 1;
+    int last_raw = -1, run_label = 0, run_start = 0;
+    auto flush = [&](int run_end) {  // the run [run_start, run_end) of run_label
+      if (run_label == 0) return;
+      SegmentInfo& info = out.segments[static_cast<std::size_t>(run_label) - 1];
+      info.pixels += run_end - run_start;
+      int* b = &bounds_[4 * (static_cast<std::size_t>(run_label) - 1)];
+      b[0] = std::min(b[0], run_start);
+      b[2] = std::max(b[2], run_end - 1);
+      b[3] = y;  // raster order: y only grows
+      if (border_row || run_start == 0 || run_end == fw) info.touches_border = true;
+    };
+    for (int x = 0; x < fw; ++x) {
+      const int raw = labels[x];
+      if (raw != last_raw) {
+        flush(x);
+        last_raw = raw;
+        run_start = x;
+        run_label = 0;
+        if (raw != 0) {
+          int& m = map[raw];
+          if (m == 0) {  // first pixel of this segment
+            out.segments.push_back({});
+            bounds_.insert(bounds_.end(), {x, y, x, y});
+            m = static_cast<int>(out.segments.size());
+          }
+          run_label = m;
+        }
+      }
+      labels[x] = run_label;
+    }
+    flush(fw);
+  }
+  for (std::size_t i = 0; i < out.segments.size(); ++i) {
+    const int* b = &bounds_[4 * i];
+    out.segments[i].bbox = cv::Rect(b[0], b[1], b[2] - b[0] + 1, b[3] - b[1] + 1);
   }
 }
 
