@@ -1599,26 +1599,37 @@ namespace {
 // of L1 distances to the other three (the first on ties). A block across an edge takes one side's
 // colour, not a mixture between the two (the mean made strips of mixed blocks along every edge
 // off the block grid, which bridged the region merging from one surface to the next).
-SEGCAT_CLONES void blockColorRow(const std::uint8_t* __restrict c0,
-                                 const std::uint8_t* __restrict c1, int bw,
-                                 std::uint8_t* __restrict out) {
+// `p`: planar B, G, R of the two rows as float (6 planes of `stride`); `out`: planar B, G, R of
+// the blocks. Branch-free (selects), so that it vectorises.
+SEGCAT_CLONES void blockColorRow(const float* __restrict p, std::size_t stride, int bw,
+                                 float* __restrict out_b, float* __restrict out_g,
+                                 float* __restrict out_r) {
+  const float* __restrict pb0 = p;
+  const float* __restrict pg0 = p + stride;
+  const float* __restrict pr0 = p + 2 * stride;
+  const float* __restrict pb1 = p + 3 * stride;
+  const float* __restrict pg1 = p + 4 * stride;
+  const float* __restrict pr1 = p + 5 * stride;
   for (int i = 0; i < bw; ++i) {
-    const std::uint8_t* p[4] = {c0 + 6 * i, c0 + 6 * i + 3, c1 + 6 * i, c1 + 6 * i + 3};
-    auto dist = [&](int a, int b) {
-      return std::abs(p[a][0] - p[b][0]) + std::abs(p[a][1] - p[b][1]) +
-             std::abs(p[a][2] - p[b][2]);
+    const float b0 = pb0[2 * i], g0 = pg0[2 * i], r0 = pr0[2 * i];
+    const float b1 = pb0[2 * i + 1], g1 = pg0[2 * i + 1], r1 = pr0[2 * i + 1];
+    const float b2 = pb1[2 * i], g2 = pg1[2 * i], r2 = pr1[2 * i];
+    const float b3 = pb1[2 * i + 1], g3 = pg1[2 * i + 1], r3 = pr1[2 * i + 1];
+    auto dist = [](float xb, float xg, float xr, float yb, float yg, float yr) {
+      return std::fabs(xb - yb) + std::fabs(xg - yg) + std::fabs(xr - yr);  // exact: small ints
     };
-    const int d01 = dist(0, 1), d02 = dist(0, 2), d03 = dist(0, 3);
-    const int d12 = dist(1, 2), d13 = dist(1, 3), d23 = dist(2, 3);
-    const int s0 = d01 + d02 + d03, s1 = d01 + d12 + d13;
-    const int s2 = d02 + d12 + d23, s3 = d03 + d13 + d23;
-    int best = 0, best_sum = s0;
-    best = s1 < best_sum ? 1 : best;
-    best_sum = std::min(best_sum, s1);
-    best = s2 < best_sum ? 2 : best;
-    best_sum = std::min(best_sum, s2);
-    best = s3 < best_sum ? 3 : best;
-    for (int k = 0; k < 3; ++k) out[3 * i + k] = p[best][k];
+    const float d01 = dist(b0, g0, r0, b1, g1, r1), d02 = dist(b0, g0, r0, b2, g2, r2);
+    const float d03 = dist(b0, g0, r0, b3, g3, r3), d12 = dist(b1, g1, r1, b2, g2, r2);
+    const float d13 = dist(b1, g1, r1, b3, g3, r3), d23 = dist(b2, g2, r2, b3, g3, r3);
+    const float s0 = d01 + d02 + d03, s1 = d01 + d12 + d13;
+    const float s2 = d02 + d12 + d23, s3 = d03 + d13 + d23;
+    // The first of the smallest sums: (0 or 1) against (2 or 3), ties to the lower index.
+    const bool t1 = s1 < s0, t3 = s3 < s2;
+    const float m01 = t1 ? s1 : s0, m23 = t3 ? s3 : s2;
+    const bool t = m23 < m01;
+    out_b[i] = t ? (t3 ? b3 : b2) : (t1 ? b1 : b0);
+    out_g[i] = t ? (t3 ? g3 : g2) : (t1 ? g1 : g0);
+    out_r[i] = t ? (t3 ? r3 : r2) : (t1 ? r1 : r0);
   }
 }
 
@@ -1674,9 +1685,32 @@ void Segmenter::reduceToBlocks(const RgbdFrame& frame) {
   block_color_.create(bh, bw, CV_8UC3);
   block_depth_.create(bh, bw, CV_32F);
   const DepthThreshold threshold = depthThreshold(params_);
+  // Scratch: planar B, G, R of two pixel rows, then of one row of blocks.
+  const auto stride = static_cast<std::size_t>(frame_width_);
+  block_stats_.resize(6 * stride + 3 * static_cast<std::size_t>(bw));
+  float* planes = block_stats_.data();
+  float* out_b = planes + 6 * stride;
+  float* out_g = out_b + bw;
+  float* out_r = out_g + bw;
   for (int by = 0; by < bh; ++by) {
-    blockColorRow(frame.color.ptr<std::uint8_t>(2 * by), frame.color.ptr<std::uint8_t>(2 * by + 1),
-                  bw, block_color_.ptr<std::uint8_t>(by));
+    for (int r = 0; r < 2; ++r) {
+      const std::uint8_t* bgr = frame.color.ptr<std::uint8_t>(2 * by + r);
+      float* pb = planes + 3 * stride * r;
+      float* pg = pb + stride;
+      float* pr = pg + stride;
+      for (int x = 0; x < 2 * bw; ++x) {
+        pb[x] = bgr[3 * x];
+        pg[x] = bgr[3 * x + 1];
+        pr[x] = bgr[3 * x + 2];
+      }
+    }
+    blockColorRow(planes, stride, bw, out_b, out_g, out_r);
+    std::uint8_t* bc = block_color_.ptr<std::uint8_t>(by);
+    for (int i = 0; i < bw; ++i) {
+      bc[3 * i] = static_cast<std::uint8_t>(out_b[i]);
+      bc[3 * i + 1] = static_cast<std::uint8_t>(out_g[i]);
+      bc[3 * i + 2] = static_cast<std::uint8_t>(out_r[i]);
+    }
     blockDepthRow(frame.depth.ptr<float>(2 * by), frame.depth.ptr<float>(2 * by + 1), bw,
                   threshold.fixed, threshold.coeff, block_depth_.ptr<float>(by));
   }
