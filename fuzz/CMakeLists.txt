@@ -37,11 +37,13 @@ set(SEGCAT_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=un
 # The parsers and what they call, instrumented for coverage. That is every module but eval: the
 # config needs every stage's Params (their from_json lives with the stage's code) and the motion
 # estimator's check, and those files need the rest. Of eval only the frames.jsonl reader.
+# io/rosbag.cpp is built without SEGCAT_WITH_ROSBAG (as io/openni2.cpp without OpenNI2): the stub
+# that io/source.cpp's openRosbag call needs; the bag itself is rosbag_storage's to parse.
 set(parser_sources
     core/core.cpp
     io/text.cpp io/poses.cpp io/intrinsics.cpp io/images.cpp io/pair_source.cpp
     io/tum.cpp io/seven_scenes.cpp io/pattern.cpp io/pcd.cpp
-    io/source.cpp io/openni2.cpp io/video.cpp io/output.cpp
+    io/source.cpp io/openni2.cpp io/rosbag.cpp io/video.cpp io/output.cpp
     segmentation/segmenter.cpp
     features/features.cpp features/sfv_stream.cpp
     tracking/tracker.cpp tracking/odometry.cpp
