@@ -4,6 +4,7 @@ ASAN_BUILD ?= build-asan
 FUZZ_BUILD ?= build-fuzz
 FUZZ_SECONDS ?= 60
 FUZZ_TARGETS ?=
+FUZZ_PIPELINE ?= ON
 JOBS ?= $(shell nproc)
 CMAKE_FLAGS ?=
 
@@ -37,11 +38,13 @@ test-sanitize: deps
 
 # libFuzzer targets for every parser (fuzz/), FUZZ_SECONDS each, under ASan + UBSan: a build of its
 # own with clang (every module but eval: the config target needs every stage's Params; apps, tests
-# and benchmarks are not built). FUZZ_TARGETS="pcd config" runs a subset. Not part of CI (see
-# docs/reliability.md).
+# and benchmarks are not built). FUZZ_TARGETS="pcd config" runs a subset. FUZZ_PIPELINE=OFF builds
+# only the eight targets that need no pipeline module (not config, frames_jsonl): CI's fuzz pass
+# (.ci/run, docs/reliability.md "Fuzzing") runs `make fuzz FUZZ_PIPELINE=OFF FUZZ_SECONDS=10` in
+# build-fuzz-ci/, time-boxed.
 fuzz:
 	@bash scripts/install-deps.sh fuzz
-	cmake -S fuzz -B $(FUZZ_BUILD) -DCMAKE_CXX_COMPILER=clang++-14
+	cmake -S fuzz -B $(FUZZ_BUILD) -DCMAKE_CXX_COMPILER=clang++-14 -DSEGCAT_FUZZ_PIPELINE=$(FUZZ_PIPELINE)
 	cmake --build $(FUZZ_BUILD) -j $(JOBS)
 	bash fuzz/run.sh $(FUZZ_BUILD) $(FUZZ_SECONDS) ../shared/data $(FUZZ_TARGETS)
 
@@ -55,4 +58,4 @@ format:
 	clang-format -i $$(git ls-files '*.cpp' '*.hpp')
 
 clean:
-	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD)
+	rm -rf $(BUILD) $(ASAN_BUILD) $(FUZZ_BUILD) build-fuzz-ci

@@ -1,6 +1,6 @@
 # The libFuzzer targets (docs/reliability.md "Fuzzing"), a project of its own configured only by
-# `make fuzz`: clang, ASan + UBSan, and only the sources the parsers need, so that a cold build
-# stays within CI's budget.
+# `make fuzz` (and CI's fuzz pass through it): clang, ASan + UBSan, and only the sources the
+# parsers need.
 cmake_minimum_required(VERSION 3.25)
 project(segcat_fuzz LANGUAGES CXX)
 
@@ -34,28 +34,45 @@ pkg_check_modules(SEGCAT_PCL REQUIRED IMPORTED_TARGET pcl_common pcl_io)
 set(SEGCAT_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=undefined
                            -fno-omit-frame-pointer)
 
-# The parsers and what they call, instrumented for coverage. That is every module but eval: the
-# config needs every stage's Params (their from_json lives with the stage's code) and the motion
-# estimator's check, and those files need the rest. Of eval only the frames.jsonl reader.
-# io/rosbag.cpp is built without SEGCAT_WITH_ROSBAG (as io/openni2.cpp without OpenNI2): the stub
-# that io/source.cpp's openRosbag call needs; the bag itself is rosbag_storage's to parse.
+# SEGCAT_FUZZ_PIPELINE=OFF (CI's fuzz pass, .ci/run) builds only the eight targets whose parsers
+# need io, the template store and the SFV stream: a cold build of a third of the time. The config
+# and frames_jsonl targets need the pipeline modules (below) and are left to `make fuzz`.
+option(SEGCAT_FUZZ_PIPELINE "also the config and frames_jsonl targets (compiles the pipeline)" ON)
+
+# The parsers and what they call, instrumented for coverage. io/rosbag.cpp is built without
+# SEGCAT_WITH_ROSBAG (as io/openni2.cpp without OpenNI2): the stub that io/source.cpp's openRosbag
+# call needs; the bag itself is rosbag_storage's to parse.
 set(parser_sources
     core/core.cpp
     io/text.cpp io/poses.cpp io/intrinsics.cpp io/images.cpp io/pair_source.cpp
     io/tum.cpp io/seven_scenes.cpp io/pattern.cpp io/pcd.cpp
-    io/source.cpp io/openni2.cpp io/rosbag.cpp io/video.cpp io/output.cpp
-    segmentation/segmenter.cpp
-    features/features.cpp features/sfv_stream.cpp
-    tracking/tracker.cpp tracking/odometry.cpp
-    objects/templates.cpp objects/template_store.cpp objects/matcher.cpp objects/learner.cpp
-    synth/scene.cpp synth/path.cpp synth/sequence.cpp synth/render.cpp synth/presets.cpp
-    pipeline/config.cpp pipeline/learning.cpp pipeline/object_map.cpp pipeline/pipeline.cpp
-    pipeline/detection_output.cpp
-    eval/detected_frames.cpp)
+    io/source.cpp io/openni2.cpp io/rosbag.cpp
+    features/sfv_stream.cpp
+    objects/templates.cpp objects/template_store.cpp)
+set(SEGCAT_FUZZERS pcd tum trajectory seven_scenes pattern intrinsics template_store sfv_stream)
+if(SEGCAT_FUZZ_PIPELINE)
+  # That is every module but eval: the config needs every stage's Params (their from_json lives
+  # with the stage's code) and the motion estimator's check, and those files need the rest. Of
+  # eval only the frames.jsonl reader.
+  list(APPEND parser_sources
+       io/video.cpp io/output.cpp
+       segmentation/segmenter.cpp
+       features/features.cpp
+       tracking/tracker.cpp tracking/odometry.cpp
+       objects/matcher.cpp objects/learner.cpp
+       synth/scene.cpp synth/path.cpp synth/sequence.cpp synth/render.cpp synth/presets.cpp
+       pipeline/config.cpp pipeline/learning.cpp pipeline/object_map.cpp pipeline/pipeline.cpp
+       pipeline/detection_output.cpp
+       eval/detected_frames.cpp)
+  list(APPEND SEGCAT_FUZZERS config frames_jsonl)
+endif()
 list(TRANSFORM parser_sources PREPEND ${SEGCAT_ROOT}/src/)
 add_library(segcat_fuzz_parsers STATIC ${parser_sources})
 target_include_directories(segcat_fuzz_parsers PUBLIC ${SEGCAT_ROOT}/include ${SEGCAT_ROOT}/src)
-target_compile_definitions(segcat_fuzz_parsers PUBLIC SEGCAT_WITH_PCL=1 EIGEN_MALLOC_ALREADY_ALIGNED=1)
+# SEGCAT_FUZZ_PIPELINE: make_seeds writes the config seeds only with the pipeline (Config{} needs
+# every stage's defaults). On the library, so that the precompiled headers stay reusable.
+target_compile_definitions(segcat_fuzz_parsers PUBLIC SEGCAT_WITH_PCL=1 EIGEN_MALLOC_ALREADY_ALIGNED=1
+                           SEGCAT_FUZZ_PIPELINE=$<BOOL:${SEGCAT_FUZZ_PIPELINE}>)
 # Everything is compiled with coverage for libFuzzer (fuzzer-no-link); only the fuzzers link its
 # main. The same flags everywhere let the fuzzers reuse the library's precompiled headers: the
 # headers (Eigen, OpenCV, nlohmann-json, <regex>) are most of the build time, which CI pays cold.
@@ -69,8 +86,6 @@ target_link_libraries(segcat_fuzz_parsers PUBLIC opencv_core opencv_imgproc open
 target_precompile_headers(segcat_fuzz_parsers PRIVATE <Eigen/Geometry> <opencv2/core.hpp>
                           <nlohmann/json.hpp> <filesystem> <map> <regex> <string> <vector>)
 
-set(SEGCAT_FUZZERS pcd tum trajectory seven_scenes pattern intrinsics config template_store
-                   frames_jsonl sfv_stream)
 foreach(name IN LISTS SEGCAT_FUZZERS)
   add_executable(fuzz_${name} ${name}_fuzzer.cpp)
   target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer ${SEGCAT_FUZZ_SANITIZERS})
@@ -84,3 +99,4 @@ target_link_options(make_seeds PRIVATE ${SEGCAT_FUZZ_SANITIZERS})
 target_link_libraries(make_seeds PRIVATE segcat_fuzz_parsers)
 target_include_directories(make_seeds PRIVATE ${SEGCAT_ROOT}/tests)
 target_precompile_headers(make_seeds REUSE_FROM segcat_fuzz_parsers)
+

@@ -3,7 +3,9 @@
 // and PCL's own writers where it has none (SFV streams, template stores, configs, frames.jsonl,
 // small PCDs in all three encodings). Usage: make_seeds DATA OUT
 #include "objects/sfv_fixtures.hpp"  // tests/: the flat panel SFV of the object tests
+#if SEGCAT_FUZZ_PIPELINE
 #include "segcat/config.hpp"
+#endif
 #include "segcat/features.hpp"
 #include "segcat/objects.hpp"
 
@@ -150,11 +152,13 @@ void objectSeeds() {
   seed("template_store", "empty.json",
        R"({"format": "segcat-templates", "version": 1, "categories": []})");
 
+#if SEGCAT_FUZZ_PIPELINE
   // Configs: every key with its default (what `segcat config` prints), and a sparse one.
   seed("config", "defaults.json", configToJson(Config{}).dump(2));
   seed(
       "config", "sparse.json",
       R"({"segmenter": {"k": 0.5}, "tracker": {"history": 10}, "object_map": {"merge_radius": 0.3}})");
+#endif
 
   // frames.jsonl as `segcat detect` writes it: a posed frame with detections, one without a pose.
   seed(
