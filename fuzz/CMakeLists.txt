@@ -35,7 +35,7 @@ set(SEGCAT_FUZZ_SANITIZERS -fsanitize=address,undefined -fno-sanitize-recover=un
                            -fno-omit-frame-pointer)
 
 # SEGCAT_FUZZ_PIPELINE=OFF (CI's fuzz pass, .ci/run) builds only the eight targets whose parsers
-# need io, the template store and the SFV stream: a cold build of a third of the time. The config
+# need io, the template store and the SFV stream: a cold build of 40 % of the CPU time. The config
 # and frames_jsonl targets need the pipeline modules (below) and are left to `make fuzz`.
 option(SEGCAT_FUZZ_PIPELINE "also the config and frames_jsonl targets (compiles the pipeline)" ON)
 
