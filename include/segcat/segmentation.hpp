@@ -56,7 +56,8 @@ struct SegmenterParams {
   std::string rule = "felzenszwalb";
   int threads =
       1;  // threads for the per-pixel stages (HSV cone, weights, contour filter); same output
-  // 1 = full resolution; 2 = segment 2×2-pixel blocks, labels returned at full resolution.
+  // 1 = full resolution; 2 = segment 2×2-pixel blocks, labels returned at full resolution (about
+  // 2× faster, slightly different segments: docs/segmentation.md "Block mode")
   int block = 1;
 
   // Depth gaps and slanted surfaces (docs/segmentation.md, "Geometry"). All off (0 / false)
@@ -241,9 +242,9 @@ class Segmenter {
   // One byte per pixel of a row (+ 8 zero bytes): cut edges (crease filter), no depth (gap
   // filling), label boundaries (region merging).
   std::vector<std::uint8_t> row_flags_;
-  // Block mode (block > 1): the frame reduced to blocks (mean colour; mean of the valid depth
-  // readings), its segmentation, the map from block labels to the output's labels, and scratch of
-  // the full-resolution boundary refinement.
+  // Block mode (block > 1): the frame reduced to blocks (each block's medoid colour; the mean of
+  // its valid depth readings on the nearest surface), its segmentation, the map from block labels
+  // to the output's labels, and scratch of the full-resolution boundary refinement.
   cv::Mat block_color_, block_depth_;
   Segmentation block_out_;
   std::vector<int> block_map_;
