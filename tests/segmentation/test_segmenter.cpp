@@ -3,6 +3,8 @@
 #include "segcat/segmentation.hpp"
 #include "segmentation/counting_sort.hpp"
 
+#include "uniform_frame.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -13,13 +15,7 @@
 namespace segcat {
 namespace {
 
-RgbdFrame makeFrame(int width, int height, cv::Vec3b color, float depth) {
-  RgbdFrame frame;
-  frame.color = cv::Mat(height, width, CV_8UC3, cv::Scalar(color[0], color[1], color[2]));
-  frame.depth = cv::Mat(height, width, CV_32F, cv::Scalar(depth));
-  frame.intrinsics = Intrinsics{}.scaled(width, height);
-  return frame;
-}
+using test::makeFrame;
 
 // Adds uniform colour noise of ±amplitude per channel (deterministic seed).
 void addColorNoise(cv::Mat& color, int amplitude, unsigned seed) {

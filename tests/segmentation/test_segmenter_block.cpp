@@ -7,6 +7,8 @@
 #include "segcat/synth.hpp"
 #include "test_support.hpp"
 
+#include "uniform_frame.hpp"
+
 #include <gtest/gtest.h>
 
 #include <random>
@@ -22,13 +24,7 @@ SegmenterParams blockParams(int block, int threads = 1) {
   return p;
 }
 
-RgbdFrame makeFrame(int width, int height, cv::Vec3b color, float depth) {
-  RgbdFrame frame;
-  frame.color = cv::Mat(height, width, CV_8UC3, cv::Scalar(color[0], color[1], color[2]));
-  frame.depth = cv::Mat(height, width, CV_32F, cv::Scalar(depth));
-  frame.intrinsics = Intrinsics{}.scaled(width, height);
-  return frame;
-}
+using test::makeFrame;
 
 // The block-mode contract: labels of the frame's size, never 0 on a pixel with depth (0 on a 2×2
 // block without any reading, unless the gap filling filled it), compact 1..S in raster order of
