@@ -100,6 +100,7 @@ class TfTree {
     if (topic != kStaticTopic && file.datatype(kStaticTopic)) {
       add(poseMessages(file, path, kStaticTopic), kStaticTopic, true);
     }
+    for (auto& [frame, e] : edges_) sortByTime(e.samples);
   }
 
   // world_from_camera at `t` for the chain parent → … → child (up from `child` to the frames'
@@ -172,7 +173,6 @@ class TfTree {
       }
       e.samples.push_back(checkedPose(m, path_, topic));
     }
-    for (auto& [frame, e] : edges_) sortByTime(e.samples);
   }
 
   // `frame`, its parent, its parent's parent, ... up to a root (a cycle ends the walk).

@@ -35,14 +35,20 @@ const std::string kInfo = "/camera/rgb/camera_info";
 
 constexpr int kW = 4, kH = 3;
 
-// rgb8 pixel (r, c) of frame `f`: R = 10f + c, G = 100 + r, B = 200 + c + r.
-ImageMessage rgb8(double stamp, int f) {
+// The header of a kW × kH image message without padding; its pixels are the caller's.
+ImageMessage imageHeader(double stamp, const char* encoding, int bytes_per_pixel) {
   ImageMessage m;
   m.stamp = stamp;
-  m.encoding = "rgb8";
+  m.encoding = encoding;
   m.width = kW;
   m.height = kH;
-  m.step = kW * 3;
+  m.step = kW * bytes_per_pixel;
+  return m;
+}
+
+// rgb8 pixel (r, c) of frame `f`: R = 10f + c, G = 100 + r, B = 200 + c + r.
+ImageMessage rgb8(double stamp, int f) {
+  ImageMessage m = imageHeader(stamp, "rgb8", 3);
   for (int r = 0; r < kH; ++r) {
     for (int c = 0; c < kW; ++c) {
       m.data.push_back(static_cast<std::uint8_t>(10 * f + c));
@@ -55,12 +61,7 @@ ImageMessage rgb8(double stamp, int f) {
 
 // 16UC1 depth: every pixel `mm`, except pixel (0, 0) = 0 and (0, 1) = 65535 (no reading).
 ImageMessage depth16(double stamp, std::uint16_t mm) {
-  ImageMessage m;
-  m.stamp = stamp;
-  m.encoding = "16UC1";
-  m.width = kW;
-  m.height = kH;
-  m.step = kW * 2;
+  ImageMessage m = imageHeader(stamp, "16UC1", 2);
   for (int i = 0; i < kW * kH; ++i) {
     const std::uint16_t v = i == 0 ? 0 : i == 1 ? 65535 : mm;
     m.data.push_back(static_cast<std::uint8_t>(v & 0xFF));
@@ -71,12 +72,7 @@ ImageMessage depth16(double stamp, std::uint16_t mm) {
 
 // 32FC1 depth from row-major metres.
 ImageMessage depth32(double stamp, const std::vector<float>& metres) {
-  ImageMessage m;
-  m.stamp = stamp;
-  m.encoding = "32FC1";
-  m.width = kW;
-  m.height = kH;
-  m.step = kW * 4;
+  ImageMessage m = imageHeader(stamp, "32FC1", 4);
   m.data.resize(metres.size() * 4);
   std::memcpy(m.data.data(), metres.data(), m.data.size());
   return m;
