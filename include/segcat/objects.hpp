@@ -259,6 +259,16 @@ struct MatcherParams {
   // largest ST's mean length; the larger of the two templates') of an accepted detection of the
   // same category joins that detection instead of becoming a second one. 0 = off (the thesis).
   double same_object_fraction = 0.5;
+  // Box-like objects (a cabinet's top, front and side, a refrigerator's front and side): a planar
+  // segment that meets one of a detection's matched segments at a convex crease is another face
+  // of that object (meetAtConvexCrease). Such a segment, matched by no detection, joins the
+  // detection, so its mask covers every visible face; an instance of the same category that meets
+  // an accepted detection so joins it. false = the thesis: a detection is its matched segments.
+  bool join_convex_faces = true;
+  double crease_max_normal_dot = 0.7;  // |n_a·n_b| at most: the faces meet at ≥ 45° (ours)
+  double crease_tolerance = 0.05;      // m: slack of the touching tests (depth noise, edge pixels)
+  double face_max_length_ratio = 2.0;  // a joined face's length ≤ this × the matched segment's
+  double face_max_flatness = 0.02;     // a joined face is planar (λ3/Σλ; planes ~0.001)
   // Objects mask: pixels no detection covers (unmatched fragments, pixels without depth) that a
   // detection's segments wholly enclose — not 4-connected to the outside of its bounding box
   // through pixels it does not cover — belong to it (issue 16: masks without holes). Pixels of
@@ -276,6 +286,16 @@ struct MatcherParams {
 };
 void to_json(nlohmann::json& j, const MatcherParams& p);
 void from_json(const nlohmann::json& j, MatcherParams& p);
+
+// Whether planar segments a and b (SFVs of one frame, normals towards the camera) can be two faces
+// of one convex object meeting at an edge: their normals differ by the crease angle
+// (|n_a·n_b| ≤ crease_max_normal_dot), each centroid lies behind the other's plane, by at most
+// half the other's diagonal √(l² + w²) (it reaches that plane), and the centroids are at most
+// the sum of the half diagonals apart — all with crease_tolerance. Concave pairs (a face and the
+// floor or wall it stands on), coplanar and parallel neighbours (two cabinets side by side, two
+// chair seats) fail.
+bool meetAtConvexCrease(const SegmentFeatureVector& a, const SegmentFeatureVector& b,
+                        const MatcherParams& params);
 
 // SegmentMatch of thesis eq. 5.2: ∏_i (1 − A_i) over the used features, 1 − A_i =
 // erfc(δ_i / (σ_i √2)), δ_i = |μ_i − κ_i| (circular for hue), σ_i the effective σ.
@@ -383,6 +403,9 @@ class Matcher {
   float scoreEdge(const CompiledEdge& et, const SegmentFeatureVector& a,
                   const SegmentFeatureVector& b) const;
   void matchTemplate(int t, std::span<const MatchCandidate> segments);
+  bool meetsDetectionAtCrease(int detection, const Found& f,
+                              std::span<const MatchCandidate> segments) const;
+  void joinConvexFaces(std::span<const MatchCandidate> segments, std::size_t produced);
   int findRoot(int i);
 
   MatcherParams params_;
@@ -402,7 +425,8 @@ class Matcher {
   std::vector<int> members_;
   std::vector<Found> found_;
   std::vector<int> order_;
-  std::vector<int> claimed_;  // per candidate: claimed by an accepted detection
+  std::vector<int> claimed_;  // per candidate: k + 1 when detection k matched it, −(k + 1) when
+                              // it joined detection k as a face, 0 when no detection holds it
   std::vector<Detection> detections_;
   std::vector<double> detection_pixels_;  // per detection: its pixels (centroid weights)
   std::vector<float> detection_extent_;   // per detection: its template's extent

@@ -23,7 +23,10 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TemplateParams, sigma_scale, len
                                                 use_sat, use_val)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(MatcherParams, segment_match_threshold,
                                                 edge_match_threshold, same_object_fraction,
-                                                fill_enclosed, sigma, category_sigma)
+                                                join_convex_faces, crease_max_normal_dot,
+                                                crease_tolerance, face_max_length_ratio,
+                                                face_max_flatness, fill_enclosed, sigma,
+                                                category_sigma)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const TemplateParams& p) {
@@ -397,7 +400,7 @@ std::span<const Detection> Matcher::match(
     if (ta.template_index != tb.template_index) return ta.template_index < tb.template_index;
     return a.min_label < b.min_label;
   });
-  for (int i : eligible_) claimed_[i] = 0;
+  std::fill_n(claimed_.begin(), count, 0);
 
   std::size_t produced = 0;
   for (int index : order_) {
@@ -423,7 +426,7 @@ std::span<const Detection> Matcher::match(
 
     // The same object as an accepted detection of this category: join it (the nearest one).
     std::size_t join = produced;
-    if (params_.same_object_fraction > 0.0) {
+    if (params_.same_object_fraction > 0.0 || params_.join_convex_faces) {
       double nearest = std::numeric_limits<double>::infinity();
       for (std::size_t k = 0; k < produced; ++k) {
         const Detection& d = detections_[k];
@@ -431,13 +434,16 @@ std::span<const Detection> Matcher::match(
         const double reach =
             params_.same_object_fraction * std::max(ct.extent, detection_extent_[k]);
         const double distance = (d.centroid - centroid).norm();
-        if (distance <= reach && distance < nearest) {
+        if (distance < nearest &&
+            (distance <= reach || (params_.join_convex_faces &&
+                                   meetsDetectionAtCrease(static_cast<int>(k), f, segments)))) {
           nearest = distance;
           join = k;
         }
       }
     }
-    for (int m = 0; m < f.member_count; ++m) claimed_[members_[f.first_member + m]] = 1;
+    for (int m = 0; m < f.member_count; ++m)
+      claimed_[members_[f.first_member + m]] = static_cast<int>(join) + 1;
     const bool joined = join < produced;
     if (!joined) {  // a new object
       if (produced == detections_.size()) {
@@ -467,6 +473,10 @@ std::span<const Detection> Matcher::match(
         d.centroid = (detection_pixels_[join] * d.centroid + pixels * centroid) / total;
       detection_pixels_[join] = total;
     }
+  }
+  if (params_.join_convex_faces) joinConvexFaces(segments, produced);
+  for (std::size_t k = 0; k < produced; ++k) {
+    Detection& d = detections_[k];
     if (world_from_camera) {
       d.world = *world_from_camera * d.centroid;
     } else {
@@ -475,6 +485,65 @@ std::span<const Detection> Matcher::match(
   }
   detection_count_ = produced;
   return {detections_.data(), produced};
+}
+
+bool Matcher::meetsDetectionAtCrease(int detection, const Found& f,
+                                     std::span<const MatchCandidate> segments) const {
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    if (claimed_[i] != detection + 1) continue;
+    for (int m = 0; m < f.member_count; ++m) {
+      if (meetAtConvexCrease(segments[i].sfv, segments[members_[f.first_member + m]].sfv, params_))
+        return true;
+    }
+  }
+  return false;
+}
+
+// Every segment no detection holds that meets a matched segment at a convex crease joins that
+// segment's detection (the first such segment in candidate order: deterministic); joined faces
+// do not bring further faces in, so a detection grows by one crease at most.
+void Matcher::joinConvexFaces(std::span<const MatchCandidate> segments, std::size_t produced) {
+  if (produced == 0) return;
+  const std::size_t count = segments.size();
+  for (std::size_t i = 0; i < count; ++i) {
+    if (claimed_[i] != 0) continue;
+    const SegmentFeatureVector& face = segments[i].sfv;
+    if (!(face.flatness <= params_.face_max_flatness) || face.length <= 0.0f) continue;
+    for (std::size_t j = 0; j < count; ++j) {
+      if (claimed_[j] <= 0) continue;  // matched segments only
+      const SegmentFeatureVector& matched = segments[j].sfv;
+      if (face.length > params_.face_max_length_ratio * matched.length ||
+          !meetAtConvexCrease(matched, face, params_))
+        continue;
+      const int k = claimed_[j] - 1;
+      claimed_[i] = -(k + 1);
+      Detection& d = detections_[static_cast<std::size_t>(k)];
+      d.labels.insert(std::upper_bound(d.labels.begin(), d.labels.end(), segments[i].label),
+                      segments[i].label);
+      const double pixels = segments[i].pixels;
+      const double total = detection_pixels_[k] + pixels;
+      if (total > 0) {
+        d.centroid =
+            (detection_pixels_[k] * d.centroid + pixels * face.centroid.cast<double>()) / total;
+      }
+      detection_pixels_[k] = total;
+      break;
+    }
+  }
+}
+
+bool meetAtConvexCrease(const SegmentFeatureVector& a, const SegmentFeatureVector& b,
+                        const MatcherParams& params) {
+  if (std::abs(a.normal.dot(b.normal)) > params.crease_max_normal_dot) return false;
+  const Eigen::Vector3f offset = b.centroid - a.centroid;
+  const float tolerance = static_cast<float>(params.crease_tolerance);
+  const float half_a = 0.5f * std::hypot(a.length, a.width);
+  const float half_b = 0.5f * std::hypot(b.length, b.width);
+  if (offset.norm() > half_a + half_b + tolerance) return false;
+  const float b_behind_a = -offset.dot(a.normal);  // normals face the camera
+  const float a_behind_b = offset.dot(b.normal);
+  return b_behind_a > 0.0f && b_behind_a <= half_b + tolerance && a_behind_b > 0.0f &&
+         a_behind_b <= half_a + tolerance;
 }
 
 void Matcher::drawObjectMask(const cv::Mat& labels, cv::Mat& mask) {

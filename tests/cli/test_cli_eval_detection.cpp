@@ -87,8 +87,9 @@ namespace {
 
 // Real keyframes (TUM fr3/cabinet via CubeSLAM): `eval detection --cabinet` learns as `learn
 // --frame 0 --select-box` does on frames 0-19 and scores detection on frames 20-57 only
-// (docs/detection.md, "Real"). Measured: 3 samples, FP 0 %, FN 7 % (2 of 30), mean box IoU 0.53,
-// mask IoU 0.35; the bounds leave margin.
+// (docs/detection.md, "Real"). Measured: 3 samples, FP 0 %, FN 7 % (2 of 30), mean box IoU 0.82,
+// mask IoU 0.61 (the cabinet's other faces join by their convex creases); without poses FP 0 %,
+// FN 23 %, box IoU 0.86. The box IoU bound is issue 16's target, the others leave margin.
 TEST(CliEvalDetectionReal, TumCabinetLearnsOnEarlyFramesAndScoresLaterOnes) {
   SEGCAT_SHARED_DATA(dir, "tum-fr3-cabinet-cubeslam");
   CommandResult r = runSegcat("eval detection --cabinet " + shellQuote(dir) + " --quiet --json");
@@ -105,8 +106,16 @@ TEST(CliEvalDetectionReal, TumCabinetLearnsOnEarlyFramesAndScoresLaterOnes) {
   EXPECT_LE(c["fn"].get<double>(), 0.2) << c;
   ASSERT_TRUE(c["fp"].is_number()) << c;
   EXPECT_LE(c["fp"].get<double>(), 0.1) << c;
-  EXPECT_GE(c["mean_box_iou"].get<double>(), 0.4) << c;
-  EXPECT_GE(c["mean_mask_iou"].get<double>(), 0.25) << c;
+  EXPECT_GE(c["mean_box_iou"].get<double>(), 0.7) << c;
+  EXPECT_GE(c["mean_mask_iou"].get<double>(), 0.5) << c;
+  // Without poses (motion from odometry): issue 16's FN ≤ 25 %, FP ≤ 10 %.
+  r = runSegcat("eval detection --cabinet " + shellQuote(dir) + " --quiet --json --no-poses");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const nlohmann::json odometry = nlohmann::json::parse(r.out)["table"]["file_cabinet"];
+  ASSERT_TRUE(odometry["fn"].is_number() && odometry["fp"].is_number()) << odometry;
+  EXPECT_LE(odometry["fn"].get<double>(), 0.25) << odometry;
+  EXPECT_LE(odometry["fp"].get<double>(), 0.1) << odometry;
+  EXPECT_GE(odometry["mean_box_iou"].get<double>(), 0.7) << odometry;
   // Bad input: no frame left to test on; a selection box outside the image.
   r = runSegcat("eval detection --cabinet " + shellQuote(dir) + " --quiet --learn-frames 58");
   EXPECT_EQ(r.exit_code, 1);

@@ -244,6 +244,113 @@ TEST(Matcher, InstancesOfOneObjectJoinIntoOneDetection) {
   EXPECT_EQ(plain.match(frame, std::nullopt).size(), 3u);
 }
 
+// A cabinet 2 m in front of the camera (y down): its front face, its top seen from above, the
+// floor in front of it and the wall behind it.
+SegmentFeatureVector cabinetFront(float x = 0.0f) {
+  return makeSfv(0.8f, 0.6f, 30, kFacing, {x, 0.6f, 2.0f});
+}
+SegmentFeatureVector cabinetTop(float x = 0.0f) {
+  return makeSfv(0.8f, 0.5f, 30, kUp, {x, 0.3f, 2.25f});
+}
+SegmentFeatureVector floorInFront() {
+  return makeSfv(2.0f, 1.0f, 90, kUp, {0, 0.9f, 1.5f});
+}
+SegmentFeatureVector wallBehind() {
+  return makeSfv(3.0f, 2.0f, 90, kFacing, {0, 0.4f, 2.5f});
+}
+
+TEST(MeetAtConvexCrease, HoldsForTwoFacesOfABoxOnly) {
+  const MatcherParams p;
+  EXPECT_TRUE(meetAtConvexCrease(cabinetFront(), cabinetTop(), p));
+  EXPECT_TRUE(meetAtConvexCrease(cabinetTop(), cabinetFront(), p));  // symmetric
+  // Concave: the face and the floor it stands on, the top and the wall behind it.
+  EXPECT_FALSE(meetAtConvexCrease(cabinetFront(), floorInFront(), p));
+  EXPECT_FALSE(meetAtConvexCrease(cabinetTop(), wallBehind(), p));
+  // Parallel: the front and the wall, two cabinets side by side, two chair seats.
+  EXPECT_FALSE(meetAtConvexCrease(cabinetFront(), wallBehind(), p));
+  EXPECT_FALSE(meetAtConvexCrease(cabinetFront(0.0f), cabinetFront(0.85f), p));
+  EXPECT_FALSE(meetAtConvexCrease(seat({0, 0.3f, 2.0f}), seat({0.6f, 0.3f, 2.0f}), p));
+  // A chair's seat and back meet at a concave crease seen from the front.
+  EXPECT_FALSE(meetAtConvexCrease(seat({0, 0.3f, 2.0f}), back({0, 0.0f, 2.2f}), p));
+  // The top of another cabinet 1 m further right cannot touch this front.
+  EXPECT_FALSE(meetAtConvexCrease(cabinetFront(0.0f), cabinetTop(1.0f), p));
+  // The tolerance: the top 0.24 m further back lies 0.49 m behind the front, beyond its half
+  // diagonal (0.47 m) but within crease_tolerance 0.05; 0.3 m further back it does not.
+  SegmentFeatureVector back_a_little = cabinetTop();
+  back_a_little.centroid.z() += 0.24f;
+  EXPECT_TRUE(meetAtConvexCrease(cabinetFront(), back_a_little, p));
+  MatcherParams exact = p;
+  exact.crease_tolerance = 0.0;
+  EXPECT_FALSE(meetAtConvexCrease(cabinetFront(), back_a_little, exact));
+  SegmentFeatureVector far_back = cabinetTop();
+  far_back.centroid.z() += 0.3f;
+  EXPECT_FALSE(meetAtConvexCrease(cabinetFront(), far_back, p));
+  // The angle: faces at 30° (|n·n| 0.87) are no crease under the default 0.7.
+  SegmentFeatureVector shallow = cabinetTop();
+  shallow.normal = Eigen::Vector3f(0, -0.5f, -0.866f).normalized();
+  EXPECT_FALSE(meetAtConvexCrease(cabinetFront(), shallow, p));
+}
+
+// A one-ST template of the cabinet's front: the unmatched top (inconsistent, on the border: any
+// segment may be a face) joins the detection, the floor and the wall do not; a second cabinet
+// keeps its own top.
+TEST(Matcher, FacesMeetingAMatchedSegmentAtAConvexCreaseJoinItsDetection) {
+  TemplateStore store;
+  store.category("file_cabinet").templates.push_back(learnFrom({cabinetFront()}));
+  const std::vector<MatchCandidate> frame = {
+      candidate(1, cabinetFront(), 3000),
+      test::matchCandidate(2, cabinetTop(), 1000, /*consistent=*/false, -1, /*border=*/true),
+      candidate(3, floorInFront(), 20000),
+      candidate(4, wallBehind(), 30000),
+      candidate(5, cabinetFront(1.5f), 3000),
+      candidate(6, cabinetTop(1.5f), 1000)};
+  MatcherParams params = unitMatcherParams();
+  Matcher matcher(store, params);
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 2u);
+  EXPECT_EQ(found[0].labels, (std::vector<int>{1, 2}));
+  EXPECT_EQ(found[1].labels, (std::vector<int>{5, 6}));
+  EXPECT_NEAR(found[0].centroid.y(), (3000 * 0.6 + 1000 * 0.3) / 4000.0, 1e-6);
+  EXPECT_NEAR(found[0].centroid.z(), (3000 * 2.0 + 1000 * 2.25) / 4000.0, 1e-6);
+  cv::Mat labels(1, 6, CV_32S);
+  for (int l = 1; l <= 6; ++l) labels.at<int>(0, l - 1) = l;
+  cv::Mat mask;
+  matcher.drawObjectMask(labels, mask);
+  EXPECT_EQ(mask.at<std::uint16_t>(0, 1), 1);  // the top is painted as the cabinet
+  EXPECT_EQ(mask.at<std::uint16_t>(0, 2), 0);  // the floor is not
+
+  params.join_convex_faces = false;  // the thesis: the matched segments only
+  Matcher plain(store, params);
+  const auto alone = plain.match(frame, std::nullopt);
+  ASSERT_EQ(alone.size(), 2u);
+  EXPECT_EQ(alone[0].labels, std::vector<int>{1});
+  EXPECT_EQ(alone[1].labels, std::vector<int>{5});
+}
+
+// Two faces that each match the template and meet at a convex crease are one object, however far
+// apart their centroids are (same_object_fraction 0 here).
+TEST(Matcher, InstancesMeetingAtAConvexCreaseAreOneDetection) {
+  TemplateStore store;
+  store.category("file_cabinet").templates.push_back(learnFrom({cabinetFront()}));
+  SegmentFeatureVector top = cabinetTop();
+  top.length = 0.8f;  // as the front: the top matches the template too
+  top.width = 0.6f;
+  top.area = 0.48f;
+  top.elongation = 0.75f;
+  MatcherParams params = unitMatcherParams();
+  params.same_object_fraction = 0.0;
+  Matcher matcher(store, params);
+  const std::vector<MatchCandidate> frame = {candidate(1, cabinetFront(), 3000),
+                                             candidate(2, top, 1000)};
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].labels, (std::vector<int>{1, 2}));
+
+  params.join_convex_faces = false;
+  Matcher plain(store, params);
+  EXPECT_EQ(plain.match(frame, std::nullopt).size(), 2u);
+}
+
 TEST(Matcher, CentroidIsPixelWeightedAndWorldUsesThePose) {
   Matcher matcher(paperAndChair(), unitMatcherParams());
   const std::vector<MatchCandidate> frame = {candidate(1, seat({0, 0.3f, 2.0f}), 3000),
@@ -320,6 +427,10 @@ TEST(MatcherParams, JsonRoundTrip) {
   EXPECT_FALSE(q.sigma.use_val);
   EXPECT_DOUBLE_EQ(q.segment_match_threshold, 0.25);
   EXPECT_TRUE(q.fill_enclosed);
+  EXPECT_TRUE(q.join_convex_faces);
+  EXPECT_DOUBLE_EQ(q.crease_max_normal_dot, 0.7);
+  EXPECT_FALSE(
+      nlohmann::json({{"join_convex_faces", false}}).get<MatcherParams>().join_convex_faces);
   EXPECT_FALSE(nlohmann::json({{"fill_enclosed", false}}).get<MatcherParams>().fill_enclosed);
 }
 
