@@ -22,6 +22,11 @@ struct RunnerParams {
   int frames_in_flight = 0;
   bool realtime = false;  // pace by timestamps on a capture thread; drop frames when behind
   double default_interval = 1.0 / 30.0;  // s: capture interval where timestamps do not increase
+  // Real time: the stream starts once the pipeline has processed its first frame, as a node is
+  // up before its camera streams to it. The first frame costs ~5x a later one (fresh buffers
+  // fault in, the odometry's first pyramid), which would otherwise drop the next frame of every
+  // run; it is still timed and its latency counted. false: the clock runs from the first frame.
+  bool warm_up = true;
 };
 
 // Seconds on a monotonic clock; injectable so the real-time logic can be tested without timing.

@@ -173,6 +173,7 @@ class Run {
           break;
         case Task::process:
           processing_ = false;
+          ++processed_;
           times_[slot].processed = now;
           state_[slot] = SlotState::processed;
           processed_q_.push_back(slot);
@@ -203,6 +204,7 @@ class Run {
   // dropped, as is a frame the reader itself got too late (the next one would be there already).
   void captureLoop() {
     RealtimePacer pacer(params_.default_interval);
+    bool warmed_up = false;
     const std::function<bool()> cancelled = [this] { return this->cancelled(); };
     try {
       while (!cancelled()) {
@@ -265,6 +267,14 @@ class Run {
           read_q_.push_back(slot);
         }
         cv_.notify_all();
+        if (params_.warm_up && !warmed_up) {  // the first frame, before the stream starts
+          warmed_up = true;
+          {
+            std::unique_lock<std::mutex> lock(mutex_);
+            cv_.wait(lock, [&] { return stop_ || processed_ > 0; });
+          }
+          pacer = RealtimePacer(params_.default_interval);  // the next frame starts the clock
+        }
       }
     } catch (...) {
       fail(std::current_exception());
@@ -305,6 +315,7 @@ class Run {
   std::vector<FrameTimes> times_;
   std::deque<int> free_, read_q_, processed_q_;
   bool reading_ = false, processing_ = false;
+  std::int64_t processed_ = 0;  // frames through the pipeline stage
   bool eof_ = false;
   bool captured_ = false;  // the capture thread has ended
   std::int64_t next_seq_ = 0, next_finish_ = 0;

@@ -312,6 +312,7 @@ TEST(FrameRunner, RealtimeDropsTheFramesThePipelineIsTooBusyToTake) {
   RunnerParams params;
   params.threads = 1;
   params.realtime = true;
+  params.warm_up = false;  // the clock runs from frame 0, which the test holds
   FrameRunner runner(params, &clock);
   FakeStream stream(5, runner.slots());
   RunnerStages stages = stream.stages();
@@ -371,6 +372,62 @@ TEST(FrameRunner, RealtimeDropsTheFramesThePipelineIsTooBusyToTake) {
   EXPECT_DOUBLE_EQ(times[1].captured, 2 * dt);  // the schedule, not when the pipeline took it
   EXPECT_DOUBLE_EQ(times[1].processed, 13 * dt);
   EXPECT_DOUBLE_EQ(times[2].captured, 3 * dt);
+}
+
+// With warm_up (the default) the stream starts once frame 0 is through the pipeline: while frame 0
+// is held nothing else is captured, however far the clock moves; then frame 1 is captured at once
+// and the later frames by their timestamps from there; none is dropped.
+TEST(FrameRunner, RealtimeStartsTheStreamAfterTheFirstFrame) {
+  TestClock clock;
+  RunnerParams params;
+  params.threads = 1;
+  params.realtime = true;
+  FrameRunner runner(params, &clock);
+  FakeStream stream(3, runner.slots());
+  RunnerStages stages = stream.stages();
+  std::mutex mutex;
+  std::condition_variable cv;
+  bool entered = false, released = false;
+  const auto process = stages.process;
+  stages.process = [&](int slot) {
+    if (stream.slot_frame[slot] == 0) {
+      std::unique_lock<std::mutex> lock(mutex);
+      entered = true;
+      cv.notify_all();
+      cv.wait_for(lock, std::chrono::seconds(30), [&] { return released; });
+    }
+    process(slot);
+  };
+  std::vector<double> captured;
+  const auto finish = stages.finish;
+  stages.finish = [&](int slot, const FrameTimes& t) {
+    captured.push_back(t.captured);
+    return finish(slot, t);
+  };
+  RunnerStats stats;
+  std::thread run([&] { stats = runner.run(stages); });
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(30), [&] { return entered; }));
+  }
+  const double dt = 1.0 / 30.0;
+  clock.advanceTo(10 * dt);  // frame 0 takes ten frame intervals
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(stream.next, 1);  // nothing read while frame 0 is in the pipeline
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    released = true;
+  }
+  cv.notify_all();
+  EXPECT_TRUE(clock.waitForSleeper(11 * dt));  // frame 2: one interval after frame 1
+  clock.advanceTo(11 * dt);
+  run.join();
+  EXPECT_EQ(stream.finished, (std::vector<int>{0, 1, 2}));
+  EXPECT_EQ(stats.dropped, 0);
+  ASSERT_EQ(captured.size(), 3u);
+  EXPECT_DOUBLE_EQ(captured[0], 0.0);
+  EXPECT_DOUBLE_EQ(captured[1], 10 * dt);
+  EXPECT_DOUBLE_EQ(captured[2], 11 * dt);
 }
 
 // A pipeline slower than the stream (30 ms of sleep per frame, frames 1 ms apart): whatever the
