@@ -181,8 +181,9 @@ struct RecordedFrame {
   std::vector<InstanceView> views;
   cv::Size image;  // the frame's size
   std::optional<Eigen::Isometry3d> world_from_camera;
-  double timestamp = 0.0;             // s: the frame's time
-  std::vector<cv::Rect> label_boxes;  // per label l - 1: its bounding box (detection boxes)
+  double timestamp = 0.0;                // s: the frame's time
+  std::vector<cv::Rect> label_boxes;     // per label l - 1: its bounding box (detection boxes)
+  std::vector<std::uint64_t> adjacency;  // adjacentLabelPairs of the label image (the matcher's)
 };
 
 // Ground truth of a frame of the source being recorded.

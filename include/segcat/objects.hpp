@@ -318,7 +318,13 @@ struct MatchCandidate {
   bool consistent = false;      // the tracker declared it consistent (thesis 5.2)
   bool touches_border = false;  // a pixel lies on the image border
   std::int64_t track_id = -1;   // tracking ID, -1 when unknown
+  cv::Rect box;                 // bounding box of its pixels (the join's contact test), or empty
 };
+
+// Pairs of labels that touch in a label image (CV_32S; a pixel and its right or lower neighbour;
+// label 0, no depth, is in no pair) as keys min << 32 | max, sorted and unique, in `out` (its
+// capacity reused). What the Matcher's convex-crease join checks beside the geometry.
+void adjacentLabelPairs(const cv::Mat& labels, std::vector<std::uint64_t>& out);
 
 // One detected object instance.
 struct Detection {
@@ -354,8 +360,16 @@ class Matcher {
  public:
   explicit Matcher(const TemplateStore& store, MatcherParams params = {});
   // Detections of this frame, valid until the next call.
+  // `labels`, the frame's label image: when given, a face joins a detection at a convex crease
+  // only where it touches the matched segment in the image (4-neighbours, looked for where the
+  // candidates' boxes meet); without it (a caller with SFVs only) the geometry alone decides.
   std::span<const Detection> match(std::span<const MatchCandidate> segments,
-                                   const std::optional<Eigen::Isometry3d>& world_from_camera);
+                                   const std::optional<Eigen::Isometry3d>& world_from_camera,
+                                   const cv::Mat* labels = nullptr);
+  // The same with the frame's adjacentLabelPairs computed beforehand (recorded frames).
+  std::span<const Detection> match(std::span<const MatchCandidate> segments,
+                                   const std::optional<Eigen::Isometry3d>& world_from_camera,
+                                   const std::vector<std::uint64_t>& adjacency);
   // The objects/ mask of the last matched frame (SPEC §7): CV_16U, 0 background, else the
   // instance number of the detection whose segments cover the pixel, or enclose it
   // (`fill_enclosed`). `labels` is that frame's label image; `mask` is reallocated only when the
@@ -404,7 +418,8 @@ class Matcher {
                   const SegmentFeatureVector& b) const;
   void matchTemplate(int t, std::span<const MatchCandidate> segments);
   bool meetsDetectionAtCrease(int detection, const Found& f,
-                              std::span<const MatchCandidate> segments) const;
+                              std::span<const MatchCandidate> segments);
+  bool faceOf(const MatchCandidate& matched, const MatchCandidate& face);
   void joinConvexFaces(std::span<const MatchCandidate> segments, std::size_t produced);
   int findRoot(int i);
 
@@ -425,6 +440,11 @@ class Matcher {
   std::vector<int> members_;
   std::vector<Found> found_;
   std::vector<int> order_;
+  // During match(): the frame's label image or its adjacency, whichever the caller gave.
+  const cv::Mat* labels_ = nullptr;
+  const std::vector<std::uint64_t>* adjacency_ = nullptr;
+  std::span<const Detection> matchFrame(std::span<const MatchCandidate> segments,
+                                        const std::optional<Eigen::Isometry3d>& world_from_camera);
   std::vector<int> claimed_;  // per candidate: k + 1 when detection k matched it, −(k + 1) when
                               // it joined detection k as a face, 0 when no detection holds it
   std::vector<Detection> detections_;

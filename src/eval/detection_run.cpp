@@ -28,6 +28,7 @@ std::vector<RecordedFrame> recordSequence(FrameSource& source, Pipeline& pipelin
     FrameGroundTruth t = truth(frame);
     rec.truth = std::move(t.objects);
     const cv::Mat& labels = r.segmentation.labels;
+    adjacentLabelPairs(labels, rec.adjacency);
     if (t.instances.size() != labels.size())
       throw Error(source.name(), "ground truth of frame " + std::to_string(frame.index) +
                                      " differs in size from the frame");
@@ -229,7 +230,7 @@ std::map<std::string, CategoryCounts> scoreRecorded(const std::vector<RecordedFr
   for (int fi = std::max(first, 0); fi <= end; ++fi) {
     const RecordedFrame& f = frames[static_cast<std::size_t>(fi)];
     scored.clear();
-    for (const Detection& d : matcher.match(f.candidates, f.world_from_camera)) {
+    for (const Detection& d : matcher.match(f.candidates, f.world_from_camera, f.adjacency)) {
       ScoredDetection s;
       s.category = d.category;
       overlap.clear();

@@ -11,6 +11,9 @@
 #include <limits>
 
 namespace segcat {
+namespace {
+bool touchInImage(const cv::Mat& labels, const MatchCandidate& a, const MatchCandidate& b);
+}  // namespace
 
 // The macro defines inline functions, which would not be emitted for other translation units:
 // define them in a nested namespace and forward the header's declarations to them.
@@ -365,7 +368,23 @@ void Matcher::matchTemplate(int t, std::span<const MatchCandidate> segments) {
   members_.resize(write);
 }
 
-std::span<const Detection> Matcher::match(
+std::span<const Detection> Matcher::match(std::span<const MatchCandidate> segments,
+                                          const std::optional<Eigen::Isometry3d>& world_from_camera,
+                                          const cv::Mat* labels) {
+  labels_ = labels;
+  adjacency_ = nullptr;
+  return matchFrame(segments, world_from_camera);
+}
+
+std::span<const Detection> Matcher::match(std::span<const MatchCandidate> segments,
+                                          const std::optional<Eigen::Isometry3d>& world_from_camera,
+                                          const std::vector<std::uint64_t>& adjacency) {
+  labels_ = nullptr;
+  adjacency_ = &adjacency;
+  return matchFrame(segments, world_from_camera);
+}
+
+std::span<const Detection> Matcher::matchFrame(
     std::span<const MatchCandidate> segments,
     const std::optional<Eigen::Isometry3d>& world_from_camera) {
   const std::size_t count = segments.size();
@@ -488,12 +507,11 @@ std::span<const Detection> Matcher::match(
 }
 
 bool Matcher::meetsDetectionAtCrease(int detection, const Found& f,
-                                     std::span<const MatchCandidate> segments) const {
+                                     std::span<const MatchCandidate> segments) {
   for (std::size_t i = 0; i < segments.size(); ++i) {
     if (claimed_[i] != detection + 1) continue;
     for (int m = 0; m < f.member_count; ++m) {
-      if (meetAtConvexCrease(segments[i].sfv, segments[members_[f.first_member + m]].sfv, params_))
-        return true;
+      if (faceOf(segments[i], segments[members_[f.first_member + m]])) return true;
     }
   }
   return false;
@@ -511,9 +529,8 @@ void Matcher::joinConvexFaces(std::span<const MatchCandidate> segments, std::siz
     if (!(face.flatness <= params_.face_max_flatness) || face.length <= 0.0f) continue;
     for (std::size_t j = 0; j < count; ++j) {
       if (claimed_[j] <= 0) continue;  // matched segments only
-      const SegmentFeatureVector& matched = segments[j].sfv;
-      if (face.length > params_.face_max_length_ratio * matched.length ||
-          !meetAtConvexCrease(matched, face, params_))
+      if (face.length > params_.face_max_length_ratio * segments[j].sfv.length ||
+          !faceOf(segments[j], segments[i]))
         continue;
       const int k = claimed_[j] - 1;
       claimed_[i] = -(k + 1);
@@ -530,6 +547,77 @@ void Matcher::joinConvexFaces(std::span<const MatchCandidate> segments, std::siz
       break;
     }
   }
+}
+
+// Whether `face` meets `matched` at a convex crease, and touches it in the image when the frame's
+// adjacency is known.
+bool Matcher::faceOf(const MatchCandidate& matched, const MatchCandidate& face) {
+  if (!meetAtConvexCrease(matched.sfv, face.sfv, params_)) return false;
+  if (labels_ != nullptr) return touchInImage(*labels_, matched, face);
+  if (adjacency_ == nullptr) return true;
+  const auto a = static_cast<std::uint64_t>(std::min(matched.label, face.label));
+  const auto b = static_cast<std::uint64_t>(std::max(matched.label, face.label));
+  return std::binary_search(adjacency_->begin(), adjacency_->end(), a << 32 | b);
+}
+
+namespace {
+
+// Whether a pixel of `b` has a 4-neighbour of `a`, searched where b's box meets a's box grown by
+// one pixel (a candidate without a box: the whole image).
+bool touchInImage(const cv::Mat& labels, const MatchCandidate& a, const MatchCandidate& b) {
+  const cv::Rect image(0, 0, labels.cols, labels.rows);
+  const cv::Rect box_a = a.box.empty() ? image : a.box;
+  const cv::Rect box_b = b.box.empty() ? image : b.box;
+  const cv::Rect grown(box_a.x - 1, box_a.y - 1, box_a.width + 2, box_a.height + 2);
+  const cv::Rect search = grown & box_b & image;
+  for (int y = search.y; y < search.y + search.height; ++y) {
+    const int* row = labels.ptr<int>(y);
+    const int* above = y > 0 ? labels.ptr<int>(y - 1) : nullptr;
+    const int* below = y + 1 < labels.rows ? labels.ptr<int>(y + 1) : nullptr;
+    for (int x = search.x; x < search.x + search.width; ++x) {
+      if (row[x] != b.label) continue;
+      if ((x > 0 && row[x - 1] == a.label) || (x + 1 < labels.cols && row[x + 1] == a.label) ||
+          (above != nullptr && above[x] == a.label) || (below != nullptr && below[x] == a.label))
+        return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+void adjacentLabelPairs(const cv::Mat& labels, std::vector<std::uint64_t>& out) {
+  out.clear();
+  auto add = [&out](int a, int b) {
+    if (a == b || a <= 0 || b <= 0) return;
+    const auto lo = static_cast<std::uint64_t>(std::min(a, b));
+    const auto hi = static_cast<std::uint64_t>(std::max(a, b));
+    const std::uint64_t key = lo << 32 | hi;
+    if (out.empty() || out.back() != key) out.push_back(key);  // runs along one boundary
+  };
+  const int w = labels.cols;
+  constexpr int kChunk = 16;  // most chunks lie inside one segment: one branch-free test each
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* row = labels.ptr<int>(y);
+    const int* below = labels.ptr<int>(y + 1 < labels.rows ? y + 1 : y);  // the last row: itself
+    int x = 0;
+    for (; x + kChunk < w; x += kChunk) {
+      int differs = 0;
+      for (int k = 0; k < kChunk; ++k)
+        differs |= (row[x + k] ^ row[x + k + 1]) | (row[x + k] ^ below[x + k]);
+      if (differs == 0) continue;
+      for (int k = x; k < x + kChunk; ++k) {
+        add(row[k], row[k + 1]);
+        add(row[k], below[k]);
+      }
+    }
+    for (; x < w; ++x) {
+      if (x + 1 < w) add(row[x], row[x + 1]);
+      add(row[x], below[x]);
+    }
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
 }
 
 bool meetAtConvexCrease(const SegmentFeatureVector& a, const SegmentFeatureVector& b,

@@ -72,7 +72,8 @@ const PipelineResult& Pipeline::process(const RgbdFrame& frame) {
   const auto tracked = Clock::now();
   if (matcher_) {
     matchCandidates(result_, result_.candidates);
-    result_.detections = matcher_->match(result_.candidates, frame.world_from_camera);
+    result_.detections =
+        matcher_->match(result_.candidates, frame.world_from_camera, &result_.segmentation.labels);
     matcher_->drawObjectMask(result_.segmentation.labels, result_.objects);
   } else {
     result_.candidates.clear();
@@ -152,6 +153,7 @@ void matchCandidates(const PipelineResult& result, std::vector<MatchCandidate>& 
     c.sfv = result.sfvs[i];
     c.pixels = infos[i].pixels;
     c.touches_border = infos[i].touches_border;
+    c.box = infos[i].bbox;
     const bool has_track = i < tracked.size();
     c.consistent = has_track && tracked[i].consistent;
     c.track_id = has_track ? tracked[i].id : -1;

@@ -87,9 +87,9 @@ namespace {
 
 // Real keyframes (TUM fr3/cabinet via CubeSLAM): `eval detection --cabinet` learns as `learn
 // --frame 0 --select-box` does on frames 0-19 and scores detection on frames 20-57 only
-// (docs/detection.md, "Real"). Measured: 3 samples, FP 0 %, FN 7 % (2 of 30), mean box IoU 0.82,
-// mask IoU 0.61 (the cabinet's other faces join by their convex creases); without poses FP 0 %,
-// FN 23 %, box IoU 0.86. The box IoU bound is issue 16's target, the others leave margin.
+// (docs/detection.md, "Real"). Measured: 3 samples, FP 0 %, FN 7 % (2 of 30), mean box IoU 0.81,
+// mask IoU 0.57 (the cabinet's other faces join by their convex creases); without poses FP 0 %,
+// FN 23 %, box IoU 0.85. The box IoU bound is issue 16's target, the others leave margin.
 TEST(CliEvalDetectionReal, TumCabinetLearnsOnEarlyFramesAndScoresLaterOnes) {
   SEGCAT_SHARED_DATA(dir, "tum-fr3-cabinet-cubeslam");
   CommandResult r = runSegcat("eval detection --cabinet " + shellQuote(dir) + " --quiet --json");

@@ -319,6 +319,16 @@ TEST(Matcher, FacesMeetingAMatchedSegmentAtAConvexCreaseJoinItsDetection) {
   EXPECT_EQ(mask.at<std::uint16_t>(0, 1), 1);  // the top is painted as the cabinet
   EXPECT_EQ(mask.at<std::uint16_t>(0, 2), 0);  // the floor is not
 
+  // With the frame's adjacency the faces must also touch in the image: labels 1..6 side by side
+  // in one row, each touching the next, keep both joins; without the pair (1, 2) the first
+  // cabinet's top stays out, whatever its geometry.
+  EXPECT_EQ(matcher.match(frame, std::nullopt, &labels)[0].labels, (std::vector<int>{1, 2}));
+  const std::vector<std::uint64_t> apart = {std::uint64_t{2} << 32 | 3, std::uint64_t{5} << 32 | 6};
+  const auto untouched = matcher.match(frame, std::nullopt, apart);
+  ASSERT_EQ(untouched.size(), 2u);
+  EXPECT_EQ(untouched[0].labels, std::vector<int>{1});
+  EXPECT_EQ(untouched[1].labels, (std::vector<int>{5, 6}));
+
   params.join_convex_faces = false;  // the thesis: the matched segments only
   Matcher plain(store, params);
   const auto alone = plain.match(frame, std::nullopt);
@@ -349,6 +359,20 @@ TEST(Matcher, InstancesMeetingAtAConvexCreaseAreOneDetection) {
   params.join_convex_faces = false;
   Matcher plain(store, params);
   EXPECT_EQ(plain.match(frame, std::nullopt).size(), 2u);
+}
+
+// Right and lower neighbours with different labels, 0 (no depth) in no pair; sorted, unique.
+TEST(AdjacentLabelPairs, ListsEveryTouchingPairOnce) {
+  const cv::Mat labels = (cv::Mat_<int>(3, 4) << 1, 1, 2, 2,  //
+                          1, 0, 2, 3,                         //
+                          4, 4, 4, 3);
+  std::vector<std::uint64_t> pairs = {99};  // replaced
+  adjacentLabelPairs(labels, pairs);
+  auto key = [](std::uint64_t a, std::uint64_t b) { return a << 32 | b; };
+  EXPECT_EQ(pairs,
+            (std::vector<std::uint64_t>{key(1, 2), key(1, 4), key(2, 3), key(2, 4), key(3, 4)}));
+  adjacentLabelPairs(cv::Mat(2, 2, CV_32S, cv::Scalar(5)), pairs);
+  EXPECT_TRUE(pairs.empty());
 }
 
 TEST(Matcher, CentroidIsPixelWeightedAndWorldUsesThePose) {

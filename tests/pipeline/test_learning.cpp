@@ -203,16 +203,16 @@ struct HandMadeFrames {
     for (int f = 0; f < frames; ++f) {
       std::vector<MatchCandidate> c(3);
       const float x = 0.01f * f;
-      c[0] = {1, test::panelSfv(1.2f, 0.5f, {x, 0, 3}, 20, 80, 120), 6000, true, false, 10};
-      c[1] = {2, test::panelSfv(0.6f, 0.5f, {x + 0.6f, 0, 3}, 20, 80, 120), 3000, f >= 1, false,
-              11};
-      c[2] = {3, test::panelSfv(3.0f, 2.5f, {x, 0, 4}, 40, 20, 200), 60000, true, true, 12};
+      c[0] = {1, test::panelSfv(1.2f, 0.5f, {x, 0, 3}, 20, 80, 120), 6000, true, false, 10, {}};
+      c[1] = {2, test::panelSfv(0.6f, 0.5f, {x + 0.6f, 0, 3}, 20, 80, 120), 3000, f >= 1, false, 11,
+              {}};
+      c[2] = {3, test::panelSfv(3.0f, 2.5f, {x, 0, 4}, 40, 20, 200), 60000, true, true, 12, {}};
       candidates.push_back(std::move(c));
     }
   }
   LabelFrame frame(int f) const {
-    return {candidates[static_cast<std::size_t>(f)], overlap, views, cv::Size(320, 240),
-            Eigen::Isometry3d::Identity(), std::nullopt};
+    return {candidates[static_cast<std::size_t>(f)], overlap,     views, cv::Size(320, 240),
+            Eigen::Isometry3d::Identity(),           std::nullopt};
   }
 };
 
