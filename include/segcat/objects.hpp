@@ -417,6 +417,8 @@ class Matcher {
   float scoreEdge(const CompiledEdge& et, const SegmentFeatureVector& a,
                   const SegmentFeatureVector& b) const;
   void matchTemplate(int t, std::span<const MatchCandidate> segments);
+  std::span<const Detection> matchFrame(std::span<const MatchCandidate> segments,
+                                        const std::optional<Eigen::Isometry3d>& world_from_camera);
   bool meetsDetectionAtCrease(int detection, const Found& f,
                               std::span<const MatchCandidate> segments);
   bool faceOf(const MatchCandidate& matched, const MatchCandidate& face);
@@ -443,8 +445,6 @@ class Matcher {
   // During match(): the frame's label image or its adjacency, whichever the caller gave.
   const cv::Mat* labels_ = nullptr;
   const std::vector<std::uint64_t>* adjacency_ = nullptr;
-  std::span<const Detection> matchFrame(std::span<const MatchCandidate> segments,
-                                        const std::optional<Eigen::Isometry3d>& world_from_camera);
   std::vector<int> claimed_;  // per candidate: k + 1 when detection k matched it, −(k + 1) when
                               // it joined detection k as a face, 0 when no detection holds it
   std::vector<Detection> detections_;

@@ -11,9 +11,6 @@
 #include <limits>
 
 namespace segcat {
-namespace {
-bool touchInImage(const cv::Mat& labels, const MatchCandidate& a, const MatchCandidate& b);
-}  // namespace
 
 // The macro defines inline functions, which would not be emitted for other translation units:
 // define them in a nested namespace and forward the header's declarations to them.
@@ -506,6 +503,32 @@ std::span<const Detection> Matcher::matchFrame(
   return {detections_.data(), produced};
 }
 
+namespace {
+
+// Whether a pixel of `b` has a 4-neighbour of `a`, searched where b's box meets a's box grown by
+// one pixel (a candidate without a box: the whole image).
+bool touchInImage(const cv::Mat& labels, const MatchCandidate& a, const MatchCandidate& b) {
+  const cv::Rect image(0, 0, labels.cols, labels.rows);
+  const cv::Rect box_a = a.box.empty() ? image : a.box;
+  const cv::Rect box_b = b.box.empty() ? image : b.box;
+  const cv::Rect grown(box_a.x - 1, box_a.y - 1, box_a.width + 2, box_a.height + 2);
+  const cv::Rect search = grown & box_b & image;
+  for (int y = search.y; y < search.y + search.height; ++y) {
+    const int* row = labels.ptr<int>(y);
+    const int* above = y > 0 ? labels.ptr<int>(y - 1) : nullptr;
+    const int* below = y + 1 < labels.rows ? labels.ptr<int>(y + 1) : nullptr;
+    for (int x = search.x; x < search.x + search.width; ++x) {
+      if (row[x] != b.label) continue;
+      if ((x > 0 && row[x - 1] == a.label) || (x + 1 < labels.cols && row[x + 1] == a.label) ||
+          (above != nullptr && above[x] == a.label) || (below != nullptr && below[x] == a.label))
+        return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
 bool Matcher::meetsDetectionAtCrease(int detection, const Found& f,
                                      std::span<const MatchCandidate> segments) {
   for (std::size_t i = 0; i < segments.size(); ++i) {
@@ -560,32 +583,6 @@ bool Matcher::faceOf(const MatchCandidate& matched, const MatchCandidate& face) 
   return std::binary_search(adjacency_->begin(), adjacency_->end(), a << 32 | b);
 }
 
-namespace {
-
-// Whether a pixel of `b` has a 4-neighbour of `a`, searched where b's box meets a's box grown by
-// one pixel (a candidate without a box: the whole image).
-bool touchInImage(const cv::Mat& labels, const MatchCandidate& a, const MatchCandidate& b) {
-  const cv::Rect image(0, 0, labels.cols, labels.rows);
-  const cv::Rect box_a = a.box.empty() ? image : a.box;
-  const cv::Rect box_b = b.box.empty() ? image : b.box;
-  const cv::Rect grown(box_a.x - 1, box_a.y - 1, box_a.width + 2, box_a.height + 2);
-  const cv::Rect search = grown & box_b & image;
-  for (int y = search.y; y < search.y + search.height; ++y) {
-    const int* row = labels.ptr<int>(y);
-    const int* above = y > 0 ? labels.ptr<int>(y - 1) : nullptr;
-    const int* below = y + 1 < labels.rows ? labels.ptr<int>(y + 1) : nullptr;
-    for (int x = search.x; x < search.x + search.width; ++x) {
-      if (row[x] != b.label) continue;
-      if ((x > 0 && row[x - 1] == a.label) || (x + 1 < labels.cols && row[x + 1] == a.label) ||
-          (above != nullptr && above[x] == a.label) || (below != nullptr && below[x] == a.label))
-        return true;
-    }
-  }
-  return false;
-}
-
-}  // namespace
-
 void adjacentLabelPairs(const cv::Mat& labels, std::vector<std::uint64_t>& out) {
   out.clear();
   auto add = [&out](int a, int b) {
@@ -595,25 +592,12 @@ void adjacentLabelPairs(const cv::Mat& labels, std::vector<std::uint64_t>& out) 
     const std::uint64_t key = lo << 32 | hi;
     if (out.empty() || out.back() != key) out.push_back(key);  // runs along one boundary
   };
-  const int w = labels.cols;
-  constexpr int kChunk = 16;  // most chunks lie inside one segment: one branch-free test each
   for (int y = 0; y < labels.rows; ++y) {
     const int* row = labels.ptr<int>(y);
-    const int* below = labels.ptr<int>(y + 1 < labels.rows ? y + 1 : y);  // the last row: itself
-    int x = 0;
-    for (; x + kChunk < w; x += kChunk) {
-      int differs = 0;
-      for (int k = 0; k < kChunk; ++k)
-        differs |= (row[x + k] ^ row[x + k + 1]) | (row[x + k] ^ below[x + k]);
-      if (differs == 0) continue;
-      for (int k = x; k < x + kChunk; ++k) {
-        add(row[k], row[k + 1]);
-        add(row[k], below[k]);
-      }
-    }
-    for (; x < w; ++x) {
-      if (x + 1 < w) add(row[x], row[x + 1]);
-      add(row[x], below[x]);
+    const int* below = y + 1 < labels.rows ? labels.ptr<int>(y + 1) : nullptr;
+    for (int x = 0; x < labels.cols; ++x) {
+      if (x + 1 < labels.cols) add(row[x], row[x + 1]);
+      if (below != nullptr) add(row[x], below[x]);
     }
   }
   std::sort(out.begin(), out.end());

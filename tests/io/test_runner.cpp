@@ -387,14 +387,26 @@ TEST(FrameRunner, RealtimeStartsTheStreamAfterTheFirstFrame) {
   RunnerStages stages = stream.stages();
   std::mutex mutex;
   std::condition_variable cv;
-  bool entered = false, released = false;
+  std::vector<int> entered;  // frames the pipeline took, in order
+  int reads = 0;
+  bool released = false;
+  const auto read = stages.read;
+  stages.read = [&](int slot) {
+    {
+      const std::lock_guard<std::mutex> lock(mutex);
+      ++reads;
+    }
+    return read(slot);
+  };
   const auto process = stages.process;
   stages.process = [&](int slot) {
-    if (stream.slot_frame[slot] == 0) {
+    {
       std::unique_lock<std::mutex> lock(mutex);
-      entered = true;
+      entered.push_back(stream.slot_frame[slot]);
       cv.notify_all();
-      cv.wait_for(lock, std::chrono::seconds(30), [&] { return released; });
+      if (stream.slot_frame[slot] == 0) {
+        cv.wait_for(lock, std::chrono::seconds(30), [&] { return released; });
+      }
     }
     process(slot);
   };
@@ -404,24 +416,27 @@ TEST(FrameRunner, RealtimeStartsTheStreamAfterTheFirstFrame) {
     captured.push_back(t.captured);
     return finish(slot, t);
   };
+  const auto wait_entered = [&](std::size_t frames) {
+    std::unique_lock<std::mutex> lock(mutex);
+    return cv.wait_for(lock, std::chrono::seconds(30), [&] { return entered.size() >= frames; });
+  };
   RunnerStats stats;
   std::thread run([&] { stats = runner.run(stages); });
-  {
-    std::unique_lock<std::mutex> lock(mutex);
-    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(30), [&] { return entered; }));
-  }
+  EXPECT_TRUE(wait_entered(1));
   const double dt = 1.0 / 30.0;
   clock.advanceTo(10 * dt);  // frame 0 takes ten frame intervals
   std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  EXPECT_EQ(stream.next, 1);  // nothing read while frame 0 is in the pipeline
   {
     const std::lock_guard<std::mutex> lock(mutex);
+    EXPECT_EQ(reads, 1);  // nothing read while frame 0 is in the pipeline
     released = true;
   }
   cv.notify_all();
+  EXPECT_TRUE(wait_entered(2));                // frame 1, captured at once, taken
   EXPECT_TRUE(clock.waitForSleeper(11 * dt));  // frame 2: one interval after frame 1
   clock.advanceTo(11 * dt);
   run.join();
+  EXPECT_EQ(entered, (std::vector<int>{0, 1, 2}));
   EXPECT_EQ(stream.finished, (std::vector<int>{0, 1, 2}));
   EXPECT_EQ(stats.dropped, 0);
   ASSERT_EQ(captured.size(), 3u);
