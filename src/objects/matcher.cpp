@@ -82,6 +82,15 @@ namespace {
 
 constexpr double kSqrt2 = 1.4142135623730951;
 
+// Adds a part of `pixels` pixels centred at `part` to a detection: its centroid becomes the
+// pixel-weighted mean of both (unchanged while neither has pixels).
+void addPixelWeighted(Eigen::Vector3d& centroid, double& total_pixels, const Eigen::Vector3d& part,
+                      double pixels) {
+  const double total = total_pixels + pixels;
+  if (total > 0) centroid = (total_pixels * centroid + pixels * part) / total;
+  total_pixels = total;
+}
+
 // Effective σ of ST feature f (see TemplateParams); 0 when the feature does not take part.
 double segmentSigma(const SegmentTemplate& st, int f, const TemplateParams& p) {
   const double learned = p.sigma_scale * st.stddev(f);
@@ -483,12 +492,7 @@ std::span<const Detection> Matcher::matchFrame(
     for (int m = 0; m < f.member_count; ++m)
       d.labels.push_back(segments[members_[f.first_member + m]].label);
     std::sort(d.labels.begin(), d.labels.end());
-    if (joined) {  // the pixel-weighted centroid of both
-      const double total = detection_pixels_[join] + pixels;
-      if (total > 0)
-        d.centroid = (detection_pixels_[join] * d.centroid + pixels * centroid) / total;
-      detection_pixels_[join] = total;
-    }
+    if (joined) addPixelWeighted(d.centroid, detection_pixels_[join], centroid, pixels);
   }
   if (params_.join_convex_faces) joinConvexFaces(segments, produced);
   for (std::size_t k = 0; k < produced; ++k) {
@@ -560,13 +564,8 @@ void Matcher::joinConvexFaces(std::span<const MatchCandidate> segments, std::siz
       Detection& d = detections_[static_cast<std::size_t>(k)];
       d.labels.insert(std::upper_bound(d.labels.begin(), d.labels.end(), segments[i].label),
                       segments[i].label);
-      const double pixels = segments[i].pixels;
-      const double total = detection_pixels_[k] + pixels;
-      if (total > 0) {
-        d.centroid =
-            (detection_pixels_[k] * d.centroid + pixels * face.centroid.cast<double>()) / total;
-      }
-      detection_pixels_[k] = total;
+      addPixelWeighted(d.centroid, detection_pixels_[static_cast<std::size_t>(k)],
+                       face.centroid.cast<double>(), segments[i].pixels);
       break;
     }
   }
