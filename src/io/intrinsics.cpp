@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <cstdint>
 #include <sstream>
 
 namespace segcat::io {
@@ -47,6 +48,18 @@ IntrinsicsSpec checked(const IntrinsicsSpec& k, const fs::path& file) {
   return checkedIntrinsics(k, file.string());
 }
 
+// An optional image size of an Open3D intrinsics JSON: a whole number of pixels below 10⁶ (a float
+// far beyond int would not convert), 0 when absent.
+int imageSizeField(const nlohmann::json& j, const char* name, const fs::path& file) {
+  const auto it = j.find(name);
+  if (it == j.end()) return 0;
+  if (!it->is_number_integer() || it->get<std::int64_t>() < 0 ||
+      it->get<std::int64_t>() >= 1000000) {
+    throw Error(file.string(), std::string(name) + " must be a whole number of pixels below 1e6");
+  }
+  return static_cast<int>(it->get<std::int64_t>());
+}
+
 IntrinsicsSpec readOpen3dJson(const fs::path& file) {
   const std::string text = readInputFile(file.string(), kMaxIntrinsicsBytes, "intrinsics file");
   nlohmann::json j;
@@ -60,8 +73,8 @@ IntrinsicsSpec readOpen3dJson(const fs::path& file) {
     k.fy = m[4].get<double>();
     k.cx = m[6].get<double>();
     k.cy = m[7].get<double>();
-    k.width = j.value("width", 0);
-    k.height = j.value("height", 0);
+    k.width = imageSizeField(j, "width", file);
+    k.height = imageSizeField(j, "height", file);
     return checked(k, file);
   } catch (const nlohmann::json::exception& e) {
     throw Error(file.string(), std::string("not an Open3D intrinsics JSON: ") + e.what());

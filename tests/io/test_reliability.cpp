@@ -256,5 +256,25 @@ TEST(IntrinsicsLimits, FlagValuesGetTheSameChecksAsAFile) {
   EXPECT_EQ(io::chooseIntrinsics(o, {}, std::nullopt)->origin, "--intrinsics");
 }
 
+// Found by the fuzzer: an Open3D intrinsics JSON whose width is 6.5e126 was converted to int with
+// undefined behaviour (nlohmann's value<int> casts a float); image sizes must be whole numbers.
+TEST(IntrinsicsLimits, OpenJsonImageSizesMustBeWholePixelCounts) {
+  test::TempDir dir;
+  const std::string matrix = R"("intrinsic_matrix": [525, 0, 0, 0, 525, 0, 319.5, 239.5, 1])";
+  writeText(dir / "huge.json", R"({"width": 6.5e126, "height": 480, )" + matrix + "}");
+  writeText(dir / "half.json", R"({"width": 640.5, "height": 480, )" + matrix + "}");
+  writeText(dir / "text.json", R"({"width": 640, "height": "480", )" + matrix + "}");
+  writeText(dir / "good.json", R"({"width": 640, "height": 480, )" + matrix + "}");
+  for (const char* name : {"huge.json", "half.json"}) {
+    EXPECT_EQ(errorOf([&] { io::readIntrinsicsFile(dir / name); }),
+              (dir / name).string() + ": width must be a whole number of pixels below 1e6");
+  }
+  EXPECT_EQ(errorOf([&] { io::readIntrinsicsFile(dir / "text.json"); }),
+            (dir / "text.json").string() + ": height must be a whole number of pixels below 1e6");
+  const io::IntrinsicsSpec k = io::readIntrinsicsFile(dir / "good.json");
+  EXPECT_EQ(k.width, 640);
+  EXPECT_EQ(k.height, 480);
+}
+
 }  // namespace
 }  // namespace segcat

@@ -215,6 +215,20 @@ TEST(ObjectMap, ReadsFramesJsonlAndRejectsBrokenFiles) {
         << "\n";
   }
   EXPECT_THROW(objectMapFromFrames(tmp / "noposes.jsonl", {}), Error);
+  // A frame number that is no int (a float far beyond int converted with undefined behaviour).
+  for (const char* frame : {"1e20", "-1", "2.5"}) {
+    {
+      std::ofstream out(tmp / "frame.jsonl");
+      out << R"({"frame":)" << frame << R"(,"pose":{"t":[0,0,1.4],"q":[0,0,0,1]},"detections":[]})"
+          << "\n";
+    }
+    try {
+      objectMapFromFrames(tmp / "frame.jsonl", {});
+      ADD_FAILURE() << "frame " << frame << " accepted";
+    } catch (const Error& e) {
+      EXPECT_NE(e.reason().find("frame must be a whole number"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(ObjectMap, AbsurdPosesAndPositionsAreErrorsAndAWideMapDrawsQuickly) {
