@@ -33,9 +33,19 @@ struct Config {
 // All parameters with their current values, grouped by stage.
 nlohmann::json configToJson(const Config& config);
 
-// Parameters from JSON: missing keys keep their defaults, unknown keys or wrong types are an Error
-// naming `source` and the key.
-Config configFromJson(const nlohmann::json& json, const std::string& source);
+// How configFromJson treats the map matcher.category_sigma.
+enum class MapValues {
+  overlay,  // a config file: each given category's given fields change; the rest keep defaults
+  replace,  // a whole Config (Python's): the given map is the map, missing fields take the
+            // struct's defaults
+};
+
+// Parameters from JSON: missing keys keep their defaults (with `overlay`, inside
+// matcher.category_sigma too, per category and field; a category without a default σ starts from
+// matcher.sigma; null removes a category's σ or all of them), unknown keys or wrong types are an
+// Error naming `source` and the key.
+Config configFromJson(const nlohmann::json& json, const std::string& source,
+                      MapValues maps = MapValues::overlay);
 
 // Reads a config file ("" gives the defaults); throws Error naming the file on any problem.
 Config loadConfig(const std::string& path);

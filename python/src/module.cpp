@@ -194,7 +194,8 @@ nlohmann::json parseJson(const std::string& text, const std::string& source) {
 }
 
 Config configFromText(const std::string& json_text, const std::string& source) {
-  return configFromJson(parseJson(json_text, source), source);
+  // Python's Config holds the map as the user set it: it replaces the default map.
+  return configFromJson(parseJson(json_text, source), source, MapValues::replace);
 }
 
 std::optional<Eigen::Isometry3d> poseFromObject(const py::object& pose, const std::string& what) {

@@ -23,6 +23,10 @@ void checkKeys(const nlohmann::json& given, const nlohmann::json& defaults, cons
       throw Error(source, "unknown parameter '" + where + "' (see `segcat config`)");
     }
     const auto& def = defaults.at(key);
+    // null removes a category's σ (RFC 7386 merge patch), or with the whole map every one of them:
+    // those categories then match with matcher.sigma.
+    const bool removable = where == "matcher.category_sigma" || path == "matcher.category_sigma";
+    if (value.is_null() && removable) continue;
     if (def.is_object()) {
       checkKeys(value, def, where, source);
     } else if (def.is_number_integer() && value.is_number_float()) {
@@ -250,6 +254,25 @@ void checkRangesIn(const nlohmann::json& j, const std::string& path, const std::
   }
 }
 
+// `defaults` with an entry in matcher.category_sigma for every category `given` names that has
+// none (a category the user taught): the global matcher.sigma, as given or by default, so that
+// its fields can be set one by one like those of the built-in categories.
+nlohmann::json withGivenCategories(const nlohmann::json& defaults, const nlohmann::json& given) {
+  const auto matcher = given.find("matcher");
+  if (matcher == given.end() || !matcher->is_object()) return defaults;
+  const auto categories = matcher->find("category_sigma");
+  if (categories == matcher->end() || !categories->is_object()) return defaults;
+  nlohmann::json sigma = defaults.at("matcher").at("sigma");
+  const auto given_sigma = matcher->find("sigma");
+  if (given_sigma != matcher->end() && given_sigma->is_object()) sigma.merge_patch(*given_sigma);
+  nlohmann::json out = defaults;
+  nlohmann::json& known = out["matcher"]["category_sigma"];
+  for (const auto& [name, value] : categories->items()) {
+    if (!known.contains(name)) known[name] = sigma;
+  }
+  return out;
+}
+
 // Reads one stage's section when present; its missing keys keep their defaults.
 template <class Params>
 void readSection(const nlohmann::json& json, const char* key, Params& params) {
@@ -275,9 +298,22 @@ nlohmann::json configToJson([[maybe_unused]] const Config& config) {
   return j;
 }
 
-Config configFromJson(const nlohmann::json& json, const std::string& source) {
+Config configFromJson(const nlohmann::json& given, const std::string& source, MapValues maps) {
   Config config;
-  checkKeys(json, configToJson(config), "", source);
+  const nlohmann::json defaults = withGivenCategories(configToJson(config), given);
+  checkKeys(given, defaults, "", source);
+  // With `overlay` the given values are laid over the defaults key by key, so a value left out
+  // keeps its default even inside the map: one field of one category's σ leaves the other
+  // categories' tuned σ alone.
+  nlohmann::json json = given;
+  if (maps == MapValues::overlay) {
+    json = defaults;
+    json.merge_patch(given);
+    if (given.contains("matcher") && given["matcher"].contains("category_sigma") &&
+        given["matcher"]["category_sigma"].is_null()) {
+      json["matcher"]["category_sigma"] = nlohmann::json::object();
+    }
+  }
   try {
     [[maybe_unused]] auto read = [&json](const char* key, auto& params) {
       readSection(json, key, params);

@@ -69,6 +69,57 @@ TEST(ParameterRanges, ValuesOutsideAreErrorsNamingTheParameter) {
   EXPECT_EQ(reasonOf({{"segmenter", {{"threads", 256}}}}), "");  // the bound itself is fine
 }
 
+// One field of one category's σ changes that field only: the other fields of the category and the
+// other categories keep their tuned defaults (the whole map was replaced once, and the demo's
+// doors were lost with it).
+TEST(ConfigFile, OneCategorySigmaFieldLeavesTheOtherCategoriesAndFieldsAlone) {
+  const Config defaults;
+  const Config c = configFromJson(
+      {{"matcher", {{"category_sigma", {{"chair", {{"use_sat", false}}}}}}}}, "c.json");
+  ASSERT_EQ(c.matcher.category_sigma.size(), defaults.matcher.category_sigma.size());
+  EXPECT_FALSE(c.matcher.sigmaFor("chair").use_sat);
+  EXPECT_TRUE(defaults.matcher.sigmaFor("chair").use_sat);
+  EXPECT_EQ(c.matcher.sigmaFor("chair").length_floor,
+            defaults.matcher.sigmaFor("chair").length_floor);
+  EXPECT_NE(defaults.matcher.sigmaFor("chair").length_floor, defaults.matcher.sigma.length_floor);
+  for (const auto& [name, sigma] : defaults.matcher.category_sigma) {
+    if (name == "chair") continue;
+    EXPECT_EQ(nlohmann::json(c.matcher.sigmaFor(name)), nlohmann::json(sigma)) << name;
+  }
+}
+
+// null removes one category's σ (it then matches with matcher.sigma), or every category's.
+TEST(ConfigFile, NullRemovesACategorySigmaOrAllOfThem) {
+  const Config defaults;
+  const Config one =
+      configFromJson({{"matcher", {{"category_sigma", {{"chair", nullptr}}}}}}, "c.json");
+  EXPECT_EQ(one.matcher.category_sigma.count("chair"), 0u);
+  EXPECT_EQ(one.matcher.category_sigma.size(), defaults.matcher.category_sigma.size() - 1);
+  EXPECT_EQ(nlohmann::json(one.matcher.sigmaFor("chair")), nlohmann::json(defaults.matcher.sigma));
+  const Config none = configFromJson({{"matcher", {{"category_sigma", nullptr}}}}, "c.json");
+  EXPECT_TRUE(none.matcher.category_sigma.empty());
+  EXPECT_EQ(reasonOf({{"matcher", {{"sigma", nullptr}}}}), "'matcher.sigma' must be a JSON object");
+}
+
+// A category the user taught has no default σ: its fields start from matcher.sigma (the given
+// one), and an unknown field in it is still an error.
+TEST(ConfigFile, ATaughtCategoryGetsItsOwnSigmaFromTheGlobalOne) {
+  const Config c = configFromJson({{"matcher",
+                                    {{"sigma", {{"hue_floor", 20.0}}},
+                                     {"category_sigma", {{"monitor", {{"use_hue", false}}}}}}}},
+                                  "c.json");
+  const TemplateParams& monitor = c.matcher.sigmaFor("monitor");
+  EXPECT_FALSE(monitor.use_hue);
+  EXPECT_EQ(monitor.hue_floor, 20.0);
+  EXPECT_EQ(monitor.length_floor, Config{}.matcher.sigma.length_floor);
+  EXPECT_EQ(c.matcher.sigma.hue_floor, 20.0);
+  EXPECT_TRUE(c.matcher.sigma.use_hue);
+  EXPECT_EQ(reasonOf({{"matcher", {{"category_sigma", {{"monitor", {{"hue_flor", 1.0}}}}}}}}),
+            "unknown parameter 'matcher.category_sigma.monitor.hue_flor' (see `segcat config`)");
+  EXPECT_EQ(reasonOf({{"matcher", {{"category_sigma", {{"monitor", 3}}}}}}),
+            "'matcher.category_sigma.monitor' must be a JSON object");
+}
+
 TEST(ParameterRanges, AConfigFileOutsideTheRangesIsAnErrorNamingTheFile) {
   const test::TempDir tmp;
   std::ofstream(tmp / "c.json") << R"({"synth": {"width": 0}})";
