@@ -278,8 +278,8 @@ struct MatcherParams {
   // Per category name: σ floors, scale and feature use replacing `sigma` for that category (how
   // far a category's members differ from the examples seen is a property of the category: door
   // panels come in many colours, refrigerators in few). Chosen per category by `segcat eval
-  // detection --tune` on the training tours; empty = `sigma` for all. A config file's map
-  // replaces this one whole, and an entry's missing fields take TemplateParams' defaults.
+  // detection --tune` on the training tours; empty = `sigma` for all. A config file changes the
+  // categories and fields it names (configFromJson); Python's Config sets the map whole.
   std::map<std::string, TemplateParams, std::less<>> category_sigma = defaultCategorySigma();
   // The σ parameters used for `category`.
   const TemplateParams& sigmaFor(std::string_view category) const;

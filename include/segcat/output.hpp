@@ -54,7 +54,6 @@ class OutputFolder {
   const std::filesystem::path& staging() const { return staging_; }
 
  private:
-  void writePng(const std::string& sub, int frame, const cv::Mat& image);
   void moveIntoPlace();
   std::filesystem::path dir_;
   std::filesystem::path staging_;

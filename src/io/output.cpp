@@ -380,10 +380,6 @@ void FrameImageWriter::writeOverlay(int frame, const cv::Mat& bgr) const {
   writeOverlayPng(staging_, frame, bgr);
 }
 
-void OutputFolder::writePng(const std::string& sub, int frame, const cv::Mat& image) {
-  writeFramePng(staging_, sub, frame, image);
-}
-
 void OutputFolder::writeLabels(int frame, const cv::Mat& labels) {
   writeLabelPng(staging_, frame, labels, scratch16_);
 }
