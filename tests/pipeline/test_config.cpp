@@ -88,6 +88,22 @@ TEST(ConfigFile, OneCategorySigmaFieldLeavesTheOtherCategoriesAndFieldsAlone) {
   }
 }
 
+// A config file is laid over the defaults as JSON (printed with the shortest decimals): reading
+// nothing back must give every default bit for bit, in every stage.
+TEST(ConfigFile, AnEmptyFileGivesEveryDefaultExactly) {
+  const Config defaults;
+  const Config read = configFromJson(nlohmann::json::object(), "c.json");
+  EXPECT_EQ(nlohmann::json(read.segmenter), nlohmann::json(defaults.segmenter));
+  EXPECT_EQ(nlohmann::json(read.synth), nlohmann::json(defaults.synth));
+  EXPECT_EQ(nlohmann::json(read.features), nlohmann::json(defaults.features));
+  EXPECT_EQ(nlohmann::json(read.tracker), nlohmann::json(defaults.tracker));
+  EXPECT_EQ(nlohmann::json(read.motion), nlohmann::json(defaults.motion));
+  EXPECT_EQ(nlohmann::json(read.matcher), nlohmann::json(defaults.matcher));
+  EXPECT_EQ(nlohmann::json(read.learner), nlohmann::json(defaults.learner));
+  EXPECT_EQ(nlohmann::json(read.object_map), nlohmann::json(defaults.object_map));
+  EXPECT_EQ(nlohmann::json(read.label_learning), nlohmann::json(defaults.label_learning));
+}
+
 // null removes one category's σ (it then matches with matcher.sigma), or every category's.
 TEST(ConfigFile, NullRemovesACategorySigmaOrAllOfThem) {
   const Config defaults;
