@@ -1,6 +1,8 @@
 // frames.jsonl of a `segcat detect` run as `eval detection --score` reads it.
 #include "segcat/eval_detection.hpp"
 
+#include "core/json_number.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
@@ -27,25 +29,24 @@ std::vector<DetectedFrame> readDetectedFrames(const std::filesystem::path& frame
     // that does not fit an int with undefined behaviour.
     if (!rec.is_object()) fail("not a JSON object");
     const auto frame = rec.find("frame");
-    if (frame == rec.end() || !frame->is_number_integer() || frame->get<std::int64_t>() < 0 ||
-        frame->get<std::int64_t>() > std::numeric_limits<int>::max()) {
-      fail("no frame");
-    }
+    const auto frame_number =
+        frame == rec.end() ? std::nullopt
+                           : detail::wholeNumberIn(*frame, 0, std::numeric_limits<int>::max());
+    if (!frame_number) fail("no frame");
     DetectedFrame f;
-    f.frame = static_cast<int>(frame->get<std::int64_t>());
+    f.frame = static_cast<int>(*frame_number);
     if (const auto detections = rec.find("detections"); detections != rec.end()) {
       if (!detections->is_array()) fail("\"detections\" is not an array");
       for (const auto& d : *detections) {
         if (!d.is_object()) fail("a detection is not a JSON object");
         const auto instance = d.find("instance");
-        if (instance == d.end() || !instance->is_number_integer() ||
-            instance->get<std::int64_t>() < 1 ||
-            instance->get<std::int64_t>() > kMaxDetectedInstance) {
-          fail("bad instance");
-        }
+        const auto instance_number =
+            instance == d.end() ? std::nullopt
+                                : detail::wholeNumberIn(*instance, 1, kMaxDetectedInstance);
+        if (!instance_number) fail("bad instance");
         const auto category = d.find("category");
         if (category != d.end() && !category->is_string()) fail("\"category\" is not a string");
-        const auto m = static_cast<std::size_t>(instance->get<std::int64_t>());
+        const auto m = static_cast<std::size_t>(*instance_number);
         if (f.categories.size() < m) f.categories.resize(m);
         f.categories[m - 1] = category == d.end() ? "" : category->get<std::string>();
       }

@@ -1,10 +1,11 @@
 // Camera intrinsics: the one intrinsics-file parser and the order in which sources pick them.
 #include "io/detail.hpp"
 
+#include "core/json_number.hpp"
+
 #include <nlohmann/json.hpp>
 
 #include <cmath>
-#include <cstdint>
 #include <sstream>
 
 namespace segcat::io {
@@ -53,11 +54,11 @@ IntrinsicsSpec checked(const IntrinsicsSpec& k, const fs::path& file) {
 int imageSizeField(const nlohmann::json& j, const char* name, const fs::path& file) {
   const auto it = j.find(name);
   if (it == j.end()) return 0;
-  if (!it->is_number_integer() || it->get<std::int64_t>() < 0 ||
-      it->get<std::int64_t>() >= 1000000) {
+  const auto size = detail::wholeNumberIn(*it, 0, 999999);
+  if (!size) {
     throw Error(file.string(), std::string(name) + " must be a whole number of pixels below 1e6");
   }
-  return static_cast<int>(it->get<std::int64_t>());
+  return static_cast<int>(*size);
 }
 
 IntrinsicsSpec readOpen3dJson(const fs::path& file) {

@@ -3,6 +3,8 @@
 #include "segcat/json_text.hpp"
 #include "segcat/objects.hpp"
 
+#include "core/json_number.hpp"
+
 #include <fcntl.h>
 #include <sys/file.h>
 #include <sys/stat.h>
@@ -14,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <sstream>
 #include <thread>
 
@@ -54,11 +57,10 @@ class Reader {
 
   std::int64_t count(const nlohmann::json& object, const char* key,
                      const std::string& where) const {
-    const auto& v = member(object, key, where);
-    if (!v.is_number_integer() || v.get<std::int64_t>() < 0) {
-      fail(where + "." + key, "should be a non-negative integer");
-    }
-    return v.get<std::int64_t>();
+    const auto n = detail::wholeNumberIn(member(object, key, where), 0,
+                                         std::numeric_limits<std::int64_t>::max());
+    if (!n) fail(where + "." + key, "should be a non-negative integer");
+    return *n;
   }
 
   const nlohmann::json& array(const nlohmann::json& object, const char* key,

@@ -3,6 +3,8 @@
 #include "segcat/core.hpp"
 #include "segcat/pipeline.hpp"
 
+#include "core/json_number.hpp"
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -376,12 +378,12 @@ ObjectMap objectMapFromFrames(const std::filesystem::path& frames_jsonl,
         throw Error(file, where + ": pose is not finite or beyond 1e6 m");
       }
       sightings.clear();
-      const auto& frame_field = j.at("frame");
-      if (!frame_field.is_number_integer() || frame_field.get<std::int64_t>() < 0 ||
-          frame_field.get<std::int64_t>() > std::numeric_limits<int>::max()) {
+      const auto frame_number =
+          detail::wholeNumberIn(j.at("frame"), 0, std::numeric_limits<int>::max());
+      if (!frame_number) {
         throw Error(file, where + ": frame must be a whole number from 0 to 2^31 - 1");
       }
-      const int frame = static_cast<int>(frame_field.get<std::int64_t>());
+      const int frame = static_cast<int>(*frame_number);
       for (const auto& d : j.at("detections")) {
         if (!d.contains("world")) continue;
         const auto& w = d.at("world");

@@ -1,9 +1,30 @@
 #include "segcat/core.hpp"
 
+#include "core/json_number.hpp"
+
 #include <gtest/gtest.h>
 
 namespace segcat {
 namespace {
+
+// The readers' whole-number check: integers in range pass, floats (even whole ones, and 6.5e126,
+// which get<int>() converts with undefined behaviour), other types and values out of range do not.
+TEST(WholeNumberIn, AcceptsIntegersInRangeOnly) {
+  using detail::wholeNumberIn;
+  EXPECT_EQ(wholeNumberIn(nlohmann::json(640), 0, 999999), 640);
+  EXPECT_EQ(wholeNumberIn(nlohmann::json(0), 0, 999999), 0);
+  EXPECT_EQ(wholeNumberIn(nlohmann::json(999999), 0, 999999), 999999);
+  EXPECT_FALSE(wholeNumberIn(nlohmann::json(1000000), 0, 999999));
+  EXPECT_FALSE(wholeNumberIn(nlohmann::json(-1), 0, 999999));
+  EXPECT_FALSE(wholeNumberIn(nlohmann::json(640.0), 0, 999999));
+  EXPECT_FALSE(wholeNumberIn(nlohmann::json(6.5e126), 0, 999999));
+  EXPECT_FALSE(wholeNumberIn(nlohmann::json("640"), 0, 999999));
+  EXPECT_FALSE(wholeNumberIn(nlohmann::json(nullptr), 0, 999999));
+  // An unsigned beyond int64 does not wrap into the range.
+  EXPECT_FALSE(wholeNumberIn(nlohmann::json(std::uint64_t{1} << 63), 0, 999999));
+  EXPECT_EQ(wholeNumberIn(nlohmann::json(std::uint64_t{7}), 1, 65535), 7);
+  EXPECT_EQ(wholeNumberIn(nlohmann::json(-5), -10, -1), -5);
+}
 
 TEST(Intrinsics, ScalingKeepsTheImageCentre) {
   const Intrinsics vga;  // 525, 525, 319.5, 239.5 at 640x480
