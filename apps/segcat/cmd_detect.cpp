@@ -232,7 +232,7 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
     for (const Detection& d : r.detections) {
       ++detections[d.category];
       seen.insert(d.category);
-      if (d.world) sightings.push_back({frames, d.category, *d.world, d.score});
+      if (d.world && !d.partial) sightings.push_back({frames, d.category, *d.world, d.score});
     }
     for (const std::string& c : seen) ++frames_with[c];
     if (slot.frame.world_from_camera)

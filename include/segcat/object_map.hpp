@@ -96,7 +96,8 @@ class ObjectMap {
   Eigen::Vector3d up_sum_ = Eigen::Vector3d::Zero();
 };
 
-// Rebuilds the map from a detect run's frames.jsonl ("pose" and detections' "world"); Error
+// Rebuilds the map from a detect run's frames.jsonl ("pose" and the "world" of detections that
+// are not "partial", as detect's own map); Error
 // naming the file (and line) when it is missing or broken, or when no frame has a pose.
 ObjectMap objectMapFromFrames(const std::filesystem::path& frames_jsonl,
                               const ObjectMapParams& params);

@@ -274,7 +274,20 @@ struct MatcherParams {
   // through pixels it does not cover — belong to it (issue 16: masks without holes). Pixels of
   // another detection are never taken. false = the union of the matched segments only.
   bool fill_enclosed = true;
-  TemplateParams sigma;  // σ floors and scale of every category not named below
+  // Partial views at the image border (issue 16): a consistent segment touching the image border
+  // is matched when its track was a matched segment of a detection of the category, away from
+  // the border, in at least border_min_sightings frames, and a detection held it within the last
+  // border_memory_frames frames (the object was recognised before the border cut it), as a
+  // surface the border cuts across one extent: the other extent matches as usual, the cut one
+  // and the area may be smaller than the ST's (δ = 0 up to its mean), elongation is left out,
+  // and the centroid distance of its edges may be off by half the diagonal it lacks. Instances
+  // with such a segment come after every instance seen whole in the conflict order. false = the
+  // thesis: segments touching the border are never matched (and match() keeps no memory).
+  bool match_border_segments = true;
+  int border_memory_frames = 30;  // frames a detected track is remembered (1 s at 30 Hz)
+  int border_min_sightings = 3;   // whole-view detections of a track before it counts at the border
+  double border_min_area_fraction = 0.5;  // a border segment shows ≥ this × the ST's mean area
+  TemplateParams sigma;                   // σ floors and scale of every category not named below
   // Per category name: σ floors, scale and feature use replacing `sigma` for that category (how
   // far a category's members differ from the examples seen is a property of the category: door
   // panels come in many colours, refrigerators in few). Chosen per category by `segcat eval
@@ -336,21 +349,26 @@ struct Detection {
   double score = 0.0;       // mean segment score × mean matching-edge score (1 edge-free), 0..1
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  // camera frame, m: pixel-weighted
   std::optional<Eigen::Vector3d> world;                // world frame, m, when the pose is known
+  // A matched segment touches the image border: the mask and centroid cover the visible part
+  // only (the object map leaves such detections out).
+  bool partial = false;
 };
 
 // Algorithm 2 of the thesis against every template of a store, for one frame at a time.
 //
-// Per template: each ST's candidate set holds the consistent, border-free segments whose
-// SegmentMatch exceeds 0.25. For every pair of distinct STs (a, b) and every pair of distinct
-// segments s ∈ set_a, t ∈ set_b, the edge (s, t) is compared against ET(a, b); a match (> 0.75)
-// links s and t. Linked segments form connected components = instances. The thesis's counter
+// Per template: each ST's candidate set holds the consistent segments whose SegmentMatch exceeds
+// 0.25 (those touching the image border with their size as a lower bound, or not at all:
+// MatcherParams::match_border_segments). For every pair of distinct STs (a, b) and every pair of
+// distinct segments s ∈ set_a, t ∈ set_b, the edge (s, t) is compared against ET(a, b); a match (>
+// 0.75) links s and t. Linked segments form connected components = instances. The thesis's counter
 // (matching edges, each unordered segment pair counted once) is evaluated per instance: an
 // instance is found when it has ≥ |O| − 1 matching edges. With one instance in view this is the
 // thesis's rule; with several, a global counter would let a lone edge pass on another
 // instance's edges. A one-ST template: every candidate segment is an instance.
 //
-// Conflicts: every segment belongs to at most one detection. Detections are accepted greedily
-// by descending score (ties: category, template, smallest label), and one sharing a segment with
+// Conflicts: every segment belongs to at most one detection. Detections are accepted greedily,
+// instances seen whole before those with a segment cut by the image border, each group by
+// descending score (ties: category, template, smallest label), and one sharing a segment with
 // an accepted detection is dropped — so a segment claimed by two categories goes to the
 // higher-scoring one, deterministically. Instances are numbered 1..D in acceptance order.
 //
@@ -377,6 +395,8 @@ class Matcher {
   void drawObjectMask(const cv::Mat& labels, cv::Mat& mask);
   const std::vector<std::string>& categoryNames() const { return category_names_; }
   const MatcherParams& params() const { return params_; }
+  // Starts a new sequence: forgets the tracks of earlier detections (match_border_segments).
+  void reset();
 
  private:
   struct CompiledSegment {  // one ST with effective σ
@@ -405,17 +425,30 @@ class Matcher {
     int a, b;
     float score;
   };
+  struct TrackMemory {  // a track that was part of a detection (match_border_segments)
+    std::int64_t track_id;
+    int category;
+    std::int64_t last_frame;  // frame_ of that detection
+    int sightings;            // frames it was matched for `category` away from the border
+  };
   struct Found {  // a found instance before conflict resolution
     int compiled_template;
     int first_member;  // into members_
     int member_count;
     double score;
     int min_label;
+    bool partial;  // a member touches the image border
   };
 
-  float scoreSegment(const CompiledSegment& st, const SegmentFeatureVector& sfv) const;
+  float scoreSegment(const CompiledSegment& st, const SegmentFeatureVector& sfv,
+                     bool at_border) const;
+  // The size part of scoreSegment for a segment the image border cuts (MatcherParams).
+  float borderSizeScore(const CompiledSegment& st, const SegmentFeatureVector& sfv) const;
+  // `distance_slack`, m: how far the centroid distance may be off without cost (border segments).
   float scoreEdge(const CompiledEdge& et, const SegmentFeatureVector& a,
-                  const SegmentFeatureVector& b) const;
+                  const SegmentFeatureVector& b, float distance_slack) const;
+  // Half the diagonal a border candidate lacks of ST `st`'s mean size, m (0 off the border).
+  float centroidSlack(const CompiledSegment& st, const MatchCandidate& c) const;
   void matchTemplate(int t, std::span<const MatchCandidate> segments);
   std::span<const Detection> matchFrame(std::span<const MatchCandidate> segments,
                                         const std::optional<Eigen::Isometry3d>& world_from_camera);
@@ -423,6 +456,10 @@ class Matcher {
                               std::span<const MatchCandidate> segments);
   bool faceOf(const MatchCandidate& matched, const MatchCandidate& face);
   void joinConvexFaces(std::span<const MatchCandidate> segments, std::size_t produced);
+  // Per candidate: the category its track was last detected as within border_memory_frames, or −1.
+  void recallTracks(std::span<const MatchCandidate> segments);
+  // Remembers the tracks of this frame's matched segments.
+  void rememberTracks(std::span<const MatchCandidate> segments);
   int findRoot(int i);
 
   MatcherParams params_;
@@ -432,7 +469,11 @@ class Matcher {
   std::vector<CompiledTemplate> templates_;
 
   // Per-frame working memory, reused.
-  std::vector<int> eligible_;           // indices of consistent, border-free candidates
+  std::vector<int> eligible_;           // indices of the candidates that may be matched
+  std::vector<int> recalled_category_;  // per candidate: recallTracks' category, −1 = none
+  std::vector<TrackMemory> memory_;     // sorted by track_id
+  std::vector<TrackMemory> memory_next_;
+  std::int64_t frame_ = 0;              // match() calls since construction or reset()
   std::vector<std::vector<Hit>> sets_;  // candidate set per ST of the current template
   std::vector<float> best_score_;       // per candidate: best ST score in this template
   std::vector<int> parent_;             // union-find over candidates

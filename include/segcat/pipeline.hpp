@@ -71,6 +71,7 @@ class Pipeline {
     tracker_.reset();
     motion_.reset();
     previous_points_.clear();
+    if (matcher_) matcher_->reset();
   }
 
   Segmenter& segmenter() { return segmenter_; }

@@ -288,7 +288,8 @@ void bindPipeline(py::module_& m) {
       .def_property_readonly(
           "detections", [](const PyResult& r) { return jsonToPython(r.detections); },
           "One dict per detection, as frames.jsonl's 'detections': category, template, "
-          "instance, labels, score, pixels, centroid (camera frame, m), world (with a pose).")
+          "instance, labels, score, pixels, centroid (camera frame, m), partial (cut by the "
+          "image border), world (with a pose).")
       .def_property_readonly(
           "motion", [](const PyResult& r) { return jsonToPython(r.motion); },
           "The camera motion from the previous frame, as frames.jsonl's 'motion'.")

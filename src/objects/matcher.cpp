@@ -21,12 +21,11 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TemplateParams, sigma_scale, len
                                                 sat_floor, val_floor, distance_floor,
                                                 distance_relative_floor, normal_dot_floor, use_hue,
                                                 use_sat, use_val)
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(MatcherParams, segment_match_threshold,
-                                                edge_match_threshold, same_object_fraction,
-                                                join_convex_faces, crease_max_normal_dot,
-                                                crease_tolerance, face_max_length_ratio,
-                                                face_max_flatness, fill_enclosed, sigma,
-                                                category_sigma)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(
+    MatcherParams, segment_match_threshold, edge_match_threshold, same_object_fraction,
+    join_convex_faces, crease_max_normal_dot, crease_tolerance, face_max_length_ratio,
+    face_max_flatness, fill_enclosed, match_border_segments, border_memory_frames,
+    border_min_sightings, border_min_area_fraction, sigma, category_sigma)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const TemplateParams& p) {
@@ -218,7 +217,8 @@ Matcher::Matcher(const TemplateStore& store, MatcherParams params) : params_(par
   sets_.resize(static_cast<std::size_t>(max_segments));
 }
 
-float Matcher::scoreSegment(const CompiledSegment& st, const SegmentFeatureVector& sfv) const {
+float Matcher::scoreSegment(const CompiledSegment& st, const SegmentFeatureVector& sfv,
+                            bool at_border) const {
   const float threshold = static_cast<float>(params_.segment_match_threshold);
   const float values[kSegmentFeatureCount] = {sfv.length,
                                               sfv.width,
@@ -229,8 +229,14 @@ float Matcher::scoreSegment(const CompiledSegment& st, const SegmentFeatureVecto
                                               static_cast<float>(sfv.sat),
                                               static_cast<float>(sfv.val)};
   float score = 1.0f;
-  for (int f = 0; f < kSegmentFeatureCount; ++f) {
-    if (st.inv_sigma_sqrt2[f] == 0.0f) continue;
+  int first = 0;
+  if (at_border) {
+    score = borderSizeScore(st, sfv);
+    if (score <= threshold) return 0.0f;
+    first = kFlatness;  // elongation is skipped below: the cut changes it
+  }
+  for (int f = first; f < kSegmentFeatureCount; ++f) {
+    if (st.inv_sigma_sqrt2[f] == 0.0f || (at_border && f == kElongation)) continue;
     float delta = std::abs(st.mean[f] - values[f]);
     if (f == kHue && delta > 128.0f) delta = 256.0f - delta;
     // Each factor is ≤ 1, so one factor at or below the threshold decides (no erfc needed).
@@ -241,17 +247,93 @@ float Matcher::scoreSegment(const CompiledSegment& st, const SegmentFeatureVecto
   return score;
 }
 
+float Matcher::borderSizeScore(const CompiledSegment& st, const SegmentFeatureVector& sfv) const {
+  if (sfv.area < static_cast<float>(params_.border_min_area_fraction) * st.mean[kArea]) return 0.0f;
+  // erfc of a two-sided (exact) or one-sided (at most) comparison of feature f's σ.
+  auto factor = [&](int f, float mean, float value, bool at_most) {
+    if (st.inv_sigma_sqrt2[f] == 0.0f) return 1.0f;
+    const float delta = at_most ? std::max(0.0f, value - mean) : std::abs(value - mean);
+    return delta >= st.max_delta[f] ? 0.0f : std::erfc(delta * st.inv_sigma_sqrt2[f]);
+  };
+  const float length = st.mean[kLength], width = st.mean[kWidth];
+  // The image cuts the surface across one of its extents; the other is seen whole: the length
+  // (cut across the width), the width (cut along the length), or the width seen as the longer
+  // extent (cut to shorter than the width).
+  const float across =
+      factor(kLength, length, sfv.length, false) * factor(kWidth, width, sfv.width, true);
+  const float along =
+      factor(kWidth, width, sfv.width, false) * factor(kLength, length, sfv.length, true);
+  const float short_cut = factor(kWidth, width, sfv.length, false);
+  return std::max({across, along, short_cut}) * factor(kArea, st.mean[kArea], sfv.area, true);
+}
+
 float Matcher::scoreEdge(const CompiledEdge& et, const SegmentFeatureVector& a,
-                         const SegmentFeatureVector& b) const {
+                         const SegmentFeatureVector& b, float distance_slack) const {
   const float values[kEdgeFeatureCount] = {(a.centroid - b.centroid).norm(),
                                            std::abs(a.normal.dot(b.normal))};
   float score = 1.0f;
   for (int f = 0; f < kEdgeFeatureCount; ++f) {
-    const float delta = std::abs(et.mean[f] - values[f]);
+    float delta = std::abs(et.mean[f] - values[f]);
+    if (f == kDistance) delta = std::max(0.0f, delta - distance_slack);
     if (delta >= et.max_delta[f]) return 0.0f;
     score *= std::erfc(delta * et.inv_sigma_sqrt2[f]);
   }
   return score;
+}
+
+float Matcher::centroidSlack(const CompiledSegment& st, const MatchCandidate& c) const {
+  if (!c.touches_border) return 0.0f;
+  // The visible part's centroid lies within the surface, at most half the missing extent away.
+  const float full = std::hypot(st.mean[kLength], st.mean[kWidth]);
+  const float seen = std::hypot(c.sfv.length, c.sfv.width);
+  return 0.5f * std::max(0.0f, full - seen);
+}
+
+void Matcher::reset() {
+  memory_.clear();
+  frame_ = 0;
+}
+
+void Matcher::recallTracks(std::span<const MatchCandidate> segments) {
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    recalled_category_[i] = -1;
+    if (!segments[i].touches_border || segments[i].track_id < 0) continue;
+    const auto it =
+        std::lower_bound(memory_.begin(), memory_.end(), segments[i].track_id,
+                         [](const TrackMemory& m, std::int64_t id) { return m.track_id < id; });
+    if (it != memory_.end() && it->track_id == segments[i].track_id &&
+        frame_ - it->last_frame <= params_.border_memory_frames &&
+        it->sightings >= params_.border_min_sightings)
+      recalled_category_[i] = it->category;
+  }
+}
+
+void Matcher::rememberTracks(std::span<const MatchCandidate> segments) {
+  // This frame's matched tracks, sorted, merged with the remembered ones that have not expired;
+  // a track seen in both takes this frame's category (its sightings count on only if unchanged).
+  const auto by_track = [](const TrackMemory& a, const TrackMemory& b) {
+    return a.track_id < b.track_id;
+  };
+  memory_next_.clear();
+  for (std::size_t i = 0; i < segments.size(); ++i) {
+    if (claimed_[i] <= 0 || segments[i].track_id < 0) continue;
+    TrackMemory m{segments[i].track_id,
+                  detections_[static_cast<std::size_t>(claimed_[i] - 1)].category_index, frame_,
+                  segments[i].touches_border ? 0 : 1};
+    const auto old = std::lower_bound(memory_.begin(), memory_.end(), m, by_track);
+    if (old != memory_.end() && old->track_id == m.track_id && old->category == m.category)
+      m.sightings += old->sightings;
+    memory_next_.push_back(m);
+  }
+  std::sort(memory_next_.begin(), memory_next_.end(), by_track);
+  const std::size_t fresh = memory_next_.size();
+  for (const TrackMemory& m : memory_) {
+    if (frame_ - m.last_frame >= params_.border_memory_frames) continue;
+    const auto end = memory_next_.begin() + static_cast<std::ptrdiff_t>(fresh);
+    if (!std::binary_search(memory_next_.begin(), end, m, by_track)) memory_next_.push_back(m);
+  }
+  std::sort(memory_next_.begin(), memory_next_.end(), by_track);  // no buffer, unlike a merge
+  memory_.swap(memory_next_);
 }
 
 int Matcher::findRoot(int i) {
@@ -272,8 +354,10 @@ void Matcher::matchTemplate(int t, std::span<const MatchCandidate> segments) {
   for (int k = 0; k < n; ++k) sets_[k].clear();
   for (int i : eligible_) {
     best_score_[i] = 0.0f;
+    if (segments[i].touches_border && recalled_category_[i] != ct.category) continue;
     for (int k = 0; k < n; ++k) {
-      const float s = scoreSegment(segments_[ct.first_segment + k], segments[i].sfv);
+      const float s = scoreSegment(segments_[ct.first_segment + k], segments[i].sfv,
+                                   segments[i].touches_border);
       if (s > seg_threshold) {
         sets_[k].push_back({i, s});
         best_score_[i] = std::max(best_score_[i], s);
@@ -283,8 +367,8 @@ void Matcher::matchTemplate(int t, std::span<const MatchCandidate> segments) {
 
   if (n == 1) {  // no edges: counter 0 ≥ |O| − 1 = 0, every matching segment is an instance
     for (const Hit& h : sets_[0]) {
-      found_.push_back(
-          {t, static_cast<int>(members_.size()), 1, h.score, segments[h.segment].label});
+      found_.push_back({t, static_cast<int>(members_.size()), 1, h.score, segments[h.segment].label,
+                        segments[h.segment].touches_border});
       members_.push_back(h.segment);
     }
     return;
@@ -296,10 +380,14 @@ void Matcher::matchTemplate(int t, std::span<const MatchCandidate> segments) {
     if (sets_[a].empty()) continue;
     for (int b = a + 1; b < n; ++b) {
       const CompiledEdge& et = edges_[ct.first_edge + ObjectTemplate::edgeIndex(a, b, n)];
+      const CompiledSegment& st_a = segments_[ct.first_segment + a];
+      const CompiledSegment& st_b = segments_[ct.first_segment + b];
       for (const Hit& s : sets_[a]) {
+        const float slack_s = centroidSlack(st_a, segments[s.segment]);
         for (const Hit& u : sets_[b]) {
           if (s.segment == u.segment) continue;
-          const float e = scoreEdge(et, segments[s.segment].sfv, segments[u.segment].sfv);
+          const float e = scoreEdge(et, segments[s.segment].sfv, segments[u.segment].sfv,
+                                    slack_s + centroidSlack(st_b, segments[u.segment]));
           if (e > edge_threshold) {
             links_.push_back({std::min(s.segment, u.segment), std::max(s.segment, u.segment), e});
           }
@@ -358,15 +446,17 @@ void Matcher::matchTemplate(int t, std::span<const MatchCandidate> segments) {
     if (component_edges_[root] >= n - 1) {
       double seg_sum = 0.0;
       int min_label = std::numeric_limits<int>::max();
+      bool partial = false;
       for (std::size_t m = read; m < end; ++m) {
         seg_sum += best_score_[members_[m]];
         min_label = std::min(min_label, segments[members_[m]].label);
+        partial = partial || segments[members_[m]].touches_border;
       }
       const double count = static_cast<double>(end - read);
       const double score =
           (seg_sum / count) * (component_edge_score_[root] / component_edges_[root]);
       found_.push_back(
-          {t, static_cast<int>(write), static_cast<int>(end - read), score, min_label});
+          {t, static_cast<int>(write), static_cast<int>(end - read), score, min_label, partial});
       for (std::size_t m = read; m < end; ++m) members_[write++] = members_[m];
     }
     read = end;
@@ -400,10 +490,14 @@ std::span<const Detection> Matcher::matchFrame(
     component_edges_.resize(count);
     component_edge_score_.resize(count);
     claimed_.resize(count);
+    recalled_category_.resize(count);
   }
+  ++frame_;
+  if (params_.match_border_segments) recallTracks(segments);
   eligible_.clear();
   for (std::size_t i = 0; i < count; ++i) {
-    if (segments[i].consistent && !segments[i].touches_border)
+    if (segments[i].consistent && (!segments[i].touches_border ||
+                                   (params_.match_border_segments && recalled_category_[i] >= 0)))
       eligible_.push_back(static_cast<int>(i));
   }
   found_.clear();
@@ -412,7 +506,8 @@ std::span<const Detection> Matcher::matchFrame(
     for (int t = 0; t < static_cast<int>(templates_.size()); ++t) matchTemplate(t, segments);
   }
 
-  // Conflicts: greedy by descending score; ties broken by category, template, smallest label.
+  // Conflicts: greedy, whole views before cut ones, then by descending score; ties broken by
+  // category, template, smallest label.
   order_.resize(found_.size());
   for (std::size_t i = 0; i < found_.size(); ++i) order_[i] = static_cast<int>(i);
   std::sort(order_.begin(), order_.end(), [this](int x, int y) {
@@ -420,6 +515,7 @@ std::span<const Detection> Matcher::matchFrame(
     const Found& b = found_[y];
     const CompiledTemplate& ta = templates_[a.compiled_template];
     const CompiledTemplate& tb = templates_[b.compiled_template];
+    if (a.partial != b.partial) return b.partial;  // whole views are surer than cut ones
     if (a.score != b.score) return a.score > b.score;
     if (ta.category != tb.category) return ta.category < tb.category;
     if (ta.template_index != tb.template_index) return ta.template_index < tb.template_index;
@@ -487,13 +583,18 @@ std::span<const Detection> Matcher::matchFrame(
       d.score = f.score;
       d.labels.clear();
       d.centroid = centroid;
+      d.partial = false;
     }
     Detection& d = detections_[join];
-    for (int m = 0; m < f.member_count; ++m)
-      d.labels.push_back(segments[members_[f.first_member + m]].label);
+    for (int m = 0; m < f.member_count; ++m) {
+      const MatchCandidate& s = segments[members_[f.first_member + m]];
+      d.labels.push_back(s.label);
+      d.partial = d.partial || s.touches_border;
+    }
     std::sort(d.labels.begin(), d.labels.end());
     if (joined) addPixelWeighted(d.centroid, detection_pixels_[join], centroid, pixels);
   }
+  if (params_.match_border_segments) rememberTracks(segments);
   if (params_.join_convex_faces) joinConvexFaces(segments, produced);
   for (std::size_t k = 0; k < produced; ++k) {
     Detection& d = detections_[k];
@@ -566,6 +667,7 @@ void Matcher::joinConvexFaces(std::span<const MatchCandidate> segments, std::siz
                       segments[i].label);
       addPixelWeighted(d.centroid, detection_pixels_[static_cast<std::size_t>(k)],
                        face.centroid.cast<double>(), segments[i].pixels);
+      d.partial = d.partial || segments[i].touches_border;
       break;
     }
   }

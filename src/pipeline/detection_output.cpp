@@ -58,10 +58,10 @@ nlohmann::json detectionsToJson(const PipelineResult& result) {
         }
       }
     }
-    nlohmann::json j = {{"category", d.category},      {"template", d.template_index},
-                        {"instance", d.instance},      {"labels", d.labels},
-                        {"score", round(d.score, 5)},  {"pixels", pixels},
-                        {"centroid", vec3(d.centroid)}};
+    nlohmann::json j = {{"category", d.category},       {"template", d.template_index},
+                        {"instance", d.instance},       {"labels", d.labels},
+                        {"score", round(d.score, 5)},   {"pixels", pixels},
+                        {"centroid", vec3(d.centroid)}, {"partial", d.partial}};
     if (d.world) j["world"] = vec3(*d.world);
     out.push_back(std::move(j));
   }

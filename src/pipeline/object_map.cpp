@@ -385,7 +385,7 @@ ObjectMap objectMapFromFrames(const std::filesystem::path& frames_jsonl,
       }
       const int frame = static_cast<int>(*frame_number);
       for (const auto& d : j.at("detections")) {
-        if (!d.contains("world")) continue;
+        if (!d.contains("world") || d.value("partial", false)) continue;
         const auto& w = d.at("world");
         const Eigen::Vector3d position(w.at(0).get<double>(), w.at(1).get<double>(),
                                        w.at(2).get<double>());

@@ -64,7 +64,7 @@ TEST_F(CliDetect, WritesEveryOutputWithTheKnownDetections) {
   }
   const std::vector<nlohmann::json> frames = readJsonLines(out / "frames.jsonl");
   ASSERT_EQ(frames.size(), static_cast<std::size_t>(kFrames));
-  int with_cabinet = 0;
+  int with_cabinet = 0, partial = 0;
   for (const nlohmann::json& f : frames) {
     const int i = f["frame"].get<int>();
     ASSERT_TRUE(f.contains("pose")) << "synthetic frames have poses";
@@ -81,6 +81,8 @@ TEST_F(CliDetect, WritesEveryOutputWithTheKnownDetections) {
     for (const auto& d : detections) {
       EXPECT_EQ(d["category"], "file_cabinet");
       EXPECT_EQ(d["world"].size(), 3u);
+      ASSERT_TRUE(d["partial"].is_boolean());
+      partial += d["partial"].get<bool>();
       const int instance = d["instance"].get<int>();
       EXPECT_EQ(cv::countNonZero(objects == instance), d["pixels"].get<int>()) << "frame " << i;
       cabinet = true;
@@ -96,11 +98,13 @@ TEST_F(CliDetect, WritesEveryOutputWithTheKnownDetections) {
   EXPECT_GE(summary["detections"]["file_cabinet"].get<int>(), with_cabinet);
   EXPECT_TRUE(summary["timing_ms"]["match"].contains("median"));
 
-  // One cabinet in the scene: its sightings fuse into one object.
+  // One cabinet in the scene: its sightings (the detections not cut by the border) fuse into one
+  // object.
   const nlohmann::json map = nlohmann::json::parse(readFile(out / "map.json"));
   EXPECT_EQ(map["floor"]["up"], "+z");
   EXPECT_EQ(map["categories"]["file_cabinet"]["objects"], 1);
-  EXPECT_EQ(map["categories"]["file_cabinet"]["sightings"], summary["detections"]["file_cabinet"]);
+  EXPECT_EQ(map["categories"]["file_cabinet"]["sightings"].get<int>(),
+            summary["detections"]["file_cabinet"].get<int>() - partial);
   EXPECT_TRUE(fs::exists(out / "map.png"));
 
   // `segcat map` rebuilds the same map from frames.jsonl, into another folder or in place.

@@ -133,16 +133,104 @@ TEST(Matcher, SingleSegmentObject) {
   EXPECT_FALSE(found[0].world.has_value());
 }
 
-TEST(Matcher, BorderAndInconsistentSegmentsAreNotCandidates) {
+TEST(Matcher, InconsistentSegmentsAreNotCandidates) {
   Matcher matcher(paperAndChair(), unitMatcherParams());
   std::vector<MatchCandidate> frame = {candidate(4, paper({0, 0, 1.2f}))};
-  frame[0].touches_border = true;
-  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
-  frame[0].touches_border = false;
   frame[0].consistent = false;
   EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
   frame[0].consistent = true;
   EXPECT_EQ(matcher.match(frame, std::nullopt).size(), 1u);
+}
+
+// The part of a sheet of paper (0.28 × 0.216 m) that the image shows: `share` of its length, as
+// track 7.
+MatchCandidate cutPaper(int label, float share, bool touches_border) {
+  const float cut = 0.28f * share;  // length and width are the larger and smaller extent
+  MatchCandidate c = test::matchCandidate(
+      label, makeSfv(std::max(cut, 0.216f), std::min(cut, 0.216f), 40, kFacing, {0, 0, 1.2f}), 1000,
+      true, 7, touches_border);
+  return c;
+}
+
+TEST(Matcher, ARecognisedTrackIsMatchedWhenTheBorderCutsIt) {
+  Matcher matcher(paperAndChair(), unitMatcherParams());
+  // 60 % of the sheet at the border, never seen whole: nothing to go on.
+  std::vector<MatchCandidate> frame = {cutPaper(4, 0.6f, true)};
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
+  // Seen whole in border_min_sightings (3) frames, then cut: its size may now be smaller than the
+  // template's. Two whole views are not enough.
+  const std::vector<MatchCandidate> whole = {cutPaper(4, 1.0f, false)};
+  const std::vector<MatchCandidate> cut = {cutPaper(5, 0.6f, true)};
+  for (int seen = 1; seen <= 3; ++seen) {
+    if (seen == 3) {
+      EXPECT_TRUE(matcher.match(cut, std::nullopt).empty());
+    }
+    const auto found = matcher.match(whole, std::nullopt);
+    ASSERT_EQ(found.size(), 1u);
+    EXPECT_FALSE(found[0].partial);
+  }
+  frame = cut;
+  auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].category, "paper");
+  EXPECT_EQ(found[0].labels, std::vector<int>{5});
+  EXPECT_TRUE(found[0].partial);
+  // The same segment away from the border is a smaller sheet, not paper.
+  frame[0].touches_border = false;
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
+  // Another track at the border is not the recognised sheet.
+  frame = {cutPaper(5, 0.6f, true)};
+  frame[0].track_id = 8;
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
+  // Less than border_min_area_fraction (0.5) of the sheet's area is too little to tell.
+  frame = {cutPaper(5, 0.45f, true)};
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
+  // More than the template at the border is no part of it: the track is now a door-sized plane.
+  frame = {test::matchCandidate(5, door({0, 0, 2}), 1000, true, 7, true)};
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
+}
+
+TEST(Matcher, ATrackIsForgottenAfterBorderMemoryFramesAndOnReset) {
+  MatcherParams params = unitMatcherParams();
+  params.border_memory_frames = 3;
+  params.border_min_sightings = 1;
+  Matcher matcher(paperAndChair(), params);
+  const std::vector<MatchCandidate> whole = {cutPaper(4, 1.0f, false)};
+  const std::vector<MatchCandidate> cut = {cutPaper(4, 0.6f, true)};
+  const std::vector<MatchCandidate> none;
+  ASSERT_EQ(matcher.match(whole, std::nullopt).size(), 1u);
+  for (int gap = 0; gap < 2; ++gap) EXPECT_TRUE(matcher.match(none, std::nullopt).empty());
+  EXPECT_EQ(matcher.match(cut, std::nullopt).size(), 1u);  // 3 frames after its detection
+  // A partial detection renews the memory; 3 empty frames later it is gone.
+  for (int gap = 0; gap < 3; ++gap) EXPECT_TRUE(matcher.match(none, std::nullopt).empty());
+  EXPECT_TRUE(matcher.match(cut, std::nullopt).empty());
+  ASSERT_EQ(matcher.match(whole, std::nullopt).size(), 1u);
+  matcher.reset();
+  EXPECT_TRUE(matcher.match(cut, std::nullopt).empty());
+  // The thesis: no segment touching the border is matched, whatever was seen before.
+  params.match_border_segments = false;
+  Matcher thesis(paperAndChair(), params);
+  ASSERT_EQ(thesis.match(whole, std::nullopt).size(), 1u);
+  EXPECT_TRUE(thesis.match(cut, std::nullopt).empty());
+}
+
+TEST(Matcher, AnEdgeToABorderSegmentAllowsForItsShiftedCentroid) {
+  Matcher matcher(paperAndChair(), unitMatcherParams());
+  std::vector<MatchCandidate> frame = {candidate(10, seat({-1, 0.3f, 2.5f})),
+                                       candidate(11, back({-1, 0.0f, 2.7f}))};
+  for (int seen = 0; seen < 3; ++seen) ASSERT_EQ(matcher.match(frame, std::nullopt).size(), 1u);
+  // The back (0.5 × 0.4 m, centre 0.3 m above the seat's) cut by the top of the image to its
+  // lower 0.3 m: the visible centroid lies 0.1 m lower, the distance 0.28 m instead of 0.36.
+  frame[1].sfv = makeSfv(0.40f, 0.30f, 170, kFacing, {-1, 0.1f, 2.7f});
+  frame[1].touches_border = true;
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].category, "chair");
+  EXPECT_EQ(found[0].labels, (std::vector<int>{10, 11}));
+  EXPECT_TRUE(found[0].partial);
+  // Away from the border the same short back is too far off in length and distance.
+  frame[1].touches_border = false;
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
 }
 
 TEST(Matcher, TwoSegmentObjectNeedsItsMatchingEdge) {
@@ -423,6 +511,7 @@ TEST(Matcher, ThresholdsComeFromTheParams) {
   EXPECT_EQ(lenient.match(frame, std::nullopt).size(), 1u);
 }
 
+// Away from the image border (the only place a remembered track counts).
 TEST(Matcher, ResultsDoNotDependOnPreviousFrames) {
   Matcher matcher(paperAndChair(), unitMatcherParams());
   const std::vector<MatchCandidate> big = {

@@ -190,12 +190,16 @@ TEST(ObjectMap, ReadsFramesJsonlAndRejectsBrokenFiles) {
         << R"({"frame":1,"detections":[{"category":"door","centroid":[0,0,2]}]})"
         << "\n"
         << R"({"frame":2,"pose":{"t":[0.5,0,1.4],"q":[0,0,0,1]},"detections":[{"category":"door","world":[2.1,0,1]}]})"
+        << "\n"
+        // A partial view (cut by the image border): its centroid is no place of the object.
+        << R"({"frame":3,"pose":{"t":[0.6,0,1.4],"q":[0,0,0,1]},"detections":[{"category":"door","world":[2.4,0,1],"partial":true},{"category":"chair","world":[5,0,1],"partial":true}]})"
         << "\n";
   }
   const ObjectMap map = objectMapFromFrames(path, {});
   ASSERT_EQ(map.objects().size(), 1u);
   EXPECT_EQ(map.objects()[0].sightings, 2);
-  EXPECT_EQ(map.trajectory().size(), 2u);
+  EXPECT_NEAR(map.objects()[0].position.x(), 2.05, 1e-9);
+  EXPECT_EQ(map.trajectory().size(), 3u);
 
   EXPECT_THROW(objectMapFromFrames(tmp / "missing.jsonl", {}), Error);
   {
