@@ -357,13 +357,13 @@ struct Detection {
 // Algorithm 2 of the thesis against every template of a store, for one frame at a time.
 //
 // Per template: each ST's candidate set holds the consistent segments whose SegmentMatch exceeds
-// 0.25 (those touching the image border with their size as a lower bound, or not at all:
-// MatcherParams::match_border_segments). For every pair of distinct STs (a, b) and every pair of
-// distinct segments s ∈ set_a, t ∈ set_b, the edge (s, t) is compared against ET(a, b); a match (>
-// 0.75) links s and t. Linked segments form connected components = instances. The thesis's counter
-// (matching edges, each unordered segment pair counted once) is evaluated per instance: an
-// instance is found when it has ≥ |O| − 1 matching edges. With one instance in view this is the
-// thesis's rule; with several, a global counter would let a lone edge pass on another
+// 0.25 (one touching the image border only as a partial view of a track recognised before, its
+// size a lower bound: MatcherParams::match_border_segments). For every pair of distinct STs (a, b)
+// and every pair of distinct segments s ∈ set_a, t ∈ set_b, the edge (s, t) is compared against
+// ET(a, b); a match (> 0.75) links s and t. Linked segments form connected components = instances.
+// The thesis's counter (matching edges, each unordered segment pair counted once) is evaluated per
+// instance: an instance is found when it has ≥ |O| − 1 matching edges. With one instance in view
+// this is the thesis's rule; with several, a global counter would let a lone edge pass on another
 // instance's edges. A one-ST template: every candidate segment is an instance.
 //
 // Conflicts: every segment belongs to at most one detection. Detections are accepted greedily,
