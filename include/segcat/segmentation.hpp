@@ -14,9 +14,12 @@ namespace segcat {
 
 // One segment of a Segmentation; its label is its index + 1.
 struct SegmentInfo {
-  int pixels = 0;               // number of pixels
-  cv::Rect bbox;                // bounding box, px
-  bool touches_border = false;  // a pixel lies on the image border
+  int pixels = 0;  // number of pixels
+  cv::Rect bbox;   // bounding box, px
+  // It reaches the edge of the image's depth: the image border, or the inner edge of a band of
+  // rows or columns along it that mostly have no depth (real sensors' registered depth leaves
+  // 8–45 px; SegmenterParams::border_band_*). Its surface may go on out of view.
+  bool touches_border = false;
 };
 
 // The output of the segmenter: compact labels 1..S, 0 = no depth.
@@ -59,6 +62,13 @@ struct SegmenterParams {
   // 1 = full resolution; 2 = segment 2×2-pixel blocks, labels returned at full resolution (about
   // 2× faster, slightly different segments: docs/segmentation.md "Block mode")
   int block = 1;
+  // The edge of the depth image (SegmentInfo::touches_border): along each side, the outer rows or
+  // columns in which fewer than border_band_min_valid of the pixels have depth form a band, at most
+  // border_band_max_share of the image's side (registered Kinect-type depth: ~8–14 px left, top
+  // and bottom, 33–45 px right at 640×480; 7-Scenes 8 px right); a segment whose bounding box
+  // comes within 2 px of a band's inner edge, or reaches the image border, touches the border.
+  float border_band_min_valid = 0.5f;  // share of a row's or column's pixels with depth
+  float border_band_max_share = 0.1f;  // share of the image's width (columns) or height (rows)
 
   // Depth gaps and slanted surfaces (docs/segmentation.md, "Geometry"). All off (0 / false)
   // gives the thesis's contour filter exactly.
@@ -121,6 +131,14 @@ struct SegmenterTiming {
   double blocks = 0.0;          // block > 1: reduction to blocks, full-resolution labels
   double total = 0.0;           // the whole call
 };
+
+// Sets SegmentInfo::touches_border of every segment of `labels` (CV_32S, 0 = no depth) whose
+// bounding box reaches the edge of the depth image: within 2 px of the inner edge of a band of
+// outer rows or columns with fewer than params.border_band_min_valid of their pixels labelled (at
+// most params.border_band_max_share of the side), or, where a side has no band, the image border.
+// Leaves touches_border set where it already is. The Segmenter calls it on every frame.
+void markBorderSegments(const cv::Mat& labels, std::span<SegmentInfo> segments,
+                        const SegmenterParams& params);
 
 // The thesis segmenter: 4-connected HSV-distance graph, contour filter, Felzenszwalb superpixels
 // over counting-sorted edges, superpixel joining and small-segment cleanup. All buffers are members

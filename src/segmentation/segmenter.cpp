@@ -19,13 +19,11 @@ namespace segcat {
 
 namespace json_detail {
 // The macro defines inline functions; the exported ones below forward to them.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SegmenterParams, T, k, A, D, depth_threshold,
-                                                depth_adaptive, depth_noise_coeff,
-                                                depth_threshold_min, hsv_bins, rule, threads,
-                                                fill_gap, depth_slope, crease_deg, normal_radius,
-                                                merge_k, merge_plane_coeff, merge_plane_min,
-                                                merge_normal_deg, merge_boundary, merge_max_cut,
-                                                merge_prior_same, merge_prior_different, block)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(
+    SegmenterParams, T, k, A, D, depth_threshold, depth_adaptive, depth_noise_coeff,
+    depth_threshold_min, hsv_bins, rule, threads, fill_gap, depth_slope, crease_deg, normal_radius,
+    merge_k, merge_plane_coeff, merge_plane_min, merge_normal_deg, merge_boundary, merge_max_cut,
+    merge_prior_same, merge_prior_different, block, border_band_min_valid, border_band_max_share)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const SegmenterParams& p) {
@@ -295,6 +293,49 @@ void Segmenter::depthCutMask(cv::Mat& mask) const {
   }
 }
 
+// Widths of the bands without depth along the four sides (label 0 = no depth), then every segment
+// whose box reaches a band (or, without a band, the image border) touches the border.
+void markBorderSegments(const cv::Mat& labels, std::span<SegmentInfo> segments,
+                        const SegmenterParams& params) {
+  const int w = labels.cols, h = labels.rows;
+  if (w == 0 || h == 0) return;
+  const auto valid_in_column = [&](int x) {
+    int n = 0;
+    for (int y = 0; y < h; ++y) n += labels.ptr<int>(y)[x] != 0;
+    return n;
+  };
+  const auto valid_in_row = [&](int y) {
+    const int* row = labels.ptr<int>(y);
+    int n = 0;
+    for (int x = 0; x < w; ++x) n += row[x] != 0;
+    return n;
+  };
+  // Rows or columns counted from the side while fewer than the share have depth, up to the cap.
+  const auto band = [&](int side_length, int across, auto&& valid_at) {
+    const int cap =
+        static_cast<int>(params.border_band_max_share * static_cast<float>(side_length));
+    const float need = params.border_band_min_valid * static_cast<float>(across);
+    int n = 0;
+    while (n < cap && static_cast<float>(valid_at(n)) < need) ++n;
+    return n;
+  };
+  const int left = band(w, h, valid_in_column);
+  const int right = band(w, h, [&](int i) { return valid_in_column(w - 1 - i); });
+  const int top = band(h, w, valid_in_row);
+  const int bottom = band(h, w, [&](int i) { return valid_in_row(h - 1 - i); });
+  // A band's inner edge is ragged: a segment within 2 px of it reaches it.
+  constexpr int kRagged = 2;
+  const int x_min = left > 0 ? left + kRagged : 0;
+  const int x_max = right > 0 ? w - 1 - right - kRagged : w - 1;
+  const int y_min = top > 0 ? top + kRagged : 0;
+  const int y_max = bottom > 0 ? h - 1 - bottom - kRagged : h - 1;
+  for (SegmentInfo& info : segments) {
+    const cv::Rect& b = info.bbox;
+    if (b.x <= x_min || b.x + b.width - 1 >= x_max || b.y <= y_min || b.y + b.height - 1 >= y_max)
+      info.touches_border = true;
+  }
+}
+
 void Segmenter::segment(const RgbdFrame& frame, Segmentation& out,
                         std::span<const PriorSample> prior) {
   StageClock clock;
@@ -384,6 +425,7 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out,
     timing_.blocks += reduce_wall;
     cpu_timing_.blocks += reduce_cpu;
   }
+  markBorderSegments(out.labels, out.segments, params_);
   clock.total(timing_.total, cpu_timing_.total);
 }
 

@@ -143,12 +143,14 @@ TEST(CliRunner, ATruncatedFrameMidStreamIsOneLineAndLeavesNothingWithAnyThreadCo
                            shellQuote(dir / "runs" / "out") + " --threads " +
                            std::to_string(threads) + (realtime ? " --realtime" : "") + " --quiet";
         if (command == "detect") {
-          // A store with a template learned on the intact recording's first frames.
+          // A store with a template learned on the intact recording's first frames (the segment
+          // at 336,116 keeps away from the image's edge and its band without depth, as learning
+          // needs).
           const fs::path store = dir / "store.json";
           if (!fs::exists(store)) {
             const CommandResult learn =
                 runSegcat("learn " + shellQuote(kitchen) + " --category thing -t " +
-                          shellQuote(store) + " --frame 0 --select 320,240 " + "--count 4 --quiet");
+                          shellQuote(store) + " --frame 0 --select 336,116 " + "--count 4 --quiet");
             ASSERT_EQ(learn.exit_code, 0) << learn.err;
           }
           args += " -t " + shellQuote(store);

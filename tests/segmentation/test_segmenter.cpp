@@ -54,11 +54,9 @@ void expectConsistent(const RgbdFrame& frame, const Segmentation& s) {
       r.bbox = seen[l - 1] ? (r.bbox | cv::Rect(x, y, 1, 1)) : cv::Rect(x, y, 1, 1);
       seen[l - 1] = true;
       ++r.pixels;
-      if (x == 0 || y == 0 || x == s.labels.cols - 1 || y == s.labels.rows - 1) {
-        r.touches_border = true;
-      }
     }
   }
+  markBorderSegments(s.labels, recomputed, SegmenterParams{});  // tested on its own below
   for (std::size_t i = 0; i < s.segments.size(); ++i) {
     EXPECT_TRUE(seen[i]) << "label " << i + 1 << " unused";
     EXPECT_EQ(s.segments[i].pixels, recomputed[i].pixels);
@@ -90,6 +88,43 @@ TEST(Segmenter, PlanarPatchesSeparatedByDepthStepsGiveExactSegments) {
     EXPECT_EQ(s.segments[i].pixels, 40 * 60);
     EXPECT_TRUE(s.segments[i].touches_border);
   }
+}
+
+// Real sensors' registered depth leaves a band without depth along the sides (8–45 px at 640×480):
+// a surface cut by the image edge ends at the band, not at the image border.
+TEST(MarkBorderSegments, ASegmentReachingABandWithoutDepthTouchesTheBorder) {
+  const int w = 160, h = 120;
+  cv::Mat labels(h, w, CV_32S, cv::Scalar(3));  // 3: the background plane
+  labels.colRange(w - 12, w).setTo(0);          // the band: 12 columns without depth
+  const cv::Rect middle(40, 30, 60, 60), at_band(120, 30, 26, 60), short_of_band(102, 95, 42, 10);
+  labels(middle).setTo(1);
+  labels(at_band).setTo(2);        // ends at column 145, 2 px before the band's first column (148)
+  labels(short_of_band).setTo(4);  // ends at column 143
+  std::vector<SegmentInfo> segments = {{middle.area(), middle, false},
+                                       {at_band.area(), at_band, false},
+                                       {0, cv::Rect(0, 0, w - 12, h), false},
+                                       {short_of_band.area(), short_of_band, false}};
+  markBorderSegments(labels, segments, SegmenterParams{});
+  EXPECT_FALSE(segments[0].touches_border);
+  EXPECT_TRUE(segments[1].touches_border);  // within 2 px of the band: a ragged edge
+  EXPECT_TRUE(segments[2].touches_border);  // the image border
+  EXPECT_FALSE(segments[3].touches_border);
+
+  // A band wider than border_band_max_share of the side is an object without depth, not the
+  // sensor's margin: only the share counts (here 5 % of 160 = 8 columns, inner edge at 151).
+  SegmenterParams narrow;
+  narrow.border_band_max_share = 0.05f;
+  for (SegmentInfo& s : segments) s.touches_border = false;
+  markBorderSegments(labels, segments, narrow);
+  EXPECT_FALSE(segments[1].touches_border);
+  EXPECT_TRUE(segments[2].touches_border);
+
+  // Without a band the image border alone counts.
+  labels.colRange(w - 12, w).setTo(3);
+  for (SegmentInfo& s : segments) s.touches_border = false;
+  markBorderSegments(labels, segments, SegmenterParams{});
+  EXPECT_FALSE(segments[1].touches_border);
+  EXPECT_FALSE(segments[3].touches_border);
 }
 
 TEST(Segmenter, DepthStepSeparatesIdenticalColour) {

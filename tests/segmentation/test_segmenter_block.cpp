@@ -54,9 +54,9 @@ void expectBlockContract(const RgbdFrame& frame, const Segmentation& s) {
       r.bbox = seen[l - 1] ? (r.bbox | cv::Rect(x, y, 1, 1)) : cv::Rect(x, y, 1, 1);
       seen[l - 1] = true;
       ++r.pixels;
-      if (x == 0 || y == 0 || x == w - 1 || y == h - 1) r.touches_border = true;
     }
   }
+  markBorderSegments(s.labels, recomputed, SegmenterParams{});
   for (std::size_t i = 0; i < s.segments.size(); ++i) {
     EXPECT_TRUE(seen[i]) << "label " << i + 1 << " unused";
     EXPECT_EQ(s.segments[i].pixels, recomputed[i].pixels);

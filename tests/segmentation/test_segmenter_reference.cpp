@@ -165,9 +165,9 @@ Segmentation referenceSegment(const RgbdFrame& frame, const SegmenterParams& par
       SegmentInfo& info = out.segments[label - 1];
       ++info.pixels;
       info.bbox |= cv::Rect(x, y, 1, 1);
-      info.touches_border |= x == 0 || y == 0 || x == w - 1 || y == h - 1;
     }
   }
+  markBorderSegments(out.labels, out.segments, params);
   return out;
 }
 
