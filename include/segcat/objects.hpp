@@ -472,7 +472,6 @@ class Matcher {
   std::vector<int> eligible_;           // indices of the candidates that may be matched
   std::vector<int> recalled_category_;  // per candidate: recallTracks' category, −1 = none
   std::vector<TrackMemory> memory_;     // sorted by track_id
-  std::vector<TrackMemory> memory_next_;
   std::int64_t frame_ = 0;              // match() calls since construction or reset()
   std::vector<std::vector<Hit>> sets_;  // candidate set per ST of the current template
   std::vector<float> best_score_;       // per candidate: best ST score in this template

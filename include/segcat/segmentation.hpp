@@ -132,11 +132,11 @@ struct SegmenterTiming {
   double total = 0.0;           // the whole call
 };
 
-// Sets SegmentInfo::touches_border of every segment of `labels` (CV_32S, 0 = no depth) whose
-// bounding box reaches the edge of the depth image: within 2 px of the inner edge of a band of
-// outer rows or columns with fewer than params.border_band_min_valid of their pixels labelled (at
-// most params.border_band_max_share of the side), or, where a side has no band, the image border.
-// Leaves touches_border set where it already is. The Segmenter calls it on every frame.
+// Sets SegmentInfo::touches_border of every segment of `labels` (CV_32S, 0 = no depth): true when
+// its bounding box reaches the edge of the depth image, false otherwise. The edge: within 2 px of
+// the inner edge of a band of outer rows or columns with fewer than params.border_band_min_valid of
+// their pixels labelled (at most params.border_band_max_share of the side), or, where a side has no
+// band, the image border. The Segmenter calls it on every frame; it is where the flag is set.
 void markBorderSegments(const cv::Mat& labels, std::span<SegmentInfo> segments,
                         const SegmenterParams& params);
 

@@ -289,6 +289,18 @@ float Matcher::centroidSlack(const CompiledSegment& st, const MatchCandidate& c)
   return 0.5f * std::max(0.0f, full - seen);
 }
 
+namespace {
+
+// The entry of track `id` in [first, last), sorted by track_id, or `last`.
+template <class It>
+It findTrack(It first, It last, std::int64_t id) {
+  const It it = std::lower_bound(first, last, id,
+                                 [](const auto& m, std::int64_t v) { return m.track_id < v; });
+  return it != last && it->track_id == id ? it : last;
+}
+
+}  // namespace
+
 void Matcher::reset() {
   memory_.clear();
   frame_ = 0;
@@ -298,42 +310,35 @@ void Matcher::recallTracks(std::span<const MatchCandidate> segments) {
   for (std::size_t i = 0; i < segments.size(); ++i) {
     recalled_category_[i] = -1;
     if (!segments[i].touches_border || segments[i].track_id < 0) continue;
-    const auto it =
-        std::lower_bound(memory_.begin(), memory_.end(), segments[i].track_id,
-                         [](const TrackMemory& m, std::int64_t id) { return m.track_id < id; });
-    if (it != memory_.end() && it->track_id == segments[i].track_id &&
-        frame_ - it->last_frame <= params_.border_memory_frames &&
+    const auto it = findTrack(memory_.begin(), memory_.end(), segments[i].track_id);
+    if (it != memory_.end() && frame_ - it->last_frame <= params_.border_memory_frames &&
         it->sightings >= params_.border_min_sightings)
       recalled_category_[i] = it->category;
   }
 }
 
 void Matcher::rememberTracks(std::span<const MatchCandidate> segments) {
-  // This frame's matched tracks, sorted, merged with the remembered ones that have not expired;
-  // a track seen in both takes this frame's category (its sightings count on only if unchanged).
-  const auto by_track = [](const TrackMemory& a, const TrackMemory& b) {
-    return a.track_id < b.track_id;
-  };
-  memory_next_.clear();
+  // This frame's matched tracks update their entries (a track keeps its sightings only while its
+  // category stays the same) or are added; expired entries go; the list stays sorted by track.
+  const auto remembered = static_cast<std::ptrdiff_t>(memory_.size());  // the sorted part
   for (std::size_t i = 0; i < segments.size(); ++i) {
     if (claimed_[i] <= 0 || segments[i].track_id < 0) continue;
-    TrackMemory m{segments[i].track_id,
-                  detections_[static_cast<std::size_t>(claimed_[i] - 1)].category_index, frame_,
-                  segments[i].touches_border ? 0 : 1};
-    const auto old = std::lower_bound(memory_.begin(), memory_.end(), m, by_track);
-    if (old != memory_.end() && old->track_id == m.track_id && old->category == m.category)
-      m.sightings += old->sightings;
-    memory_next_.push_back(m);
+    const int category = detections_[static_cast<std::size_t>(claimed_[i] - 1)].category_index;
+    const int whole = segments[i].touches_border ? 0 : 1;
+    const auto it = findTrack(memory_.begin(), memory_.begin() + remembered, segments[i].track_id);
+    if (it != memory_.begin() + remembered) {
+      it->sightings = (it->category == category ? it->sightings : 0) + whole;
+      it->category = category;
+      it->last_frame = frame_;
+    } else {
+      memory_.push_back({segments[i].track_id, category, frame_, whole});
+    }
   }
-  std::sort(memory_next_.begin(), memory_next_.end(), by_track);
-  const std::size_t fresh = memory_next_.size();
-  for (const TrackMemory& m : memory_) {
-    if (frame_ - m.last_frame >= params_.border_memory_frames) continue;
-    const auto end = memory_next_.begin() + static_cast<std::ptrdiff_t>(fresh);
-    if (!std::binary_search(memory_next_.begin(), end, m, by_track)) memory_next_.push_back(m);
-  }
-  std::sort(memory_next_.begin(), memory_next_.end(), by_track);  // no buffer, unlike a merge
-  memory_.swap(memory_next_);
+  std::erase_if(memory_, [this](const TrackMemory& m) {
+    return frame_ - m.last_frame >= params_.border_memory_frames;
+  });
+  std::sort(memory_.begin(), memory_.end(),
+            [](const TrackMemory& a, const TrackMemory& b) { return a.track_id < b.track_id; });
 }
 
 int Matcher::findRoot(int i) {
@@ -586,11 +591,9 @@ std::span<const Detection> Matcher::matchFrame(
       d.partial = false;
     }
     Detection& d = detections_[join];
-    for (int m = 0; m < f.member_count; ++m) {
-      const MatchCandidate& s = segments[members_[f.first_member + m]];
-      d.labels.push_back(s.label);
-      d.partial = d.partial || s.touches_border;
-    }
+    for (int m = 0; m < f.member_count; ++m)
+      d.labels.push_back(segments[members_[f.first_member + m]].label);
+    d.partial = d.partial || f.partial;
     std::sort(d.labels.begin(), d.labels.end());
     if (joined) addPixelWeighted(d.centroid, detection_pixels_[join], centroid, pixels);
   }

@@ -71,8 +71,6 @@ constexpr double kBig = 1e6;  // "no practical upper limit" for thresholds and f
 constexpr Range kRanges[] = {
     // segmenter (segmentation.hpp)
     {"segmenter.T", 0, 2},  // HSV-cone distances are in [0, 2]
-    {"segmenter.border_band_min_valid", 0, 1},
-    {"segmenter.border_band_max_share", 0, 0.5},
     {"segmenter.k", 0, kBig},
     {"segmenter.A", 0, 2},
     {"segmenter.D", 0, kBig},
@@ -82,6 +80,8 @@ constexpr Range kRanges[] = {
     {"segmenter.hsv_bins", 2, 1 << 20},
     {"segmenter.threads", 1, 256},
     {"segmenter.block", 1, 2},
+    {"segmenter.border_band_min_valid", 0, 1},
+    {"segmenter.border_band_max_share", 0, 0.5},
     {"segmenter.fill_gap", 0, 64},
     {"segmenter.crease_deg", 0, 180},
     {"segmenter.normal_radius", 1, 32},

@@ -293,8 +293,9 @@ void Segmenter::depthCutMask(cv::Mat& mask) const {
   }
 }
 
-// Widths of the bands without depth along the four sides (label 0 = no depth), then every segment
-// whose box reaches a band (or, without a band, the image border) touches the border.
+// Widths of the bands without depth along the four sides (label 0 = no depth), then each segment
+// touches the border when its box reaches a band (or, without a band, the image border): the one
+// place the flag is set (the label passes only fill in pixels and boxes).
 void markBorderSegments(const cv::Mat& labels, std::span<SegmentInfo> segments,
                         const SegmenterParams& params) {
   const int w = labels.cols, h = labels.rows;
@@ -331,8 +332,8 @@ void markBorderSegments(const cv::Mat& labels, std::span<SegmentInfo> segments,
   const int y_max = bottom > 0 ? h - 1 - bottom - kRagged : h - 1;
   for (SegmentInfo& info : segments) {
     const cv::Rect& b = info.bbox;
-    if (b.x <= x_min || b.x + b.width - 1 >= x_max || b.y <= y_min || b.y + b.height - 1 >= y_max)
-      info.touches_border = true;
+    info.touches_border =
+        b.x <= x_min || b.x + b.width - 1 >= x_max || b.y <= y_min || b.y + b.height - 1 >= y_max;
   }
 }
 
@@ -1157,7 +1158,6 @@ void Segmenter::cleanup(Segmentation& out) {
     int* labels = out.labels.ptr<int>(y);
     const int row = y * w;
     const std::uint8_t* valid = valid_.data() + row;
-    const bool border_row = y == 0 || y == height_ - 1;
     int run_label = 0, run_start = 0;
     auto flush = [&](int run_end) {  // the run [run_start, run_end) of run_label
       if (run_label == 0) return;
@@ -1167,7 +1167,6 @@ void Segmenter::cleanup(Segmentation& out) {
       b[0] = std::min(b[0], run_start);
       b[2] = std::max(b[2], run_end - 1);
       b[3] = y;  // raster order: y only grows
-      if (border_row || run_start == 0 || run_end == w) info.touches_border = true;
     };
     for (int x = 0; x < w; ++x) {
       int label = 0;
@@ -1624,7 +1623,6 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
     SegmentInfo& merged = merged_segments_[static_cast<std::size_t>(region_label_[l]) - 1];
     merged.bbox = merged.pixels == 0 ? member.bbox : (merged.bbox | member.bbox);
     merged.pixels += member.pixels;
-    merged.touches_border = merged.touches_border || member.touches_border;
   }
   out.segments.swap(merged_segments_);
   for (int y = 0; y < h; ++y) {
@@ -1847,7 +1845,6 @@ void Segmenter::expandLabels(const RgbdFrame& frame, Segmentation& out) {
     }
     // 2. Compact labels in raster order of first pixel, and the segment info per run of one
     // label (a run of one block label is a run of one output label).
-    const bool border_row = y == 0 || y == fh - 1;
     int last_raw = -1, run_label = 0, run_start = 0;
     auto flush = [&](int run_end) {  // the run [run_start, run_end) of run_label
       if (run_label == 0) return;
@@ -1857,7 +1854,6 @@ void Segmenter::expandLabels(const RgbdFrame& frame, Segmentation& out) {
       b[0] = std::min(b[0], run_start);
       b[2] = std::max(b[2], run_end - 1);
       b[3] = y;  // raster order: y only grows
-      if (border_row || run_start == 0 || run_end == fw) info.touches_border = true;
     };
     for (int x = 0; x < fw; ++x) {
       const int raw = labels[x];
