@@ -85,8 +85,12 @@ if(SEGCAT_WITH_PCL)
   # PCL through pkg-config (target PkgConfig::SEGCAT_PCL): Debian's PCLConfig.cmake pulls in VTK,
   # whose exported VTK::mpi target is broken (MPI::MPI_C missing), and we need no VTK. The SEGCAT_
   # prefix keeps the names apart from a parent project's; segcatConfig.cmake makes the same targets.
-  set(SEGCAT_PCL_MODULES pcl_common pcl_io pcl_segmentation pcl_features)
+  # The libraries link PCL's io only; the segmentation peer's libraries (segmentation, features
+  # and what they pull in) are linked by the loadable module segcat_pcl_peer alone (src/pcl_peer).
+  set(SEGCAT_PCL_MODULES pcl_common pcl_io)
   pkg_check_modules(SEGCAT_PCL REQUIRED IMPORTED_TARGET ${SEGCAT_PCL_MODULES})
+  pkg_check_modules(SEGCAT_PCL_PEER REQUIRED IMPORTED_TARGET pcl_common pcl_segmentation
+                    pcl_features)
 endif()
 if(SEGCAT_WITH_OPENNI2)
   pkg_check_modules(SEGCAT_OPENNI2 IMPORTED_TARGET libopenni2)

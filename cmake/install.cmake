@@ -55,6 +55,9 @@ endif()
 configure_file(${PROJECT_SOURCE_DIR}/cmake/segcat.pc.in ${PROJECT_BINARY_DIR}/segcat.pc @ONLY)
 install(FILES ${PROJECT_BINARY_DIR}/segcat.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
+if(TARGET segcat_pcl_peer)  # loaded by eval::PclOrganizedSegmenter from here once installed
+  install(TARGETS segcat_pcl_peer LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/segcat)
+endif()
 if(SEGCAT_BUILD_APPS)
   install(TARGETS segcat RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()

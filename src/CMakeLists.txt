@@ -37,6 +37,18 @@ if(eval_type STREQUAL "STATIC_LIBRARY")
   target_link_libraries(segcat_eval PRIVATE opencv_ximgproc)
   if(SEGCAT_WITH_PCL)
     target_compile_definitions(segcat_eval PRIVATE SEGCAT_WITH_PCL=1)
-    target_link_libraries(segcat_eval PRIVATE PkgConfig::SEGCAT_PCL)
+    target_link_libraries(segcat_eval PRIVATE PkgConfig::SEGCAT_PCL ${CMAKE_DL_LIBS})
+    # The PCL peer is a module loaded on first use (src/pcl_peer/pcl_peer_abi.h): every other run
+    # of segcat does not map PCL's segmentation and features libraries.
+    add_library(segcat_pcl_peer MODULE ${PROJECT_SOURCE_DIR}/src/pcl_peer/pcl_peer_module.cpp)
+    target_link_libraries(segcat_pcl_peer PRIVATE PkgConfig::SEGCAT_PCL_PEER)
+    target_compile_features(segcat_pcl_peer PRIVATE cxx_std_20)
+    set_target_properties(segcat_pcl_peer PROPERTIES CXX_VISIBILITY_PRESET hidden
+                                                     LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+    add_dependencies(segcat_eval segcat_pcl_peer)
+    target_compile_definitions(
+      segcat_eval
+      PRIVATE SEGCAT_PCL_PEER_BUILD_PATH="$<TARGET_FILE:segcat_pcl_peer>"
+              SEGCAT_PCL_PEER_INSTALL_PATH="${CMAKE_INSTALL_FULL_LIBDIR}/segcat/$<TARGET_FILE_NAME:segcat_pcl_peer>")
   endif()
 endif()

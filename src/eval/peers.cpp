@@ -1,21 +1,23 @@
 // The segmentation peers of SPEC §8: OpenCV ximgproc GraphSegmentation and PCL's organized
-// connected-component segmentation. Linked into eval (and so the benchmarks) only.
+// connected-component segmentation (in the module src/pcl_peer, loaded on first use). Linked into
+// eval (and so the benchmarks) only.
 #include "segcat/eval_segmentation.hpp"
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/ximgproc/segmentation.hpp>
 
-#include <chrono>
 #include <cmath>
-#include <limits>
+#include <cstdlib>
+#include <filesystem>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
 
 #ifdef SEGCAT_WITH_PCL
-#include <pcl/features/integral_image_normal.h>
-#include <pcl/point_cloud.h>
-#include <pcl/point_types.h>
-#include <pcl/segmentation/euclidean_cluster_comparator.h>
-#include <pcl/segmentation/organized_connected_component_segmentation.h>
-#include <pcl/segmentation/rgb_plane_coefficient_comparator.h>
+#include <dlfcn.h>
+
+#include "pcl_peer/pcl_peer_abi.h"
 #endif
 
 namespace segcat::eval {
@@ -44,107 +46,123 @@ void opencvGraphSegment(const RgbdFrame& frame, const OpencvGraphParams& params,
 }
 
 #ifdef SEGCAT_WITH_PCL
+namespace {
+
+// The PCL peer module (src/pcl_peer), loaded once per process: SEGCAT_PCL_PEER (a path) when set,
+// else the build tree's module, else the installed one.
+struct PclPeerModule {
+  decltype(&segcat_pcl_peer_create) create = nullptr;
+  decltype(&segcat_pcl_peer_destroy) destroy = nullptr;
+  decltype(&segcat_pcl_peer_segment) segment = nullptr;
+};
+
+PclPeerModule loadPclPeerModule() {
+  std::vector<std::string> candidates;
+  if (const char* env = std::getenv("SEGCAT_PCL_PEER"); env && *env) {
+    candidates.emplace_back(env);
+  } else {
+    candidates = {SEGCAT_PCL_PEER_BUILD_PATH, SEGCAT_PCL_PEER_INSTALL_PATH};
+  }
+  std::string path;
+  for (const std::string& candidate : candidates) {
+    std::error_code ec;
+    if (std::filesystem::is_regular_file(candidate, ec)) {
+      path = candidate;
+      break;
+    }
+  }
+  if (path.empty()) {
+    throw Error(candidates.front(), "PCL peer module not found (set SEGCAT_PCL_PEER to its path)");
+  }
+  void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  if (!handle) throw Error(path, std::string("cannot load the PCL peer module: ") + dlerror());
+  auto symbol = [&](const char* name) {
+    void* s = dlsym(handle, name);
+    if (!s) throw Error(path, std::string("PCL peer module lacks ") + name);
+    return s;
+  };
+  const auto version = reinterpret_cast<decltype(&segcat_pcl_peer_abi_version)>(
+      symbol("segcat_pcl_peer_abi_version"));
+  if (version() != SEGCAT_PCL_PEER_ABI_VERSION) {
+    throw Error(path, "PCL peer module of another segcat version (interface " +
+                          std::to_string(version()) + ", expected " +
+                          std::to_string(SEGCAT_PCL_PEER_ABI_VERSION) + ")");
+  }
+  PclPeerModule m;
+  m.create = reinterpret_cast<decltype(m.create)>(symbol("segcat_pcl_peer_create"));
+  m.destroy = reinterpret_cast<decltype(m.destroy)>(symbol("segcat_pcl_peer_destroy"));
+  m.segment = reinterpret_cast<decltype(m.segment)>(symbol("segcat_pcl_peer_segment"));
+  return m;  // the module stays loaded for the process's life
+}
+
+const PclPeerModule& pclPeerModule() {
+  static std::mutex mutex;
+  static std::optional<PclPeerModule> module;
+  std::lock_guard lock(mutex);
+  if (!module) module = loadPclPeerModule();  // a failure is retried by the next call
+  return *module;
+}
+
+}  // namespace
+
 struct PclOrganizedSegmenter::Impl {
-  using Point = pcl::PointXYZRGBA;
-  pcl::PointCloud<Point>::Ptr cloud{new pcl::PointCloud<Point>};
-  pcl::PointCloud<pcl::Normal>::Ptr normals{new pcl::PointCloud<pcl::Normal>};
-  pcl::PointCloud<pcl::Label> labels;
-  std::vector<pcl::PointIndices> components;
-  std::vector<float> plane_d;
+  const PclPeerModule& module = pclPeerModule();
+  void* peer = nullptr;
+  Impl() : peer(module.create()) {
+    if (!peer) throw Error("pcl peer", "out of memory");
+  }
+  ~Impl() { module.destroy(peer); }
+  Impl(const Impl&) = delete;
+  Impl& operator=(const Impl&) = delete;
 };
 #else
 struct PclOrganizedSegmenter::Impl {};
 #endif
 
 PclOrganizedSegmenter::PclOrganizedSegmenter(PclOrganizedParams params)
-    : params_(std::move(params)), impl_(std::make_unique<Impl>()) {
+    : params_(std::move(params)) {
   if (params_.comparator != "euclidean" && params_.comparator != "rgb-plane") {
     throw Error("pcl peer", "comparator must be 'euclidean' or 'rgb-plane'");
   }
+#ifdef SEGCAT_WITH_PCL
+  impl_ = std::make_unique<Impl>();
+#endif
 }
 
 PclOrganizedSegmenter::~PclOrganizedSegmenter() = default;
 
 void PclOrganizedSegmenter::segment(const RgbdFrame& frame, cv::Mat& labels) {
 #ifdef SEGCAT_WITH_PCL
-  using Clock = std::chrono::steady_clock;
-  auto start = Clock::now();
-  using Point = Impl::Point;
-  const int w = frame.depth.cols, h = frame.depth.rows;
-  auto& cloud = *impl_->cloud;
-  cloud.resize(static_cast<std::size_t>(w) * h);
-  cloud.width = static_cast<std::uint32_t>(w);
-  cloud.height = static_cast<std::uint32_t>(h);
-  cloud.is_dense = false;
-  const Intrinsics& k = frame.intrinsics;
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  for (int y = 0; y < h; ++y) {
-    const float* z = frame.depth.ptr<float>(y);
-    const cv::Vec3b* c = frame.color.ptr<cv::Vec3b>(y);
-    for (int x = 0; x < w; ++x) {
-      Point& p = cloud[static_cast<std::size_t>(y) * w + x];
-      p.b = c[x][0];
-      p.g = c[x][1];
-      p.r = c[x][2];
-      p.a = 255;
-      if (z[x] > 0) {
-        p.x = static_cast<float>((x - k.cx) * z[x] / k.fx);
-        p.y = static_cast<float>((y - k.cy) * z[x] / k.fy);
-        p.z = z[x];
-      } else {
-        p.x = p.y = p.z = nan;
-      }
-    }
+  if (frame.depth.type() != CV_32F || frame.color.type() != CV_8UC3 ||
+      frame.depth.size() != frame.color.size()) {
+    throw Error("pcl peer", "needs colour CV_8UC3 and depth CV_32F of one size");
   }
-  pcl::Comparator<Point>::Ptr comparator;
-  if (params_.comparator == "euclidean") {
-    auto c = std::make_shared<pcl::EuclideanClusterComparator<Point, pcl::Label>>();
-    c->setInputCloud(impl_->cloud);
-    c->setDistanceThreshold(params_.distance_threshold, params_.depth_dependent);
-    comparator = c;
-  } else {
-    pcl::IntegralImageNormalEstimation<Point, pcl::Normal> ne;
-    ne.setNormalEstimationMethod(ne.AVERAGE_3D_GRADIENT);
-    ne.setMaxDepthChangeFactor(0.02f);
-    ne.setNormalSmoothingSize(10.0f);
-    ne.setInputCloud(impl_->cloud);
-    ne.compute(*impl_->normals);
-    impl_->plane_d.resize(cloud.size());
-    for (std::size_t i = 0; i < cloud.size(); ++i) {
-      const auto& n = (*impl_->normals)[i];
-      impl_->plane_d[i] =
-          -(n.normal_x * cloud[i].x + n.normal_y * cloud[i].y + n.normal_z * cloud[i].z);
-    }
-    auto c = std::make_shared<pcl::RGBPlaneCoefficientComparator<Point, pcl::Normal>>();
-    c->setInputCloud(impl_->cloud);
-    c->setInputNormals(impl_->normals);
-    c->setPlaneCoeffD(impl_->plane_d);
-    c->setAngularThreshold(params_.angular_threshold);
-    c->setDistanceThreshold(params_.distance_threshold, params_.depth_dependent);
-    c->setColorThreshold(params_.color_threshold);
-    comparator = c;
+  SegcatPclPeerInput in{};
+  in.width = frame.depth.cols;
+  in.height = frame.depth.rows;
+  in.depth = frame.depth.ptr<float>(0);
+  in.depth_step = frame.depth.step[0];
+  in.bgr = frame.color.ptr<unsigned char>(0);
+  in.bgr_step = frame.color.step[0];
+  in.fx = frame.intrinsics.fx;
+  in.fy = frame.intrinsics.fy;
+  in.cx = frame.intrinsics.cx;
+  in.cy = frame.intrinsics.cy;
+  in.comparator = params_.comparator == "euclidean" ? 0 : 1;
+  in.distance_threshold = params_.distance_threshold;
+  in.depth_dependent = params_.depth_dependent ? 1 : 0;
+  in.angular_threshold = params_.angular_threshold;
+  in.color_threshold = params_.color_threshold;
+  in.min_size = params_.min_size;
+  labels.create(in.height, in.width, CV_32S);
+  SegcatPclPeerTimes times{};
+  char error[512] = "";
+  if (impl_->module.segment(impl_->peer, &in, labels.ptr<int>(0), &times, error, sizeof error) !=
+      0) {
+    throw Error("pcl peer", error);
   }
-  const auto prepared = Clock::now();
-  prepare_ms_ = std::chrono::duration<double, std::milli>(prepared - start).count();
-  pcl::OrganizedConnectedComponentSegmentation<Point, pcl::Label> segmentation(comparator);
-  segmentation.setInputCloud(impl_->cloud);
-  impl_->components.clear();
-  // segment() fills only new label entries with "invalid" (labels.resize(n, invalid)): a label
-  // cloud kept from the previous frame would leave stale labels that index past its run table
-  // (wrong components, or a crash with the RGB-plane comparator). Start from an empty one.
-  impl_->labels.clear();
-  segmentation.segment(impl_->labels, impl_->components);
-  segment_ms_ = std::chrono::duration<double, std::milli>(Clock::now() - prepared).count();
-
-  labels.create(h, w, CV_32S);
-  labels.setTo(0);
-  int* out = labels.ptr<int>(0);
-  int next = 0;
-  for (const auto& component : impl_->components) {
-    if (static_cast<int>(component.indices.size()) < params_.min_size) continue;
-    ++next;
-    for (int i : component.indices) out[i] = frame.depth.ptr<float>(0)[i] > 0 ? next : 0;
-  }
+  prepare_ms_ = times.prepare_ms;
+  segment_ms_ = times.segment_ms;
 #else
   (void)frame;
   (void)labels;

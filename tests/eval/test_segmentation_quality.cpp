@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <cstdlib>
 #include <set>
 
 namespace segcat::eval {
@@ -92,6 +94,25 @@ TEST(PclPeer, BothComparatorsLabelAMosdCloudAndCanBeReused) {
     EXPECT_GE(max_label, 3) << comparator;
     EXPECT_EQ(cv::countNonZero((first > 0) & (f0.frame.depth <= 0)), 0) << comparator;
   }
+}
+
+// The peer lives in a module loaded on first use; a missing one is an error naming the path
+// tried. In a fresh process (the "threadsafe" death test re-runs the binary), as the module stays
+// loaded once it is.
+TEST(PclPeer, AMissingModuleIsAnErrorNamingItsPath) {
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_EXIT(
+      {
+        setenv("SEGCAT_PCL_PEER", "/nonexistent/libsegcat_pcl_peer.so", 1);
+        try {
+          PclOrganizedSegmenter pcl;
+        } catch (const Error& e) {
+          std::fprintf(stderr, "%s|%s\n", e.file().c_str(), e.reason().c_str());
+          std::exit(3);
+        }
+        std::exit(0);
+      },
+      testing::ExitedWithCode(3), "/nonexistent/libsegcat_pcl_peer.so.PCL peer module not found");
 }
 
 }  // namespace
