@@ -370,6 +370,22 @@ class PcdSource final : public FrameSource {
     }
     const std::size_t needed =
         static_cast<std::size_t>(cloud_.width) * cloud_.height * cloud_.point_step;
+    // PCL sizes the data at the POINTS line and reads the body by the last FIELDS/SIZE/COUNT
+    // lines (also ones past DATA): a header whose point size changed after POINTS makes PCL read
+    // past its buffer, and a field outside the point past each point.
+    if (cloud_.data.size() != needed) {
+      throw Error(file.string(),
+                  "cannot read PCD (corrupted header: " + std::to_string(cloud_.data.size()) +
+                      " bytes of data for " + std::to_string(needed) + ")");
+    }
+    for (const pcl::PCLPointField& f : cloud_.fields) {
+      const std::size_t size = pcl::getFieldSize(f.datatype);
+      if (size == 0 ||
+          std::size_t{f.offset} + size * std::max<std::size_t>(f.count, 1) > cloud_.point_step) {
+        throw Error(file.string(),
+                    "cannot read PCD (corrupted header: field '" + f.name.substr(0, 32) + "')");
+      }
+    }
     const std::size_t body = static_cast<std::size_t>(file_size) - data_index;
     if (data_type == 0) {  // ascii
       checkAsciiBody(file, data_index);

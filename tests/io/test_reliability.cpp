@@ -126,6 +126,14 @@ TEST(PcdLimits, EveryPointsLineAndAHeaderWithoutDataAreCheckedBeforeAllocating) 
             (dir / "fields.pcd").string() +
                 ": cannot read PCD (header claims 100000000 points of 12 bytes, more than 256 "
                 "MiB)");
+  // Found by the fuzzer (fuzz/findings/pcd-fields-after-data.pcd): a FIELDS line after DATA
+  // made the points 20 bytes after POINTS had sized the data for 16, and PCL's binary reader read
+  // 48 bytes past it (AddressSanitizer: SEGV in PCDReader::readBodyBinary).
+  writeText(dir / "late.pcd",
+            head + "POINTS 12\nDATA binary\nFIELDS x y z rgba w\n" + std::string(240, '\0'));
+  EXPECT_EQ(readError((dir / "late.pcd").string()),
+            (dir / "late.pcd").string() +
+                ": cannot read PCD (corrupted header: 192 bytes of data for 240)");
   writeText(dir / "good.pcd", head + "POINTS 12\nDATA ascii\n" + body);
   EXPECT_EQ(readError((dir / "good.pcd").string()), "");
 }
