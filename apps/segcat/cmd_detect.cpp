@@ -194,6 +194,8 @@ void runDetect(const DetectOptions& o, const GlobalOptions& global) {
   RealtimeReport realtime;
   RunnerStages stages;
   addReadStages(stages, *source, slots);
+  // With two or more threads the segmenter's first half of a frame overlaps the previous frame.
+  if (run_params.threads > 1) stages.prepare = [&](int s) { pipeline.prepare(slots[s].frame); };
   stages.process = [&](int s) {
     DetectSlot& slot = slots[s];
     copyPipelineResult(pipeline.process(slot.frame), slot.result, slot.detections);

@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
+#include <array>
 #include <optional>
 #include <span>
 #include <string>
@@ -65,16 +66,25 @@ class Pipeline {
 
   // Runs every stage on `frame`. Throws Error on bad input (sizes, types).
   const PipelineResult& process(const RgbdFrame& frame);
+  // Optional, for overlapping frames on two threads (the stream runner's prepare stage): runs the
+  // segmenter's half that needs nothing of the previous frame (Segmenter::prepare) on `frame`,
+  // which the process() of the same frame object then completes. The prepare() of frame n + 1 may
+  // run on another thread while process(n) runs (two segmenters take turns); calls are in frame
+  // order, at most one frame ahead of process(). The result is the same as process() alone.
+  void prepare(const RgbdFrame& frame);
   const PipelineResult& result() const { return result_; }
-  // Starts a new sequence: the tracker forgets its particles, the motion its previous frame.
+  // Starts a new sequence: the tracker forgets its particles, the motion its previous frame, and
+  // frames prepared but not processed are dropped.
   void reset() {
+    prepared_frame_ = {};
+    prepare_next_ = process_next_ = 0;
     tracker_.reset();
     motion_.reset();
     previous_points_.clear();
     if (matcher_) matcher_->reset();
   }
 
-  Segmenter& segmenter() { return segmenter_; }
+  Segmenter& segmenter() { return segmenters_[last_segmenter_]; }  // the last frame's
   FeatureExtractor& features() { return features_; }
   ParticleTracker& tracker() { return tracker_; }
   const MotionEstimator& motion() const { return motion_; }
@@ -85,7 +95,14 @@ class Pipeline {
   }
 
  private:
-  Segmenter segmenter_;
+  // Two segmenters take turns when frames are prepared ahead (the second one allocates its buffers
+  // only then); process() without prepare() uses the first.
+  std::array<Segmenter, 2> segmenters_;
+  std::array<Segmentation, 2> prepared_;              // prepare()'s output, per segmenter
+  std::array<const RgbdFrame*, 2> prepared_frame_{};  // the frame it was prepared for
+  int prepare_next_ = 0;                              // segmenter of the next prepare()
+  int process_next_ = 0;                              // segmenter of the next prepared frame
+  int last_segmenter_ = 0;
   FeatureExtractor features_;
   ParticleTracker tracker_;
   MotionEstimator motion_;

@@ -62,7 +62,11 @@ struct RunnerStages {
   std::function<bool()> skip;
   // Real-time only: the timestamp (s) of the frame read into `slot`.
   std::function<double(int slot)> timestamp;
-  // The per-frame pipeline. One at a time, in stream order.
+  // Optional: the part of the per-frame pipeline that needs nothing of the frame before it
+  // (Pipeline::prepare). One at a time, in stream order; the prepare of frame n + 1 runs beside
+  // the process of frame n, and waits for the process of frame n − 1 to end.
+  std::function<void(int slot)> prepare;
+  // The per-frame pipeline. One at a time, in stream order (after the frame's prepare, if any).
   std::function<void(int slot)> process;
   // Encoding and writing a processed frame's files. Any thread; several slots at once.
   std::function<void(int slot)> encode;

@@ -151,6 +151,14 @@ class Segmenter {
   // the previous frame's segments (merge_prior_same, merge_prior_different); samples off the image
   // are ignored.
   void segment(const RgbdFrame& frame, Segmentation& out, std::span<const PriorSample> prior = {});
+  // segment() in two halves, for a caller that overlaps frames (the stream runner's prepare
+  // stage): prepare() runs every stage that does not depend on the prior (graph to cleanup),
+  // finish() the region merging with `prior` and the output (segment info, border flags). Same
+  // result as segment(). Between the two calls the segmenter holds the frame's state, so each of
+  // two frames in flight needs its own Segmenter; `frame` and `out` must be the same objects in
+  // both calls. finish() without a prepare() before it throws Error.
+  void prepare(const RgbdFrame& frame, Segmentation& out);
+  void finish(const RgbdFrame& frame, Segmentation& out, std::span<const PriorSample> prior = {});
   const SegmenterTiming& lastTiming() const { return timing_; }
   // CPU time of the calling thread per stage of the last call, ms (equals the wall time when the
   // machine is idle and threads = 1; used by the benchmark on a shared machine).
@@ -183,6 +191,11 @@ class Segmenter {
   void regionPriors(const Segmentation& out, std::span<const PriorSample> prior);
   int find(int x);
   int unite(int a, int b);  // roots a != b; returns the new root
+
+  // What prepare() left for finish(): nothing, an empty frame, or a frame's superpixels.
+  enum class Prepared { kNone, kEmpty, kFrame };
+  Prepared prepared_ = Prepared::kNone;
+  RgbdFrame reduced_;  // block mode: headers of the blocks' images (block_color_, block_depth_)
 
   SegmenterParams params_;
   SegmenterTiming timing_;

@@ -34,8 +34,19 @@ class SteadyClock final : public RunnerClock {
   }
 };
 
-enum class SlotState { free, reading, read, processing, processed, encoding, encoded, finishing };
-enum class Task { none, read, process, encode, finish };
+enum class SlotState {
+  free,
+  reading,
+  read,
+  preparing,
+  prepared,
+  processing,
+  processed,
+  encoding,
+  encoded,
+  finishing
+};
+enum class Task { none, read, prepare, process, encode, finish };
 
 // The shared state of one run(); every member below `mutex` is guarded by it.
 class Run {
@@ -98,13 +109,24 @@ class Run {
         }
       }
     }
-    if (!processing_ && !read_q_.empty()) {
-      slot = read_q_.front();
-      read_q_.pop_front();
+    // With a prepare stage, frames go read → prepare → process; the prepare of frame n waits for
+    // the process of frame n − 2 (the pipeline holds at most two frames between the stages).
+    std::deque<int>& to_process = stages_.prepare ? prepared_q_ : read_q_;
+    if (!processing_ && !to_process.empty()) {
+      slot = to_process.front();
+      to_process.pop_front();
       state_[slot] = SlotState::processing;
-      seq_[slot] = next_seq_++;
+      if (!stages_.prepare) seq_[slot] = next_seq_++;
       processing_ = true;
       return Task::process;
+    }
+    if (stages_.prepare && !preparing_ && !read_q_.empty() && next_seq_ - processed_ <= 1) {
+      slot = read_q_.front();
+      read_q_.pop_front();
+      state_[slot] = SlotState::preparing;
+      seq_[slot] = next_seq_++;
+      preparing_ = true;
+      return Task::prepare;
     }
     if (!params_.realtime && !reading_ && !eof_ && !free_.empty()) {
       slot = free_.front();
@@ -139,6 +161,9 @@ class Run {
           case Task::read:
             more = stages_.read(slot);
             break;
+          case Task::prepare:
+            stages_.prepare(slot);
+            break;
           case Task::process:
             stages_.process(slot);
             break;
@@ -170,6 +195,11 @@ class Run {
             state_[slot] = SlotState::free;
             free_.push_front(slot);
           }
+          break;
+        case Task::prepare:
+          preparing_ = false;
+          state_[slot] = SlotState::prepared;
+          prepared_q_.push_back(slot);
           break;
         case Task::process:
           processing_ = false;
@@ -313,8 +343,8 @@ class Run {
   std::vector<SlotState> state_;
   std::vector<std::int64_t> seq_;  // stream order, given when the pipeline takes the frame
   std::vector<FrameTimes> times_;
-  std::deque<int> free_, read_q_, processed_q_;
-  bool reading_ = false, processing_ = false;
+  std::deque<int> free_, read_q_, prepared_q_, processed_q_;
+  bool reading_ = false, preparing_ = false, processing_ = false;
   std::int64_t processed_ = 0;  // frames through the pipeline stage
   bool eof_ = false;
   bool captured_ = false;  // the capture thread has ended
@@ -349,6 +379,7 @@ RunnerStats FrameRunner::run(const RunnerStages& stages) {
     while (stages.read(0)) {
       ++stats.read;
       times.captured = clock_->now();
+      if (stages.prepare) stages.prepare(0);
       stages.process(0);
       times.processed = clock_->now();
       stages.encode(0);

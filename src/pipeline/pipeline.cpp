@@ -29,7 +29,7 @@ Pipeline::Pipeline(const Config& config)
 Pipeline::Pipeline(const SegmenterParams& segmenter, const FeatureParams& features,
                    const TrackerParams& tracker, const MatcherParams& matcher,
                    const MotionParams& motion)
-    : segmenter_(segmenter),
+    : segmenters_{Segmenter(segmenter), Segmenter(segmenter)},
       features_(features),
       tracker_(tracker),
       motion_(motion),
@@ -54,7 +54,17 @@ const PipelineResult& Pipeline::process(const RgbdFrame& frame) {
     prior_.clear();
   }
   const auto moved = Clock::now();
-  segmenter_.segment(frame, result_.segmentation, prior_);
+  const int k = process_next_;
+  if (prepared_frame_[k] == &frame) {
+    segmenters_[k].finish(frame, prepared_[k], prior_);
+    std::swap(result_.segmentation, prepared_[k]);  // buffers change hands, nothing is copied
+    prepared_frame_[k] = nullptr;
+    process_next_ = 1 - k;
+    last_segmenter_ = k;
+  } else {
+    segmenters_[0].segment(frame, result_.segmentation, prior_);
+    last_segmenter_ = 0;
+  }
   const auto segmented = Clock::now();
   features_.extract(frame, result_.segmentation, result_.sfvs);
   const auto extracted = Clock::now();
@@ -92,6 +102,14 @@ const PipelineResult& Pipeline::process(const RgbdFrame& frame) {
   return result_;
 }
 
+void Pipeline::prepare(const RgbdFrame& frame) {
+  const int k = prepare_next_;
+  prepared_frame_[k] = nullptr;
+  segmenters_[k].prepare(frame, prepared_[k]);
+  prepared_frame_[k] = &frame;
+  prepare_next_ = 1 - k;
+}
+
 // One point per prior_step × prior_step block of pixels (4 at 640×480): ~19 000 points, plenty
 // for a majority per segment and well under a millisecond to move.
 namespace {
@@ -102,7 +120,7 @@ int priorStep(int width) {
 
 void Pipeline::rememberTrackedPoints(const RgbdFrame& frame) {
   previous_points_.clear();
-  if (!segmenter_.params().usesPrior()) return;
+  if (!segmenters_[0].params().usesPrior()) return;
   const Intrinsics& in = frame.intrinsics;
   if (!(in.fx > 0) || !(in.fy > 0)) return;
   const cv::Mat& labels = result_.segmentation.labels;

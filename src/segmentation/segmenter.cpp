@@ -339,9 +339,15 @@ void markBorderSegments(const cv::Mat& labels, std::span<SegmentInfo> segments,
 
 void Segmenter::segment(const RgbdFrame& frame, Segmentation& out,
                         std::span<const PriorSample> prior) {
+  prepare(frame, out);
+  finish(frame, out, prior);
+}
+
+void Segmenter::prepare(const RgbdFrame& frame, Segmentation& out) {
   StageClock clock;
   timing_ = {};
   cpu_timing_ = {};
+  prepared_ = Prepared::kEmpty;
   const cv::Mat& color = frame.color;
   const cv::Mat& depth = frame.depth;
   if (color.empty() && depth.empty()) {
@@ -364,9 +370,7 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out,
   // segmented at full resolution) and expands its labels to the frame at the end.
   const int block = params_.block;
   scale_ = block > 1 && color.cols >= 8 * block && color.rows >= 8 * block ? block : 1;
-  RgbdFrame reduced;  // headers of the blocks' images (members): no allocation
-  const RgbdFrame* image = &frame;
-  double reduce_wall = 0.0, reduce_cpu = 0.0;
+  reduced_ = RgbdFrame{};
   if (scale_ > 1) {
     reduceToBlocks(frame);
     const Intrinsics in =
@@ -375,17 +379,17 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out,
             : frame.intrinsics.scaled(frame_width_, frame_height_);
     const double s = scale_;
     // Pixel centres: block (u, v) is centred on pixel (s·u + (s − 1)/2, s·v + (s − 1)/2).
-    reduced.intrinsics = {
+    reduced_.intrinsics = {
         in.fx / s,         in.fy / s,        (in.cx + 0.5) / s - 0.5, (in.cy + 0.5) / s - 0.5,
         block_color_.cols, block_color_.rows};
-    reduced.color = block_color_;
-    reduced.depth = block_depth_;
-    image = &reduced;
-    clock.lap(reduce_wall, reduce_cpu);
+    reduced_.color = block_color_;  // headers of the members: no allocation
+    reduced_.depth = block_depth_;
+    clock.lap(timing_.blocks, cpu_timing_.blocks);
   }
+  const RgbdFrame& image = scale_ > 1 ? reduced_ : frame;
   Segmentation& target = scale_ > 1 ? block_out_ : out;
-  width_ = image->color.cols;
-  height_ = image->color.rows;
+  width_ = image.color.cols;
+  height_ = image.color.rows;
   const std::size_t n = static_cast<std::size_t>(width_) * height_;
   if (cone_x_.size() != n) {
     cone_x_.resize(n);
@@ -399,12 +403,12 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out,
     sorted_.reserve(2 * n);
   }
 
-  buildGraph(image->color);
+  buildGraph(image.color);
   clock.lap(timing_.graph, cpu_timing_.graph);
-  const cv::Mat& filled = fillDepth(image->depth);
+  const cv::Mat& filled = fillDepth(image.depth);
   contourFilter(filled);
   clock.lap(timing_.contour_filter, cpu_timing_.contour_filter);
-  if (params_.crease_deg > 0.0f) creaseFilter(filled, image->intrinsics);
+  if (params_.crease_deg > 0.0f) creaseFilter(filled, image.intrinsics);
   clock.lap(timing_.creases, cpu_timing_.creases);
   sortEdges();
   clock.lap(timing_.sort, cpu_timing_.sort);
@@ -418,16 +422,36 @@ void Segmenter::segment(const RgbdFrame& frame, Segmentation& out,
   clock.lap(timing_.joining, cpu_timing_.joining);
   cleanup(target);
   clock.lap(timing_.cleanup, cpu_timing_.cleanup);
-  if (params_.merge_k > 0.0f) mergeRegions(*image, target, prior);
+  clock.total(timing_.total, cpu_timing_.total);
+  prepared_ = Prepared::kFrame;
+}
+
+void Segmenter::finish(const RgbdFrame& frame, Segmentation& out,
+                       std::span<const PriorSample> prior) {
+  if (prepared_ == Prepared::kNone) {
+    throw Error(frame.name.empty() ? std::string("frame") : frame.name,
+                "Segmenter::finish() without prepare()");
+  }
+  const bool empty = prepared_ == Prepared::kEmpty;
+  prepared_ = Prepared::kNone;
+  if (empty) return;
+  StageClock clock;
+  const RgbdFrame& image = scale_ > 1 ? reduced_ : frame;
+  Segmentation& target = scale_ > 1 ? block_out_ : out;
+  if (params_.merge_k > 0.0f) mergeRegions(image, target, prior);
   clock.lap(timing_.merging, cpu_timing_.merging);
   if (scale_ > 1) {
+    double wall = 0.0, cpu = 0.0;
     expandLabels(frame, out);
-    clock.lap(timing_.blocks, cpu_timing_.blocks);
-    timing_.blocks += reduce_wall;
-    cpu_timing_.blocks += reduce_cpu;
+    clock.lap(wall, cpu);
+    timing_.blocks += wall;
+    cpu_timing_.blocks += cpu;
   }
   markBorderSegments(out.labels, out.segments, params_);
-  clock.total(timing_.total, cpu_timing_.total);
+  double wall = 0.0, cpu = 0.0;
+  clock.total(wall, cpu);
+  timing_.total += wall;
+  cpu_timing_.total += cpu;
 }
 
 // Graph (thesis 4.1): HSV-cone coordinates per pixel, then the quantised distance of each pixel to

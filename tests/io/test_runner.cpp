@@ -82,6 +82,49 @@ TEST(FrameRunner, ResultsAndOrderDoNotDependOnTheThreadCount) {
   }
 }
 
+// With a prepare stage every frame is prepared, then processed, both in stream order; the prepare
+// of frame n waits for the process of frame n - 2 (checked in every call), and the results do not
+// depend on the thread count.
+TEST(FrameRunner, APrepareStageRunsInOrderAtMostOneFrameAheadOfProcess) {
+  std::vector<std::uint64_t> reference;
+  for (const int threads : {1, 2, 3}) {
+    RunnerParams params;
+    params.threads = threads;
+    FrameRunner runner(params);
+    FakeStream stream(60, runner.slots());
+    RunnerStages stages = stream.stages();
+    std::atomic<int> prepared{0}, processed{0}, violations{0};
+    std::vector<std::uint64_t> prepared_value(static_cast<std::size_t>(runner.slots()));
+    stages.prepare = [&](int slot) {
+      const int n = stream.slot_frame[static_cast<std::size_t>(slot)];
+      if (n != prepared.load() || processed.load() < n - 1) ++violations;
+      prepared_value[static_cast<std::size_t>(slot)] = static_cast<std::uint64_t>(n) * 977 + 1;
+      ++prepared;
+    };
+    const auto process = stages.process;
+    stages.process = [&, process](int slot) {
+      const int n = stream.slot_frame[static_cast<std::size_t>(slot)];
+      if (n != processed.load() || prepared.load() <= n ||
+          prepared_value[static_cast<std::size_t>(slot)] !=
+              static_cast<std::uint64_t>(n) * 977 + 1) {
+        ++violations;
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(200));  // a slow process stage
+      process(slot);
+      ++processed;
+    };
+    const RunnerStats stats = runner.run(stages);
+    EXPECT_EQ(stats.finished, 60) << threads;
+    EXPECT_EQ(prepared.load(), 60) << threads;
+    EXPECT_EQ(violations.load(), 0) << threads << " threads";
+    if (reference.empty()) {
+      reference = stream.written;
+    } else {
+      EXPECT_EQ(stream.written, reference) << threads << " threads";
+    }
+  }
+}
+
 TEST(FrameRunner, DefaultSlotsAreThreadsPlusOne) {
   RunnerParams params;
   params.threads = 3;

@@ -115,6 +115,51 @@ TEST(PipelineMotion, ThePreviousFramesSegmentsAreTheSegmentersPrior) {
   EXPECT_EQ(halves(pipeline.process(twoGreyWall(14, 1))), 1);
 }
 
+// prepare() ahead of process(), as the stream runner calls them on two threads: frame n + 1 is
+// prepared before frame n is processed, so its region merge still gets frame n's prior, and the
+// results equal process() alone (7-Scenes frames with their poses, then the prior-bound wall).
+TEST(PipelineMotion, PreparingTheNextFrameAheadGivesTheSameResults) {
+  SEGCAT_SHARED_DATA(dir, "7scenes-redkitchen-tsdf");
+  SourceOptions o;
+  o.start = 100;
+  o.count = 6;
+  auto source = openSource(dir.string(), o);
+  std::vector<RgbdFrame> frames(6);
+  for (RgbdFrame& f : frames) ASSERT_TRUE(source->next(f));
+  Config config;
+  Pipeline alone(config), ahead(config);
+  ahead.prepare(frames[0]);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    if (i + 1 < frames.size()) ahead.prepare(frames[i + 1]);
+    const PipelineResult& a = alone.process(frames[i]);
+    const PipelineResult& b = ahead.process(frames[i]);
+    EXPECT_EQ(cv::countNonZero(a.segmentation.labels != b.segmentation.labels), 0) << i;
+    ASSERT_EQ(a.tracked.segments.size(), b.tracked.segments.size()) << i;
+    for (std::size_t s = 0; s < a.tracked.segments.size(); ++s) {
+      EXPECT_EQ(a.tracked.segments[s].id, b.tracked.segments[s].id) << i;
+      EXPECT_EQ(a.tracked.segments[s].consistent, b.tracked.segments[s].consistent) << i;
+    }
+  }
+  // The prior reaches a prepared frame: prepared before frame 0 was processed, frame 1's halves
+  // still stay two because frame 0 had them apart.
+  config.segmenter.merge_prior_different = 0.5f;
+  config.motion.source = "pose";
+  Pipeline pipeline(config);
+  const RgbdFrame f0 = twoGreyWall(26, 0), f1 = twoGreyWall(14, 1);
+  pipeline.prepare(f0);
+  pipeline.prepare(f1);
+  auto halves = [](const PipelineResult& r) {
+    return r.segmentation.labels.at<int>(240, 100) == r.segmentation.labels.at<int>(240, 540) ? 1
+                                                                                              : 2;
+  };
+  EXPECT_EQ(halves(pipeline.process(f0)), 2);
+  EXPECT_EQ(halves(pipeline.process(f1)), 2);
+  // A frame processed without prepare() is segmented whole; after reset() nothing is pending.
+  pipeline.prepare(f0);
+  pipeline.reset();
+  EXPECT_EQ(halves(pipeline.process(f1)), 1);
+}
+
 TEST(PipelineMotion, ConfigHasTheMotionSection) {
   const nlohmann::json j = configToJson(Config{});
   ASSERT_TRUE(j.contains("motion"));

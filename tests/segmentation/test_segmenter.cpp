@@ -335,6 +335,47 @@ TEST(Segmenter, DeterministicAndIndependentOfThreadCount) {
   }
 }
 
+// segment() in two halves, prepare() and finish(), gives the same labels and segment info, also
+// with two frames in flight on two segmenters (prepared A, prepared B, finished A, finished B),
+// in block mode, and for an empty frame; finish() needs a prepare() before it.
+TEST(Segmenter, PrepareAndFinishGiveTheSameAsSegment) {
+  const RgbdFrame first = clutteredFrame();
+  RgbdFrame second = clutteredFrame();
+  cv::flip(first.color, second.color, 1);
+  cv::flip(first.depth, second.depth, 1);
+  for (const int block : {1, 2}) {
+    SegmenterParams params;
+    params.block = block;
+    Segmenter whole(params), a(params), b(params);
+    Segmentation expected_first, expected_second, split_first, split_second;
+    whole.segment(first, expected_first);
+    whole.segment(second, expected_second);
+    a.prepare(first, split_first);
+    b.prepare(second, split_second);
+    a.finish(first, split_first);
+    b.finish(second, split_second);
+    for (const auto& [expected, split] :
+         {std::pair{&expected_first, &split_first}, std::pair{&expected_second, &split_second}}) {
+      EXPECT_GT(expected->count(), 20) << block;
+      EXPECT_EQ(cv::countNonZero(expected->labels != split->labels), 0) << block;
+      ASSERT_EQ(expected->count(), split->count()) << block;
+      for (std::size_t i = 0; i < expected->segments.size(); ++i) {
+        EXPECT_EQ(expected->segments[i].pixels, split->segments[i].pixels);
+        EXPECT_EQ(expected->segments[i].bbox, split->segments[i].bbox);
+        EXPECT_EQ(expected->segments[i].touches_border, split->segments[i].touches_border);
+      }
+    }
+    EXPECT_GT(a.lastTiming().merging, 0.0);
+    EXPECT_GE(a.lastTiming().total, a.lastTiming().union_find + a.lastTiming().merging);
+    EXPECT_THROW(a.finish(first, split_first), Error);  // already finished
+    Segmentation empty;
+    a.prepare(RgbdFrame{}, empty);
+    a.finish(RgbdFrame{}, empty);
+    EXPECT_TRUE(empty.labels.empty());
+    EXPECT_EQ(empty.count(), 0);
+  }
+}
+
 TEST(Segmenter, ThesisAndOriginalRuleDiffer) {
   // The rules give different superpixels on the same noisy frame (the option really switches).
   const RgbdFrame frame = clutteredFrame();
