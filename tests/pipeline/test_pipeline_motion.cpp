@@ -14,17 +14,23 @@
 namespace segcat {
 namespace {
 
+// `count` frames of a 7-Scenes folder from `start`, `step` apart.
+std::vector<RgbdFrame> readFrames(const std::filesystem::path& dir, int start, int step,
+                                  int count) {
+  SourceOptions o;
+  o.start = start;
+  o.step = step;
+  o.count = count;
+  auto source = openSource(dir.string(), o);
+  std::vector<RgbdFrame> frames(static_cast<std::size_t>(count));
+  for (RgbdFrame& f : frames) EXPECT_TRUE(source->next(f));
+  return frames;
+}
+
 // Frames a and b of a 7-Scenes folder.
 std::pair<RgbdFrame, RgbdFrame> readPair(const std::filesystem::path& dir, int a, int b) {
-  SourceOptions o;
-  o.start = a;
-  o.step = b - a;
-  o.count = 2;
-  auto source = openSource(dir.string(), o);
-  RgbdFrame first, second;
-  EXPECT_TRUE(source->next(first));
-  EXPECT_TRUE(source->next(second));
-  return {first, second};
+  std::vector<RgbdFrame> frames = readFrames(dir, a, b - a, 2);
+  return {std::move(frames[0]), std::move(frames[1])};
 }
 
 double degrees(const Eigen::Isometry3d& t) {
@@ -120,12 +126,7 @@ TEST(PipelineMotion, ThePreviousFramesSegmentsAreTheSegmentersPrior) {
 // results equal process() alone (7-Scenes frames with their poses, then the prior-bound wall).
 TEST(PipelineMotion, PreparingTheNextFrameAheadGivesTheSameResults) {
   SEGCAT_SHARED_DATA(dir, "7scenes-redkitchen-tsdf");
-  SourceOptions o;
-  o.start = 100;
-  o.count = 6;
-  auto source = openSource(dir.string(), o);
-  std::vector<RgbdFrame> frames(6);
-  for (RgbdFrame& f : frames) ASSERT_TRUE(source->next(f));
+  const std::vector<RgbdFrame> frames = readFrames(dir, 100, 1, 6);
   Config config;
   Pipeline alone(config), ahead(config);
   ahead.prepare(frames[0]);
