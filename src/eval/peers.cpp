@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <string>
@@ -74,10 +75,12 @@ PclPeerModule loadPclPeerModule() {
   if (path.empty()) {
     throw Error(candidates.front(), "PCL peer module not found (set SEGCAT_PCL_PEER to its path)");
   }
-  void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+  // Closed again unless the module checks out (then it stays loaded for the process's life).
+  std::unique_ptr<void, int (*)(void*)> handle(dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL),
+                                               dlclose);
   if (!handle) throw Error(path, std::string("cannot load the PCL peer module: ") + dlerror());
   auto symbol = [&](const char* name) {
-    void* s = dlsym(handle, name);
+    void* s = dlsym(handle.get(), name);
     if (!s) throw Error(path, std::string("PCL peer module lacks ") + name);
     return s;
   };
@@ -92,7 +95,8 @@ PclPeerModule loadPclPeerModule() {
   m.create = reinterpret_cast<decltype(m.create)>(symbol("segcat_pcl_peer_create"));
   m.destroy = reinterpret_cast<decltype(m.destroy)>(symbol("segcat_pcl_peer_destroy"));
   m.segment = reinterpret_cast<decltype(m.segment)>(symbol("segcat_pcl_peer_segment"));
-  return m;  // the module stays loaded for the process's life
+  handle.release();
+  return m;
 }
 
 const PclPeerModule& pclPeerModule() {

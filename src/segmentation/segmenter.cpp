@@ -55,6 +55,19 @@ class StageClock {
     wall_ms = std::chrono::duration<double, std::milli>(wall_ - wall_start_).count();
     cpu_ms = cpu_ - cpu_start_;
   }
+  // lap() and total() added to what the times hold (a stage timed in two parts).
+  void addLap(double& wall_ms, double& cpu_ms) {
+    double wall = 0.0, cpu = 0.0;
+    lap(wall, cpu);
+    wall_ms += wall;
+    cpu_ms += cpu;
+  }
+  void addTotal(double& wall_ms, double& cpu_ms) const {
+    double wall = 0.0, cpu = 0.0;
+    total(wall, cpu);
+    wall_ms += wall;
+    cpu_ms += cpu;
+  }
 
  private:
   static double cpuNow() {
@@ -347,12 +360,13 @@ void Segmenter::prepare(const RgbdFrame& frame, Segmentation& out) {
   StageClock clock;
   timing_ = {};
   cpu_timing_ = {};
-  prepared_ = Prepared::kEmpty;
+  prepared_ = Prepared::kNone;  // until this call succeeds
   const cv::Mat& color = frame.color;
   const cv::Mat& depth = frame.depth;
   if (color.empty() && depth.empty()) {
     out.labels.release();
     out.segments.clear();
+    prepared_ = Prepared::kEmpty;
     return;
   }
   const std::string where = frame.name.empty() ? std::string("frame") : frame.name;
@@ -441,17 +455,11 @@ void Segmenter::finish(const RgbdFrame& frame, Segmentation& out,
   if (params_.merge_k > 0.0f) mergeRegions(image, target, prior);
   clock.lap(timing_.merging, cpu_timing_.merging);
   if (scale_ > 1) {
-    double wall = 0.0, cpu = 0.0;
     expandLabels(frame, out);
-    clock.lap(wall, cpu);
-    timing_.blocks += wall;
-    cpu_timing_.blocks += cpu;
+    clock.addLap(timing_.blocks, cpu_timing_.blocks);  // after the reduction's time
   }
   markBorderSegments(out.labels, out.segments, params_);
-  double wall = 0.0, cpu = 0.0;
-  clock.total(wall, cpu);
-  timing_.total += wall;
-  cpu_timing_.total += cpu;
+  clock.addTotal(timing_.total, cpu_timing_.total);  // after prepare()'s
 }
 
 // Graph (thesis 4.1): HSV-cone coordinates per pixel, then the quantised distance of each pixel to
@@ -1632,7 +1640,7 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
 
   // 5. Compact labels again in raster order of first pixel: old labels are in that order, so a
   // merged region's first old label is its smallest. A merged segment's info is the union of its
-  // members' (pixels summed, bounding boxes joined, on the border when any member is).
+  // members' (pixels summed, bounding boxes joined; the border flag is set afterwards).
   detail::assignGrowing(region_label_, regions, 0);
   int next = 0;
   for (std::size_t l = 1; l < regions; ++l) {

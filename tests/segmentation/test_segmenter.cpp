@@ -368,6 +368,10 @@ TEST(Segmenter, PrepareAndFinishGiveTheSameAsSegment) {
     EXPECT_GT(a.lastTiming().merging, 0.0);
     EXPECT_GE(a.lastTiming().total, a.lastTiming().union_find + a.lastTiming().merging);
     EXPECT_THROW(a.finish(first, split_first), Error);  // already finished
+    RgbdFrame mismatch = first;
+    mismatch.depth = first.depth(cv::Rect(0, 0, 64, 48)).clone();
+    EXPECT_THROW(a.prepare(mismatch, split_first), Error);
+    EXPECT_THROW(a.finish(mismatch, split_first), Error);  // a failed prepare leaves nothing
     Segmentation empty;
     a.prepare(RgbdFrame{}, empty);
     a.finish(RgbdFrame{}, empty);
