@@ -72,7 +72,11 @@ void showTemplate(const ObjectTemplate& t, int index) {
   for (int s = 0; s < t.segmentCount(); ++s) {
     std::printf("  %-4d", s);
     for (int f = 0; f < kSegmentFeatureCount; ++f) {
-      std::printf(" %8.3f ± %-6.3f", t.segments[s].mean(f), t.segments[s].stddev(f));
+      if (t.segments[s].has(f)) {
+        std::printf(" %8.3f ± %-6.3f", t.segments[s].mean(f), t.segments[s].stddev(f));
+      } else {
+        std::printf(" %17s", "-");  // not measured (the height without gravity)
+      }
     }
     std::printf("\n");
   }

@@ -27,6 +27,13 @@ struct Intrinsics {
   bool operator==(const Intrinsics&) const = default;
 };
 
+// Which way is up in the world frame of RgbdFrame::world_from_camera, and where the floor lies:
+// what makes a segment's height above the floor measurable (SegmentFeatureVector::height).
+struct WorldGravity {
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();  // unit vector against gravity, world frame
+  double floor_height = 0.0;                      // m: the floor's coordinate along `up`
+};
+
 // One registered RGB-D frame in segcat's single convention; every reader converts into this.
 struct RgbdFrame {
   cv::Mat color;  // CV_8UC3, BGR
@@ -34,8 +41,11 @@ struct RgbdFrame {
   Intrinsics intrinsics;
   double timestamp = 0.0;                              // seconds
   std::optional<Eigen::Isometry3d> world_from_camera;  // metres, when the source has poses
-  std::string name;                                    // e.g. the colour file's stem
-  int index = 0;                                       // position in the source stream
+  // With world_from_camera: set by sources whose world frame is known to be level (segcat synth
+  // tours: z up, floor at 0); else FeatureParams::world_up may declare it.
+  std::optional<WorldGravity> gravity;
+  std::string name;  // e.g. the colour file's stem
+  int index = 0;     // position in the source stream
 };
 
 // Every failure on bad input: the file (or stream) it concerns and the reason, as one line.

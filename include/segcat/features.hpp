@@ -10,6 +10,7 @@
 #include <array>
 #include <cstdint>
 #include <iosfwd>
+#include <limits>
 #include <span>
 #include <string>
 #include <vector>
@@ -28,6 +29,10 @@ struct SegmentFeatureVector {
   std::uint8_t val = 0;  // 0..255
   Eigen::Vector3f normal = Eigen::Vector3f::Zero();    // third eigenvector, towards the camera
   Eigen::Vector3f centroid = Eigen::Vector3f::Zero();  // XYZ mean, camera frame, m
+  // m: the centroid's height above the floor; NaN when the frame's gravity is unknown (no pose,
+  // or a world frame nobody declared level: FeatureParams::world_up). Not part of the thesis's
+  // SFV nor of its wire record below.
+  float height = std::numeric_limits<float>::quiet_NaN();
 };
 
 struct FeatureParams {
@@ -35,6 +40,11 @@ struct FeatureParams {
   // (SPEC §4 "clamped"): a surface seen at > ~78° would otherwise get an unbounded area from a
   // handful of noisy pixels. 0.2 caps the correction at 5x; our choice.
   double min_abs_cos = 0.2;
+  // Up (against gravity) in the world frame of the source's poses, for sources that do not
+  // declare it (RgbdFrame::gravity): e.g. [0, 0, 1] for ROS (REP-103) maps and motion-capture
+  // trajectories such as TUM RGB-D's. [0, 0, 0] = only what the source declares.
+  std::array<double, 3> world_up = {0.0, 0.0, 0.0};
+  double floor_height = 0.0;  // m: the floor's coordinate along world_up (with world_up set)
 };
 void to_json(nlohmann::json& j, const FeatureParams& p);
 void from_json(const nlohmann::json& j, FeatureParams& p);

@@ -69,7 +69,9 @@ double hueDistance(double a, double b);
 // ---------------------------------------------------------------------------------------------
 // Templates
 
-// The invariant SFV features a segment template describes, in this order everywhere.
+// The invariant SFV features a segment template describes, in this order everywhere. kHeight
+// (ours, not the thesis's) is known only where the frames' gravity was (SegmentFeatureVector::
+// height): a template without it, or a segment without it, leaves it out of SegmentMatch.
 enum SegmentFeature : int {
   kLength = 0,
   kWidth,
@@ -79,9 +81,10 @@ enum SegmentFeature : int {
   kHue,
   kSat,
   kVal,
+  kHeight,
   kSegmentFeatureCount
 };
-// Names used in the template store and reports ("length", ..., "val").
+// Names used in the template store and reports ("length", ..., "val", "height").
 const char* segmentFeatureName(int feature);
 // Feature `feature` of an SFV as a number (hue, sat, val in 0..255).
 double segmentFeature(const SegmentFeatureVector& sfv, int feature);
@@ -107,6 +110,9 @@ class SegmentTemplate {
   static SegmentTemplate fromSummary(std::int64_t samples,
                                      const std::array<FeatureSummary, kSegmentFeatureCount>& f);
   std::int64_t samples() const { return hue_.count(); }
+  // Whether `feature` was measured (in some of the samples); kHeight's mean and stddev are NaN
+  // when not.
+  bool has(int feature) const;
   double mean(int feature) const;
   double stddev(int feature) const;
 
@@ -237,6 +243,13 @@ struct TemplateParams {
   bool use_hue = true;  // hue takes part in SegmentMatch (false for grey categories)
   bool use_sat = true;  // saturation takes part
   bool use_val = true;  // value takes part
+  // Height above the floor (ours; where known): σ ≥ height_floor and ≥ height_length_share × the
+  // ST's mean length (the visible part of a partly hidden surface has its centroid up to half its
+  // length away; 0.25 lost a quarter of the demo's doors, docs/detection.md). Not scaled by
+  // scaledFloors: where a category's surfaces sit does not vary with their shapes and colours.
+  double height_floor = 0.1;         // m
+  double height_length_share = 0.5;  // × mean length
+  bool use_height = true;            // height takes part (where template and segment have it)
 };
 void to_json(nlohmann::json& j, const TemplateParams& p);
 void from_json(const nlohmann::json& j, TemplateParams& p);

@@ -9,12 +9,13 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <optional>
 
 namespace segcat {
 
 namespace json_detail {
 // The macro defines inline functions; the exported ones below forward to them.
-NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(FeatureParams, min_abs_cos)
+NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(FeatureParams, min_abs_cos, world_up, floor_height)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const FeatureParams& p) {
@@ -228,6 +229,20 @@ void FeatureExtractor::extract(const RgbdFrame& frame, const Segmentation& segme
     }
   }
 
+  // Height above the floor: up · (R c + t) − floor = (Rᵀ up) · c + (up · t − floor).
+  std::optional<WorldGravity> gravity = frame.gravity;
+  const Eigen::Vector3d declared_up(params_.world_up[0], params_.world_up[1], params_.world_up[2]);
+  if (declared_up.squaredNorm() > 0.0) {
+    gravity = WorldGravity{declared_up.normalized(), params_.floor_height};
+  }
+  const bool has_height = gravity.has_value() && frame.world_from_camera.has_value();
+  Eigen::Vector3d up_in_camera = Eigen::Vector3d::Zero();
+  double height_offset = 0.0;
+  if (has_height) {
+    up_in_camera = frame.world_from_camera->linear().transpose() * gravity->up;
+    height_offset = gravity->up.dot(frame.world_from_camera->translation()) - gravity->floor_height;
+  }
+
   const double pixel_area = 1.0 / (k.fx * k.fy);
   for (int s = 0; s < count; ++s) {
     const Accumulator& a = acc_[static_cast<std::size_t>(s)];
@@ -240,6 +255,7 @@ void FeatureExtractor::extract(const RgbdFrame& frame, const Segmentation& segme
     const double mz = a.z * inv_w;
     const Eigen::Vector3d centroid(a.ref_x + mx, a.ref_y + my, a.ref_z + mz);
     f.centroid = centroid.cast<float>();
+    if (has_height) f.height = static_cast<float>(up_in_camera.dot(centroid) + height_offset);
 
     // Colour: mean in the hexcone (see the header).
     const double r = static_cast<double>(a.r) * inv_n;

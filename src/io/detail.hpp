@@ -203,9 +203,11 @@ void dropMissingFiles(std::vector<PairEntry>& entries, const std::string& source
 
 // A stream of colour/depth image pairs; the shared back end of the TUM, 7-Scenes and pattern
 // readers. Throws Error on an empty list.
+// `gravity`: the level world frame of the entries' poses (RgbdFrame::gravity), when known.
 std::unique_ptr<FrameSource> makePairSource(std::string name, std::string format,
                                             std::vector<PairEntry> entries, DepthDecoding decoding,
-                                            IntrinsicsSpec intrinsics, Warnings warnings);
+                                            IntrinsicsSpec intrinsics, Warnings warnings,
+                                            std::optional<WorldGravity> gravity = std::nullopt);
 
 // The readers. Each throws Error(file, reason) when the input is not what it expects.
 bool looksLikeTum(const fs::path& folder);

@@ -31,13 +31,15 @@ namespace {
 class PairSource final : public FrameSource {
  public:
   PairSource(std::string name, std::string format, std::vector<PairEntry> entries,
-             DepthDecoding decoding, IntrinsicsSpec intrinsics, Warnings warnings)
+             DepthDecoding decoding, IntrinsicsSpec intrinsics, Warnings warnings,
+             std::optional<WorldGravity> gravity)
       : name_(std::move(name)),
         format_(std::move(format)),
         entries_(std::move(entries)),
         decoding_(decoding),
         intrinsics_(std::move(intrinsics)),
-        warnings_(std::move(warnings)) {}
+        warnings_(std::move(warnings)),
+        gravity_(gravity) {}
 
   bool next(RgbdFrame& frame) override {
     if (position_ >= entries_.size()) return false;
@@ -54,6 +56,7 @@ class PairSource final : public FrameSource {
     frame.intrinsics = intrinsics_.forImage(frame.color.cols, frame.color.rows);
     frame.timestamp = e.timestamp;
     frame.world_from_camera = e.world_from_camera;
+    frame.gravity = e.world_from_camera ? gravity_ : std::nullopt;
     frame.name = e.name.empty() ? e.color.stem().string() : e.name;
     frame.index = static_cast<int>(position_);
     ++position_;
@@ -79,6 +82,7 @@ class PairSource final : public FrameSource {
   DepthDecoding decoding_;
   IntrinsicsSpec intrinsics_;
   Warnings warnings_;
+  std::optional<WorldGravity> gravity_;
   ImageDecoder decoder_;
   std::size_t position_ = 0;
 };
@@ -87,10 +91,12 @@ class PairSource final : public FrameSource {
 
 std::unique_ptr<FrameSource> makePairSource(std::string name, std::string format,
                                             std::vector<PairEntry> entries, DepthDecoding decoding,
-                                            IntrinsicsSpec intrinsics, Warnings warnings) {
+                                            IntrinsicsSpec intrinsics, Warnings warnings,
+                                            std::optional<WorldGravity> gravity) {
   if (entries.empty()) throw Error(name, "no frames to read");
   return std::make_unique<PairSource>(std::move(name), std::move(format), std::move(entries),
-                                      decoding, std::move(intrinsics), std::move(warnings));
+                                      decoding, std::move(intrinsics), std::move(warnings),
+                                      gravity);
 }
 
 }  // namespace segcat::io

@@ -1,8 +1,11 @@
 // TUM RGB-D folders: rgb.txt/depth.txt (or associations.txt), groundtruth.txt, depth /5000.
 #include "io/detail.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <regex>
 #include <tuple>
 
@@ -181,6 +184,28 @@ bool looksLikeTum(const fs::path& folder) {
                                                  fs::is_regular_file(folder / "depth.txt", ec));
 }
 
+namespace {
+
+// A tour written by `segcat synth` (its scene.json says "segcat-scene") has a level world frame:
+// z up, the floor at z = 0 (docs/synth.md).
+std::optional<WorldGravity> synthGravity(const fs::path& folder, Warnings& warnings) {
+  std::error_code ec;
+  const fs::path scene = folder / "scene.json";
+  if (!fs::is_regular_file(scene, ec)) return std::nullopt;
+  std::ifstream in(scene);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded()) {
+    warnings.add(scene.string() + ": not JSON, so the world frame is not known to be level");
+    return std::nullopt;
+  }
+  if (!j.is_object()) return std::nullopt;
+  const auto format = j.find("format");
+  if (format == j.end() || !format->is_string() || *format != "segcat-scene") return std::nullopt;
+  return WorldGravity{};
+}
+
+}  // namespace
+
 std::unique_ptr<FrameSource> openTum(const fs::path& folder, const SourceOptions& options) {
   std::error_code ec;
   if (!fs::is_directory(folder, ec)) {
@@ -215,8 +240,9 @@ std::unique_ptr<FrameSource> openTum(const fs::path& folder, const SourceOptions
   const DepthDecoding decoding = depthDecoding(options, kTumDepthUnitsPerMetre);
   IntrinsicsSpec k =
       chooseIntrinsicsOrDefault(options, folder, tumIntrinsicsFromName(folder), warnings);
+  std::optional<WorldGravity> gravity = synthGravity(folder, warnings);
   return makePairSource(folder.string(), "tum", std::move(entries), decoding, std::move(k),
-                        std::move(warnings));
+                        std::move(warnings), gravity);
 }
 
 }  // namespace segcat::io

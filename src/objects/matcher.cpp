@@ -20,7 +20,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TemplateParams, sigma_scale, len
                                                 flatness_floor, elongation_floor, hue_floor,
                                                 sat_floor, val_floor, distance_floor,
                                                 distance_relative_floor, normal_dot_floor, use_hue,
-                                                use_sat, use_val)
+                                                use_sat, use_val, height_floor, height_length_share,
+                                                use_height)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(
     MatcherParams, segment_match_threshold, edge_match_threshold, same_object_fraction,
     join_convex_faces, crease_max_normal_dot, crease_tolerance, face_max_length_ratio,
@@ -111,6 +112,10 @@ double segmentSigma(const SegmentTemplate& st, int f, const TemplateParams& p) {
       return p.use_sat ? std::max(learned, p.sat_floor) : 0.0;
     case kVal:
       return p.use_val ? std::max(learned, p.val_floor) : 0.0;
+    case kHeight:
+      return p.use_height && st.has(kHeight)
+                 ? std::max({learned, p.height_floor, p.height_length_share * st.mean(kLength)})
+                 : 0.0;
     default:
       return 0.0;
   }
@@ -148,8 +153,9 @@ std::array<double, kSegmentFeatureCount> segmentMatchFactors(const SegmentTempla
   std::array<double, kSegmentFeatureCount> factors;
   for (int f = 0; f < kSegmentFeatureCount; ++f) {
     const double sigma = segmentSigma(st, f, params);
-    const double delta = featureDelta(f, st.mean(f), segmentFeature(sfv, f));
-    factors[f] = sigma > 0.0 ? std::erfc(delta / (sigma * kSqrt2)) : 1.0;
+    const double value = segmentFeature(sfv, f);
+    const double delta = featureDelta(f, st.mean(f), value);
+    factors[f] = sigma > 0.0 && std::isfinite(value) ? std::erfc(delta / (sigma * kSqrt2)) : 1.0;
   }
   return factors;
 }
@@ -227,7 +233,8 @@ float Matcher::scoreSegment(const CompiledSegment& st, const SegmentFeatureVecto
                                               sfv.elongation,
                                               static_cast<float>(sfv.hue),
                                               static_cast<float>(sfv.sat),
-                                              static_cast<float>(sfv.val)};
+                                              static_cast<float>(sfv.val),
+                                              sfv.height};
   float score = 1.0f;
   int first = 0;
   if (at_border) {
@@ -237,8 +244,15 @@ float Matcher::scoreSegment(const CompiledSegment& st, const SegmentFeatureVecto
   }
   for (int f = first; f < kSegmentFeatureCount; ++f) {
     if (st.inv_sigma_sqrt2[f] == 0.0f || (at_border && f == kElongation)) continue;
+    if (f == kHeight && std::isnan(values[f])) continue;  // the frame's gravity is unknown
     float delta = std::abs(st.mean[f] - values[f]);
     if (f == kHue && delta > 128.0f) delta = 256.0f - delta;
+    // A cut surface's centroid lies within half the extent it lacks of the whole one's.
+    if (f == kHeight && at_border) {
+      const float full = std::hypot(st.mean[kLength], st.mean[kWidth]);
+      delta =
+          std::max(0.0f, delta - 0.5f * std::max(0.0f, full - std::hypot(sfv.length, sfv.width)));
+    }
     // Each factor is ≤ 1, so one factor at or below the threshold decides (no erfc needed).
     if (delta >= st.max_delta[f]) return 0.0f;
     score *= std::erfc(delta * st.inv_sigma_sqrt2[f]);

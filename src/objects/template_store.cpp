@@ -103,6 +103,11 @@ ObjectTemplate readTemplate(const Reader& r, const nlohmann::json& j, const std:
     const std::string here = where + ".segments[" + std::to_string(i) + "]";
     std::array<FeatureSummary, kSegmentFeatureCount> f;
     for (int k = 0; k < kSegmentFeatureCount; ++k) {
+      // The height is optional: templates learned without gravity (and older files) lack it.
+      if (k == kHeight && segs[i].is_object() && !segs[i].contains(segmentFeatureName(k))) {
+        f[k] = {std::numeric_limits<double>::quiet_NaN(), 0.0};
+        continue;
+      }
       f[k] = r.summary(segs[i], segmentFeatureName(k), here);
     }
     t.segments[i] = SegmentTemplate::fromSummary(samples, f);
@@ -195,7 +200,8 @@ nlohmann::json templateStoreToJson(const TemplateStore& store) {
       for (const auto& st : t.segments) {
         nlohmann::json s = nlohmann::json::object();
         for (int k = 0; k < kSegmentFeatureCount; ++k) {
-          s[segmentFeatureName(k)] = summaryJson(st.mean(k), st.stddev(k));
+          if (k != kHeight || st.has(k))
+            s[segmentFeatureName(k)] = summaryJson(st.mean(k), st.stddev(k));
         }
         segs.push_back(std::move(s));
       }

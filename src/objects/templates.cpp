@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 namespace segcat {
@@ -108,7 +109,7 @@ double hueDistance(double a, double b) {
 
 const char* segmentFeatureName(int feature) {
   static constexpr const char* kNames[kSegmentFeatureCount] = {
-      "length", "width", "area", "flatness", "elongation", "hue", "sat", "val"};
+      "length", "width", "area", "flatness", "elongation", "hue", "sat", "val", "height"};
   return kNames[feature];
 }
 
@@ -130,6 +131,8 @@ double segmentFeature(const SegmentFeatureVector& sfv, int feature) {
       return sfv.sat;
     case kVal:
       return sfv.val;
+    case kHeight:
+      return sfv.height;
     default:
       return 0.0;
   }
@@ -151,8 +154,8 @@ void SegmentTemplate::add(const SegmentFeatureVector& sfv) {
   for (int f = 0; f < kSegmentFeatureCount; ++f) {
     if (f == kHue) {
       hue_.add(sfv.hue);
-    } else {
-      linear_[f].add(segmentFeature(sfv, f));
+    } else if (const double x = segmentFeature(sfv, f); std::isfinite(x) || f != kHeight) {
+      linear_[f].add(x);
     }
   }
 }
@@ -168,6 +171,8 @@ SegmentTemplate SegmentTemplate::fromSummary(
   for (int i = 0; i < kSegmentFeatureCount; ++i) {
     if (i == kHue) {
       st.hue_ = CircularStats::fromSummary(samples, f[i].mean, f[i].std);
+    } else if (i == kHeight && !std::isfinite(f[i].mean)) {
+      st.linear_[i] = {};  // not measured
     } else {
       st.linear_[i] = RunningStats::fromSummary(samples, f[i].mean, f[i].std);
     }
@@ -175,11 +180,17 @@ SegmentTemplate SegmentTemplate::fromSummary(
   return st;
 }
 
+bool SegmentTemplate::has(int feature) const {
+  return feature == kHue ? hue_.count() > 0 : linear_[feature].count() > 0;
+}
+
 double SegmentTemplate::mean(int feature) const {
+  if (feature == kHeight && !has(feature)) return std::numeric_limits<double>::quiet_NaN();
   return feature == kHue ? hue_.mean() : linear_[feature].mean();
 }
 
 double SegmentTemplate::stddev(int feature) const {
+  if (feature == kHeight && !has(feature)) return std::numeric_limits<double>::quiet_NaN();
   return feature == kHue ? hue_.stddev() : linear_[feature].stddev();
 }
 

@@ -95,6 +95,8 @@ constexpr Range kRanges[] = {
     {"segmenter.merge_prior_different", 0, 0.99},
     // features (features.hpp)
     {"features.min_abs_cos", 0, 1},
+    {"features.world_up", -kBig, kBig},  // any length: normalised
+    {"features.floor_height", -kBig, kBig},
     // tracker (tracking.hpp)
     {"tracker.cell_size", 1, 1024},
     {"tracker.history", 1, 1000},  // M frames of votes per particle: memory is M x particles
@@ -149,6 +151,8 @@ constexpr Range kRanges[] = {
     {"matcher.sigma.distance_floor", 0, kBig},
     {"matcher.sigma.distance_relative_floor", 0, kBig},
     {"matcher.sigma.normal_dot_floor", 0, kBig},
+    {"matcher.sigma.height_floor", 0, kBig},
+    {"matcher.sigma.height_length_share", 0, kBig},
     // learner (objects.hpp)
     {"learner.select_min_fraction", 0, 1},
     {"learner.max_warmup_frames", 0, kBig},

@@ -183,14 +183,16 @@ nlohmann::json sfvToJson(const SegmentFeatureVector& f) {
     return nlohmann::json::array(
         {round(v.x(), digits), round(v.y(), digits), round(v.z(), digits)});
   };
-  return {{"length", round(f.length, 4)},
-          {"width", round(f.width, 4)},
-          {"area", round(f.area, 5)},
-          {"flatness", round(f.flatness, 6)},
-          {"elongation", round(f.elongation, 5)},
-          {"hsv", {f.hue, f.sat, f.val}},
-          {"normal", vec(f.normal, 5)},
-          {"centroid", vec(f.centroid, 4)}};
+  nlohmann::json j = {{"length", round(f.length, 4)},
+                      {"width", round(f.width, 4)},
+                      {"area", round(f.area, 5)},
+                      {"flatness", round(f.flatness, 6)},
+                      {"elongation", round(f.elongation, 5)},
+                      {"hsv", {f.hue, f.sat, f.val}},
+                      {"normal", vec(f.normal, 5)},
+                      {"centroid", vec(f.centroid, 4)}};
+  if (std::isfinite(f.height)) j["height"] = round(f.height, 4);
+  return j;
 }
 
 nlohmann::json segmentsToJson(const PipelineResult& result) {

@@ -572,6 +572,7 @@ void Renderer::render(const Eigen::Isometry3d& world_from_camera, int frame_inde
   frame.intrinsics = m.k;
   frame.timestamp = frame_index / m.params.path.fps;
   frame.world_from_camera = world_from_camera;
+  frame.gravity = WorldGravity{};  // the scene's world: z up, the floor at z = 0
   frame.index = frame_index;
   char name[32];
   std::snprintf(name, sizeof name, "%06d", frame_index);

@@ -60,6 +60,38 @@ TEST(FeatureExtractor, FrontoParallelPlaneGivesItsSizeAreaNormalAndCentroid) {
   EXPECT_NEAR(f.centroid.z(), 2.0, 1e-4);
 }
 
+TEST(FeatureExtractor, HeightAboveTheFloorNeedsAPoseAndALevelWorld) {
+  // A camera 1.5 m above the floor looking level along world +x (optical z = world x, optical y =
+  // world −z); the rectangle's centroid is 0.3 m below the optical axis: 1.2 m above the floor.
+  Rendered r = plane({0.0, 0.3, 2.0}, Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY());
+  Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
+  world_from_camera.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;
+  world_from_camera.translation() = Eigen::Vector3d(4.0, -2.0, 1.5);
+  EXPECT_TRUE(std::isnan(extractOne(r).height));  // no pose
+  r.frame.world_from_camera = world_from_camera;
+  EXPECT_TRUE(std::isnan(extractOne(r).height));  // a pose, but nobody said which way is up
+  r.frame.gravity = WorldGravity{};
+  EXPECT_NEAR(extractOne(r).height, 1.2, 0.002);
+  r.frame.gravity = WorldGravity{Eigen::Vector3d::UnitZ(), 0.7};  // the floor at z = 0.7
+  EXPECT_NEAR(extractOne(r).height, 0.5, 0.002);
+
+  // FeatureParams::world_up declares the world level for sources that do not, and overrides them.
+  FeatureParams declared;
+  declared.world_up = {0.0, 0.0, 2.0};  // any length
+  declared.floor_height = -0.5;
+  FeatureExtractor extractor(declared);
+  std::vector<SegmentFeatureVector> out;
+  r.frame.gravity.reset();
+  extractor.extract(r.frame, r.seg, out);
+  EXPECT_NEAR(out.at(0).height, 1.7, 0.002);
+  r.frame.gravity = WorldGravity{Eigen::Vector3d::UnitZ(), 0.7};
+  extractor.extract(r.frame, r.seg, out);
+  EXPECT_NEAR(out.at(0).height, 1.7, 0.002);
+  r.frame.world_from_camera.reset();  // and still nothing without a pose
+  extractor.extract(r.frame, r.seg, out);
+  EXPECT_TRUE(std::isnan(out.at(0).height));
+}
+
 TEST(FeatureExtractor, UniformColourGivesOpenCvsHsv) {
   const Rendered r = plane({0, 0, 2.0}, Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY());
   const SegmentFeatureVector f = extractOne(r);

@@ -5,6 +5,8 @@
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
+
+#include <algorithm>
 #include <opencv2/imgcodecs.hpp>
 
 #include <cmath>
@@ -163,6 +165,38 @@ TEST(TumPoses, GroundTruthInterpolatedAtFrameTimes) {
   // 1.30 and 2.0: inside the gap, no sample within 20 ms -> no pose.
   EXPECT_FALSE(frames[3].world_from_camera);
   EXPECT_FALSE(frames[4].world_from_camera);
+}
+
+TEST(TumPoses, ASynthToursWorldIsLevelAnOrdinaryTrajectorysIsNot) {
+  test::TempDir dir;
+  TumFolder t;
+  t.rgb_times = {1.0, 1.5};
+  t.depth_times = t.rgb_times;
+  writeTum(dir.path(), t);
+  writeText(dir / "groundtruth.txt", "1.0 0 0 1.4 0 0 0 1\n");  // a pose for the first frame only
+  auto frames = readAll(*openSource(dir.path().string(), {}));
+  ASSERT_EQ(frames.size(), 2u);
+  ASSERT_TRUE(frames[0].world_from_camera);
+  EXPECT_FALSE(frames[0].gravity);  // nobody says which way is up in this trajectory's world
+  // segcat synth's scene.json declares its world: z up, the floor at z = 0.
+  writeText(dir / "scene.json", R"({"format": "segcat-scene", "version": 1})");
+  frames = readAll(*openSource(dir.path().string(), {}));
+  ASSERT_TRUE(frames[0].gravity);
+  EXPECT_EQ(frames[0].gravity->up, Eigen::Vector3d::UnitZ());
+  EXPECT_EQ(frames[0].gravity->floor_height, 0.0);
+  EXPECT_FALSE(frames[1].gravity);  // no pose, no height
+  // Another file called scene.json, or a broken one, declares nothing (the latter with a warning).
+  writeText(dir / "scene.json", R"({"format": "something-else"})");
+  EXPECT_FALSE(readAll(*openSource(dir.path().string(), {}))[0].gravity);
+  writeText(dir / "scene.json", "{not json");
+  const auto source = openSource(dir.path().string(), {});
+  EXPECT_FALSE(readAll(*source)[0].gravity);
+  const auto warnings = source->warnings();
+  EXPECT_EQ(std::count_if(warnings.begin(), warnings.end(),
+                          [](const std::string& w) {
+                            return w.find("scene.json: not JSON") != std::string::npos;
+                          }),
+            1);
 }
 
 TEST(TumPoses, OutsideTheTrajectoryOnlyNearestWithinTolerance) {

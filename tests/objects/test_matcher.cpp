@@ -72,6 +72,49 @@ TEST(SegmentMatchScore, IsTheProductOfErfcTerms) {
   EXPECT_NEAR(segmentMatchScore(red.segments[0], wrapped, p), 1.0, 1e-12);
 }
 
+SegmentFeatureVector at(SegmentFeatureVector s, float height) {
+  s.height = height;
+  return s;
+}
+
+TEST(SegmentMatchScore, HeightTakesPartWhereTemplateAndSegmentHaveIt) {
+  const TemplateParams p = unitFloors();
+  const SegmentFeatureVector chair_back = back({0, 0, 2});
+  const ObjectTemplate t = learnFrom({at(chair_back, 0.82f)});
+  ASSERT_TRUE(t.segments[0].has(kHeight));
+  EXPECT_NEAR(t.segments[0].mean(kHeight), 0.82, 1e-6);
+  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], at(chair_back, 0.82f), p), 1.0);
+  // σ = max(learned 0, height_floor 0.1, height_length_share 0.5 × length 0.5) = 0.25 m.
+  EXPECT_NEAR(segmentMatchScore(t.segments[0], at(chair_back, 1.07f), p),
+              std::erfc(1.0 / std::sqrt(2.0)), 1e-5);
+  // The same panel at a door's top (1.9 m) is not a chair's back.
+  EXPECT_LT(segmentMatchScore(t.segments[0], at(chair_back, 1.9f), p), 1e-4);  // 4.3 σ
+  const auto factors = segmentMatchFactors(t.segments[0], at(chair_back, 1.9f), p);
+  EXPECT_EQ(factors[kHeight], *std::min_element(factors.begin(), factors.end()));
+  // Unknown on either side, or switched off: the thesis's features alone.
+  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], chair_back, p), 1.0);
+  const ObjectTemplate without = learnFrom({chair_back});
+  EXPECT_FALSE(without.segments[0].has(kHeight));
+  EXPECT_TRUE(std::isnan(without.segments[0].mean(kHeight)));
+  EXPECT_DOUBLE_EQ(segmentMatchScore(without.segments[0], at(chair_back, 1.9f), p), 1.0);
+  TemplateParams off = p;
+  off.use_height = false;
+  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], at(chair_back, 1.9f), off), 1.0);
+}
+
+TEST(Matcher, AHeightOffTheTemplatesRejectsTheSegmentUnlessItIsUnknown) {
+  TemplateStore store;
+  store.category("chair").templates.push_back(learnFrom({at(back({0, 0, 2}), 0.82f)}));
+  Matcher matcher(store, unitMatcherParams());
+  const std::vector<MatchCandidate> frame = {candidate(1, at(back({-1, 0, 3}), 1.93f)),
+                                             candidate(2, at(back({1, 0, 3}), 0.85f))};
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].labels, std::vector<int>{2});
+  const std::vector<MatchCandidate> unknown = {candidate(1, back({-1, 0, 3}))};
+  EXPECT_EQ(matcher.match(unknown, std::nullopt).size(), 1u);
+}
+
 TEST(SegmentMatchScore, FactorsNameTheFeatureThatFails) {
   ObjectTemplate t = learnFrom({paper({0, 0, 1})});
   TemplateParams p = unitFloors();

@@ -40,6 +40,9 @@ TemplateStore sampleStore() {
                          c = panel(0.5f, 0.3f + d, 2.0f);
     b.centroid.y() += 0.32f;
     c.centroid.y() += 0.64f + d;
+    a.height = 0.9f;  // the cabinet was learned with gravity known, the door without
+    b.height = 0.6f - d;
+    c.height = 0.3f;
     const SegmentFeatureVector s[] = {a, b, c};
     cabinet.addSample(s);
   }
@@ -61,6 +64,8 @@ void expectSameStore(const TemplateStore& a, const TemplateStore& b) {
       ASSERT_EQ(x.segmentCount(), y.segmentCount());
       for (int s = 0; s < x.segmentCount(); ++s) {
         for (int f = 0; f < kSegmentFeatureCount; ++f) {
+          ASSERT_EQ(x.segments[s].has(f), y.segments[s].has(f)) << segmentFeatureName(f);
+          if (!x.segments[s].has(f)) continue;
           EXPECT_NEAR(x.segments[s].mean(f), y.segments[s].mean(f), 1e-9) << segmentFeatureName(f);
           EXPECT_NEAR(x.segments[s].stddev(f), y.segments[s].stddev(f), 1e-6)
               << segmentFeatureName(f);
@@ -90,6 +95,17 @@ TEST(TemplateStore, RoundTripThroughAFile) {
   EXPECT_NE(text.find("\"version\": 1"), std::string::npos);
   EXPECT_NE(text.find("\"length\""), std::string::npos);
   EXPECT_NE(text.find('\n'), std::string::npos);
+  // The height is written where it was measured: the cabinet's three STs, not the door's.
+  int heights = 0;
+  for (std::size_t at = text.find("\"height\""); at != std::string::npos;
+       at = text.find("\"height\"", at + 1)) {
+    ++heights;
+  }
+  EXPECT_EQ(heights, 3);
+  EXPECT_TRUE(loaded.categories.at(1).templates.at(0).segments.at(1).has(kHeight));
+  EXPECT_NEAR(loaded.categories.at(1).templates.at(0).segments.at(1).mean(kHeight), 0.595,
+              1e-6);  // float heights
+  EXPECT_FALSE(loaded.categories.at(0).templates.at(0).segments.at(0).has(kHeight));
   // No temporary file is left behind.
   int files = 0;
   for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir.path())) ++files;
