@@ -126,8 +126,9 @@ void printLabelLearning(const LabelLearningResult& r, bool json) {
     for (int i : c.runs) {
       const LearningRun& run = r.runs[i];
       const std::string dropped =
-          run.dropped_segments > 0
-              ? " (" + std::to_string(run.dropped_segments) + " unsteady left out)"
+          run.strips_only ? " (strips only: no template)"
+          : run.dropped_segments > 0
+              ? " (" + std::to_string(run.dropped_segments) + " unsteady or narrow left out)"
               : std::string();
       std::printf(
           "  %s instance %d%s%s frames %d-%d (well in view until %d): %zu segment(s)%s, %lld "

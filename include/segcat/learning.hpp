@@ -34,25 +34,29 @@ struct LabelLearningParams {
   double min_segment_share = 0.05;   // a selected segment holds ≥ this share of the instance's
                                      // segmented pixels (drops slivers that the tracker soon
                                      // loses; also for `learn --select-box/--select-mask`)
-  int max_segments = 4;              // STs per template: the largest selectable segments
-  double max_area_spread = 0.5;      // a finished run's ST whose area varied by more than this
-                                     // (std / mean) over the samples stood for different surfaces
-                                     // (splits, merges, re-associations) and is left out of the
-                                     // template, while a steadier ST remains (0 = keep every ST;
-                                     // unstableSegments)
-  double min_selected_share = 0.0;   // the selected segments cover ≥ this share of the instance's
-                                     // segmented pixels, else wait for a later frame (0 = off: on
-                                     // the demo tours 0.5 gave two-part chair templates that
-                                     // matched nothing; docs/detection.md)
-  bool require_consistent = true;    // select only segments already consistent and off the
-                                     // border (no warm-up; the others are left out)
-  bool stop_when_leaving = true;     // stop a run when a followed segment no longer lies mostly
-                                     // inside its instance (re-association went astray)
-  int restart_gap = 1;           // frames after a stop before the instance may be selected again
-  int max_frames = 0;            // a run stops after this many frames; 0 = no limit
-  std::int64_t min_samples = 5;  // a run with fewer samples gives no template
-  int max_templates = 0;         // templates kept per category, one per object (its run with
-                                 // most samples), most samples first; 0 = every object
+  // m: a segment narrower than this is not selected: a strip (a handle, a door frame, a chair's
+  // back seen edge-on) is on many objects; the ten-tour store's one strip template (a back,
+  // 0.07 m wide) made 190 of 220 false chair frames on held-out seed 4 (docs/detection.md)
+  double min_segment_width = 0.1;
+  int max_segments = 4;             // STs per template: the largest selectable segments
+  double max_area_spread = 0.5;     // a finished run's ST whose area varied by more than this
+                                    // (std / mean) over the samples stood for different surfaces
+                                    // (splits, merges, re-associations) and is left out of the
+                                    // template, while a steadier ST remains (0 = keep every ST;
+                                    // unstableSegments)
+  double min_selected_share = 0.0;  // the selected segments cover ≥ this share of the instance's
+                                    // segmented pixels, else wait for a later frame (0 = off: on
+                                    // the demo tours 0.5 gave two-part chair templates that
+                                    // matched nothing; docs/detection.md)
+  bool require_consistent = true;   // select only segments already consistent and off the
+                                    // border (no warm-up; the others are left out)
+  bool stop_when_leaving = true;    // stop a run when a followed segment no longer lies mostly
+                                    // inside its instance (re-association went astray)
+  int restart_gap = 1;              // frames after a stop before the instance may be selected again
+  int max_frames = 0;               // a run stops after this many frames; 0 = no limit
+  std::int64_t min_samples = 5;     // a run with fewer samples gives no template
+  int max_templates = 0;            // templates kept per category, one per object (its run with
+                                    // most samples), most samples first; 0 = every object
 };
 void to_json(nlohmann::json& j, const LabelLearningParams& p);
 void from_json(const nlohmann::json& j, LabelLearningParams& p);
@@ -70,7 +74,9 @@ struct LearningRun {
   std::vector<int> labels;   // selected segment labels in the selection frame
   std::int64_t samples = 0;  // samples gathered
   int reassociations = 0;    // lost track IDs re-found by the learner
-  int dropped_segments = 0;  // unsteady STs left out of `learned` (max_area_spread)
+  int dropped_segments = 0;  // unsteady STs (max_area_spread) and strips (min_segment_width) left
+                             // out of `learned`
+  bool strips_only = false;  // every ST narrower than min_segment_width: gives no template
   std::string stop_reason;   // why it ended ("end of the sequence" when it did not stop)
   bool kept = false;         // became one of the category's templates
   ObjectTemplate learned;    // the statistics of this run (`source` filled in)
@@ -123,7 +129,8 @@ struct LearningTarget {
 // detection evaluation's learnFromTruth). An idle target is selected on a frame where it is well
 // in view (no pixel within border_margin of an edge, ≥ min_area_fraction of the image, ≥
 // min_depth_fraction with depth): its segments with more than `select_min_fraction` of their
-// pixels on it, minus slivers (min_segment_share), those with a track ID and (require_consistent)
+// pixels on it, minus slivers (min_segment_share) and strips (min_segment_width), those with a
+// track ID and (require_consistent)
 // consistent and off the border, the max_segments largest, when they cover min_selected_share of
 // the instance's segmented pixels. A TemplateLearner follows them until it
 // stops, a followed segment leaves the instance (stop_when_leaving; that frame's sample is
@@ -180,8 +187,8 @@ std::vector<int> unstableSegments(const ObjectTemplate& learned, double max_area
 ObjectTemplate withoutSegments(const ObjectTemplate& learned, const std::vector<int>& drop);
 
 // The runs of `category` that become templates: per object (sequence, instance) its run with
-// most samples if it has ≥ min_samples, ranked by samples (ties: sequence, earlier selection,
-// smaller instance id), the first max_templates (0 = all). Indices into `runs`.
+// most samples if it has ≥ min_samples and is not strips_only, ranked by samples (ties: sequence,
+// earlier selection, smaller instance id), the first max_templates (0 = all). Indices into `runs`.
 std::vector<int> chooseRuns(const std::vector<LearningRun>& runs, const std::string& category,
                             std::int64_t min_samples, int max_templates);
 // A store of those templates for every category of `runs` (in name order).

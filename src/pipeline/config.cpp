@@ -166,6 +166,7 @@ constexpr Range kRanges[] = {
     {"object_map.min_sightings", 1, 1e9},
     {"object_map.picture_size", 200, 8192},  // px: 1e6 would be a terabyte picture
     // label_learning (learning.hpp)
+    {"label_learning.min_segment_width", 0, 1000},
     {"label_learning.border_margin", 0, 10000},
     {"label_learning.min_area_fraction", 0, 1},
     {"label_learning.min_depth_fraction", 0, 1},

@@ -15,10 +15,10 @@ namespace segcat {
 namespace json_detail {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(LabelLearningParams, border_margin,
                                                 min_area_fraction, min_depth_fraction,
-                                                min_segment_share, max_segments, max_area_spread,
-                                                min_selected_share, require_consistent,
-                                                stop_when_leaving, restart_gap, max_frames,
-                                                min_samples, max_templates)
+                                                min_segment_share, min_segment_width, max_segments,
+                                                max_area_spread, min_selected_share,
+                                                require_consistent, stop_when_leaving, restart_gap,
+                                                max_frames, min_samples, max_templates)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const LabelLearningParams& p) {
@@ -55,11 +55,31 @@ const InstanceView* viewOf(const LabelFrame& f, int instance) {
   return nullptr;
 }
 
+// The STs of `learned` whose mean width is below `min_width` (ascending): strips.
+std::vector<int> narrowSegments(const ObjectTemplate& learned, double min_width) {
+  std::vector<int> out;
+  if (learned.samples() < 1) return out;
+  for (int i = 0; i < learned.segmentCount(); ++i) {
+    if (learned.segments[static_cast<std::size_t>(i)].mean(kWidth) < min_width) out.push_back(i);
+  }
+  return out;
+}
+
 void finishRun(LearningRun& run, const ObjectTemplate& learned, int reassociations,
-               std::string reason, double max_area_spread) {
-  const std::vector<int> unstable = unstableSegments(learned, max_area_spread);
-  run.learned = unstable.empty() ? learned : withoutSegments(learned, unstable);
-  run.dropped_segments = static_cast<int>(unstable.size());
+               std::string reason, const LabelLearningParams& params) {
+  // Strips (segments that narrowed after their selection: a back turning edge-on) go like unsteady
+  // STs; a run of strips only gives no template.
+  const std::vector<int> narrow = narrowSegments(learned, params.min_segment_width);
+  run.strips_only = !narrow.empty() && static_cast<int>(narrow.size()) == learned.segmentCount();
+  std::vector<int> drop = unstableSegments(learned, params.max_area_spread);
+  if (!run.strips_only) {
+    drop.insert(drop.end(), narrow.begin(), narrow.end());
+    std::sort(drop.begin(), drop.end());
+    drop.erase(std::unique(drop.begin(), drop.end()), drop.end());
+    if (static_cast<int>(drop.size()) == learned.segmentCount()) drop = narrow;  // keep the wide
+  }
+  run.learned = drop.empty() || run.strips_only ? learned : withoutSegments(learned, drop);
+  run.dropped_segments = run.strips_only ? 0 : static_cast<int>(drop.size());
   run.samples = learned.samples();
   run.reassociations = reassociations;
   run.stop_reason = std::move(reason);
@@ -152,13 +172,13 @@ void GroundTruthLearner::addFrame(const LabelFrame& frame) {
       const bool over = params_.max_frames > 0 && f - run.selection_frame + 1 >= params_.max_frames;
       if (status == TemplateLearner::Status::kStopped || !leaving.empty() || over) {
         if (!leaving.empty()) {  // this frame's sample (if any) belongs to another surface
-          finishRun(run, previous_[t], learner.reassociations(), leaving, params_.max_area_spread);
+          finishRun(run, previous_[t], learner.reassociations(), leaving, params_);
         } else {
           finishRun(run, learner.objectTemplate(), learner.reassociations(),
                     status == TemplateLearner::Status::kStopped
                         ? learner.stopReason()
                         : "reached " + std::to_string(params_.max_frames) + " frames",
-                    params_.max_area_spread);
+                    params_);
         }
         learners_[t].reset();
         next_selection_[t] = f + std::max(1, params_.restart_gap);
@@ -186,6 +206,7 @@ void GroundTruthLearner::select(std::size_t t, const InstanceView& v, const Labe
     const std::int64_t inside = overlapOf(frame, c.label, id);
     if (static_cast<double>(inside) <= learner_params_.select_min_fraction * c.pixels) continue;
     if (inside < params_.min_segment_share * v.segmented) continue;
+    if (c.sfv.width < params_.min_segment_width) continue;
     if (c.track_id < 0) continue;
     if (params_.require_consistent && (!c.consistent || c.touches_border)) continue;
     picked.emplace_back(c.pixels, c.label);
@@ -222,7 +243,7 @@ void GroundTruthLearner::select(std::size_t t, const InstanceView& v, const Labe
   TemplateLearner& learner = *learners_[t];
   if (learner.status() == TemplateLearner::Status::kStopped) {
     finishRun(runs_.back(), learner.objectTemplate(), learner.reassociations(),
-              learner.stopReason(), params_.max_area_spread);
+              learner.stopReason(), params_);
     learners_[t].reset();
     next_selection_[t] = f + std::max(1, params_.restart_gap);
   }
@@ -233,7 +254,7 @@ std::vector<LearningRun> GroundTruthLearner::finish() {
     if (!learners_[t]) continue;
     LearningRun& run = runs_[static_cast<std::size_t>(run_of_[t])];
     finishRun(run, learners_[t]->objectTemplate(), learners_[t]->reassociations(),
-              "end of the sequence", params_.max_area_spread);
+              "end of the sequence", params_);
     learners_[t].reset();
   }
   in_view_open_.clear();
@@ -266,6 +287,7 @@ std::vector<int> chooseRuns(const std::vector<LearningRun>& runs, const std::str
   for (int i = 0; i < static_cast<int>(runs.size()); ++i) {
     const LearningRun& r = runs[static_cast<std::size_t>(i)];
     if (r.category != category || r.samples < std::max<std::int64_t>(1, min_samples)) continue;
+    if (r.strips_only) continue;
     const auto [it, inserted] = best.try_emplace({r.sequence, r.instance}, i);
     if (!inserted && better(i, it->second)) it->second = i;
   }

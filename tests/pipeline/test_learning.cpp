@@ -216,8 +216,13 @@ struct HandMadeFrames {
   }
 };
 
-std::vector<LearningRun> learnHandMade(const LabelLearningParams& params, int frames = 6) {
-  const HandMadeFrames data(frames);
+std::vector<LearningRun> learnHandMade(const LabelLearningParams& params, int frames = 6,
+                                       float second_width = 0.5f) {
+  HandMadeFrames data(frames);
+  for (auto& c : data.candidates) {
+    c[1].sfv.width = second_width;
+    c[1].sfv.area = c[1].sfv.length * second_width;
+  }
   GroundTruthLearner learner({{5, "file_cabinet", "cabinet"}}, "hand-made", params, {}, {});
   for (int f = 0; f < frames; ++f) learner.addFrame(data.frame(f));
   EXPECT_EQ(learner.frames(), frames);
@@ -246,6 +251,22 @@ TEST(GroundTruthLearner, SelectsTheConsistentSegmentsOnceTheyCoverEnoughOfTheObj
   p.min_selected_share = 0.8;
   p.max_segments = 1;  // the largest segment alone never covers 80 %
   EXPECT_TRUE(learnHandMade(p).empty());
+}
+
+TEST(GroundTruthLearner, StripsNarrowerThanMinSegmentWidthAreNotSelected) {
+  LabelLearningParams p;
+  p.min_selected_share = 0.8;  // needs both segments
+  EXPECT_EQ(p.min_segment_width, 0.1);
+  EXPECT_TRUE(learnHandMade(p, 6, 0.08f).empty());  // segment 2 is an 8 cm strip
+  p.min_selected_share = 0.5;
+  std::vector<LearningRun> runs = learnHandMade(p, 6, 0.08f);
+  ASSERT_EQ(runs.size(), 1u);
+  EXPECT_EQ(runs[0].labels, (std::vector<int>{1}));
+  p.min_selected_share = 0.8;
+  p.min_segment_width = 0.05;
+  runs = learnHandMade(p, 6, 0.08f);
+  ASSERT_EQ(runs.size(), 1u);
+  EXPECT_EQ(runs[0].labels, (std::vector<int>{1, 2}));
 }
 
 TEST(GroundTruthLearner, MaxFramesEndsARunAndTheObjectIsSelectedAgain) {
