@@ -34,9 +34,8 @@ struct LabelLearningParams {
   double min_segment_share = 0.05;   // a selected segment holds ≥ this share of the instance's
                                      // segmented pixels (drops slivers that the tracker soon
                                      // loses; also for `learn --select-box/--select-mask`)
-  // m: a segment narrower than this is not selected: a strip (a handle, a door frame, a chair's
-  // back seen edge-on) is on many objects; the ten-tour store's one strip template (a back,
-  // 0.07 m wide) made 190 of 220 false chair frames on held-out seed 4 (docs/detection.md)
+  // m: a segment narrower than this is not selected, nor kept as an ST: a strip (a handle, a door
+  // frame, a chair's back seen edge-on) is on many objects (docs/objects.md, Learning)
   double min_segment_width = 0.1;
   int max_segments = 4;             // STs per template: the largest selectable segments
   double max_area_spread = 0.5;     // a finished run's ST whose area varied by more than this

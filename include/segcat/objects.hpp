@@ -245,8 +245,8 @@ struct TemplateParams {
   bool use_val = true;  // value takes part
   // Height above the floor (ours; where known): σ ≥ height_floor and ≥ height_length_share × the
   // ST's mean length (the visible part of a partly hidden surface has its centroid up to half its
-  // length away; 0.25 lost a quarter of the demo's doors, docs/detection.md). Not scaled by
-  // scaledFloors: where a category's surfaces sit does not vary with their shapes and colours.
+  // length away; chosen on the demo's doors, docs/detection.md). Not scaled by scaledFloors:
+  // where a category's surfaces sit does not vary with their shapes and colours.
   double height_floor = 0.1;         // m
   double height_length_share = 0.5;  // × mean length
   bool use_height = true;            // height takes part (where template and segment have it)
