@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <iosfwd>
 #include <limits>
+#include <optional>
 #include <span>
 #include <string>
 #include <vector>
@@ -97,8 +98,9 @@ class FeatureExtractor {
   void addRun(Accumulator& a, float ry, const float* depth_row, const std::uint8_t* color_row,
               int begin, int end) const;
   FeatureParams params_;
-  std::vector<Accumulator> acc_;  // per segment, contiguous
-  std::vector<float> ray_x_;      // (u - cx) / fx per column
+  std::optional<WorldGravity> declared_gravity_;  // from params_.world_up, when set
+  std::vector<Accumulator> acc_;                  // per segment, contiguous
+  std::vector<float> ray_x_;                      // (u - cx) / fx per column
 };
 
 // --- wire format -------------------------------------------------------------------------------

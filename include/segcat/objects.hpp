@@ -460,8 +460,10 @@ class Matcher {
   // `distance_slack`, m: how far the centroid distance may be off without cost (border segments).
   float scoreEdge(const CompiledEdge& et, const SegmentFeatureVector& a,
                   const SegmentFeatureVector& b, float distance_slack) const;
-  // Half the diagonal a border candidate lacks of ST `st`'s mean size, m (0 off the border).
-  float centroidSlack(const CompiledSegment& st, const MatchCandidate& c) const;
+  // Half the diagonal a border segment lacks of ST `st`'s mean size, m (0 off the border): how
+  // far its centroid (edge distances, height) may lie from the whole surface's.
+  float centroidSlack(const CompiledSegment& st, const SegmentFeatureVector& sfv,
+                      bool at_border) const;
   void matchTemplate(int t, std::span<const MatchCandidate> segments);
   std::span<const Detection> matchFrame(std::span<const MatchCandidate> segments,
                                         const std::optional<Eigen::Isometry3d>& world_from_camera);

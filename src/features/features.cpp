@@ -9,7 +9,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <optional>
 
 namespace segcat {
 
@@ -25,7 +24,11 @@ void from_json(const nlohmann::json& j, FeatureParams& p) {
   json_detail::from_json(j, p);
 }
 
-FeatureExtractor::FeatureExtractor(FeatureParams params) : params_(params) {}
+FeatureExtractor::FeatureExtractor(FeatureParams params) : params_(params) {
+  const Eigen::Vector3d up(params_.world_up[0], params_.world_up[1], params_.world_up[2]);
+  if (up.squaredNorm() > 0.0)
+    declared_gravity_ = WorldGravity{up.normalized(), params_.floor_height};
+}
 
 namespace {
 
@@ -230,11 +233,8 @@ void FeatureExtractor::extract(const RgbdFrame& frame, const Segmentation& segme
   }
 
   // Height above the floor: up · (R c + t) − floor = (Rᵀ up) · c + (up · t − floor).
-  std::optional<WorldGravity> gravity = frame.gravity;
-  const Eigen::Vector3d declared_up(params_.world_up[0], params_.world_up[1], params_.world_up[2]);
-  if (declared_up.squaredNorm() > 0.0) {
-    gravity = WorldGravity{declared_up.normalized(), params_.floor_height};
-  }
+  const std::optional<WorldGravity>& gravity =
+      declared_gravity_ ? declared_gravity_ : frame.gravity;
   const bool has_height = gravity.has_value() && frame.world_from_camera.has_value();
   Eigen::Vector3d up_in_camera = Eigen::Vector3d::Zero();
   double height_offset = 0.0;

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <regex>
 #include <tuple>
 
@@ -189,11 +188,19 @@ namespace {
 // A tour written by `segcat synth` (its scene.json says "segcat-scene") has a level world frame:
 // z up, the floor at z = 0 (docs/synth.md).
 std::optional<WorldGravity> synthGravity(const fs::path& folder, Warnings& warnings) {
+  constexpr std::size_t kMaxSceneBytes = 64u << 20;  // a rendered tour's scene is ~0.1 MB
   std::error_code ec;
   const fs::path scene = folder / "scene.json";
   if (!fs::is_regular_file(scene, ec)) return std::nullopt;
-  std::ifstream in(scene);
-  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  std::string text;
+  try {
+    text = readInputFile(scene.string(), kMaxSceneBytes, "scene file");
+  } catch (const Error& e) {
+    warnings.add(scene.string() + ": " + e.reason() +
+                 ", so the world frame is not known to be level");
+    return std::nullopt;
+  }
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded()) {
     warnings.add(scene.string() + ": not JSON, so the world frame is not known to be level");
     return std::nullopt;

@@ -247,12 +247,7 @@ float Matcher::scoreSegment(const CompiledSegment& st, const SegmentFeatureVecto
     if (f == kHeight && std::isnan(values[f])) continue;  // the frame's gravity is unknown
     float delta = std::abs(st.mean[f] - values[f]);
     if (f == kHue && delta > 128.0f) delta = 256.0f - delta;
-    // A cut surface's centroid lies within half the extent it lacks of the whole one's.
-    if (f == kHeight && at_border) {
-      const float full = std::hypot(st.mean[kLength], st.mean[kWidth]);
-      delta =
-          std::max(0.0f, delta - 0.5f * std::max(0.0f, full - std::hypot(sfv.length, sfv.width)));
-    }
+    if (f == kHeight) delta = std::max(0.0f, delta - centroidSlack(st, sfv, at_border));
     // Each factor is ≤ 1, so one factor at or below the threshold decides (no erfc needed).
     if (delta >= st.max_delta[f]) return 0.0f;
     score *= std::erfc(delta * st.inv_sigma_sqrt2[f]);
@@ -295,11 +290,12 @@ float Matcher::scoreEdge(const CompiledEdge& et, const SegmentFeatureVector& a,
   return score;
 }
 
-float Matcher::centroidSlack(const CompiledSegment& st, const MatchCandidate& c) const {
-  if (!c.touches_border) return 0.0f;
+float Matcher::centroidSlack(const CompiledSegment& st, const SegmentFeatureVector& sfv,
+                             bool at_border) const {
+  if (!at_border) return 0.0f;
   // The visible part's centroid lies within the surface, at most half the missing extent away.
   const float full = std::hypot(st.mean[kLength], st.mean[kWidth]);
-  const float seen = std::hypot(c.sfv.length, c.sfv.width);
+  const float seen = std::hypot(sfv.length, sfv.width);
   return 0.5f * std::max(0.0f, full - seen);
 }
 
@@ -402,11 +398,13 @@ void Matcher::matchTemplate(int t, std::span<const MatchCandidate> segments) {
       const CompiledSegment& st_a = segments_[ct.first_segment + a];
       const CompiledSegment& st_b = segments_[ct.first_segment + b];
       for (const Hit& s : sets_[a]) {
-        const float slack_s = centroidSlack(st_a, segments[s.segment]);
+        const MatchCandidate& cs = segments[s.segment];
+        const float slack_s = centroidSlack(st_a, cs.sfv, cs.touches_border);
         for (const Hit& u : sets_[b]) {
           if (s.segment == u.segment) continue;
-          const float e = scoreEdge(et, segments[s.segment].sfv, segments[u.segment].sfv,
-                                    slack_s + centroidSlack(st_b, segments[u.segment]));
+          const MatchCandidate& cu = segments[u.segment];
+          const float e = scoreEdge(et, cs.sfv, cu.sfv,
+                                    slack_s + centroidSlack(st_b, cu.sfv, cu.touches_border));
           if (e > edge_threshold) {
             links_.push_back({std::min(s.segment, u.segment), std::max(s.segment, u.segment), e});
           }

@@ -7,6 +7,7 @@
 #include "segcat/pipeline.hpp"
 
 #include <algorithm>
+#include <iterator>
 #include <map>
 #include <optional>
 
@@ -70,16 +71,17 @@ void finishRun(LearningRun& run, const ObjectTemplate& learned, int reassociatio
   // Strips (segments that narrowed after their selection: a back turning edge-on) go like unsteady
   // STs; a run of strips only gives no template.
   const std::vector<int> narrow = narrowSegments(learned, params.min_segment_width);
-  run.strips_only = !narrow.empty() && static_cast<int>(narrow.size()) == learned.segmentCount();
-  std::vector<int> drop = unstableSegments(learned, params.max_area_spread);
+  const std::vector<int> unstable = unstableSegments(learned, params.max_area_spread);
+  const int n = learned.segmentCount();
+  run.strips_only = n > 0 && static_cast<int>(narrow.size()) == n;
+  std::vector<int> drop;
   if (!run.strips_only) {
-    drop.insert(drop.end(), narrow.begin(), narrow.end());
-    std::sort(drop.begin(), drop.end());
-    drop.erase(std::unique(drop.begin(), drop.end()), drop.end());
-    if (static_cast<int>(drop.size()) == learned.segmentCount()) drop = narrow;  // keep the wide
+    std::set_union(narrow.begin(), narrow.end(), unstable.begin(), unstable.end(),
+                   std::back_inserter(drop));
+    if (static_cast<int>(drop.size()) == n) drop = narrow;  // the unsteady wide ones stay
   }
-  run.learned = drop.empty() || run.strips_only ? learned : withoutSegments(learned, drop);
-  run.dropped_segments = run.strips_only ? 0 : static_cast<int>(drop.size());
+  run.learned = drop.empty() ? learned : withoutSegments(learned, drop);
+  run.dropped_segments = static_cast<int>(drop.size());
   run.samples = learned.samples();
   run.reassociations = reassociations;
   run.stop_reason = std::move(reason);
