@@ -94,6 +94,13 @@ struct SegmenterParams {
   // are not) or their boundary is weak (merge_boundary), and always only when the boundary is
   // mostly not depth-cut and the union lies on one plane. 0 = off (tuned: docs/segmentation.md).
   float merge_k = 5.0f;
+  // HSV-cone distance: a boundary whose mean pixel-edge weight is at least this, between regions
+  // whose mean colours differ by at least half of it, is an object's outline (a sheet of paper on
+  // a wall): the two never merge unless one is a strip. 0 = off, the default; 0.12 measured in
+  // docs/segmentation.md ("Outline veto").
+  float merge_edge_veto = 0.0f;
+  float merge_edge_min_width =
+      8.0f;  // px at 640×480: a region thinner (2·pixels/perimeter) is a strip
   // m: RMS distance of the union's points from its fitted plane allowed at 1 m; grows with z²
   // (Kinect depth noise ~z²) and is at least merge_plane_min.
   float merge_plane_coeff = 0.01f;

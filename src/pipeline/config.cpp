@@ -86,6 +86,8 @@ constexpr Range kRanges[] = {
     {"segmenter.crease_deg", 0, 180},
     {"segmenter.normal_radius", 1, 32},
     {"segmenter.merge_k", 0, kBig},
+    {"segmenter.merge_edge_veto", 0, 2},
+    {"segmenter.merge_edge_min_width", 0, 1000},
     {"segmenter.merge_plane_coeff", 0, 100},
     {"segmenter.merge_plane_min", 0, 100},
     {"segmenter.merge_normal_deg", 0, 180},

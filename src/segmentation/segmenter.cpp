@@ -22,8 +22,9 @@ namespace json_detail {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(
     SegmenterParams, T, k, A, D, depth_threshold, depth_adaptive, depth_noise_coeff,
     depth_threshold_min, hsv_bins, rule, threads, fill_gap, depth_slope, crease_deg, normal_radius,
-    merge_k, merge_plane_coeff, merge_plane_min, merge_normal_deg, merge_boundary, merge_max_cut,
-    merge_prior_same, merge_prior_different, block, border_band_min_valid, border_band_max_share)
+    merge_k, merge_edge_veto, merge_edge_min_width, merge_plane_coeff, merge_plane_min,
+    merge_normal_deg, merge_boundary, merge_max_cut, merge_prior_same, merge_prior_different, block,
+    border_band_min_valid, border_band_max_share)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const SegmenterParams& p) {
@@ -1552,6 +1553,29 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
   auto thickness = [&](double pixels, double edges) {
     return std::max(1.0, 2.0 * pixels / std::max(edges, 1.0) * length_scale);
   };
+  // A step edge between two regions that are not strips (a sheet of paper on a wall, a poster)
+  // is an object's outline. Their mean colours differ by at least half the step, which the two
+  // sides of a line between equal colours (a tile joint, a groove, texture strips merged into
+  // blocks) do not.
+  auto isOutline = [&](int a, int b, const RegionPair& pr) {
+    if (static_cast<float>(pr.bins) * bin_width_ <
+        params_.merge_edge_veto * static_cast<float>(pr.edges)) {
+      return false;
+    }
+    const auto width = [&](int r) {
+      return 2.0 * region_pixels_[static_cast<std::size_t>(r)] / std::max(perimeter[r], 1) *
+             length_scale;
+    };
+    if (std::min(width(a), width(b)) < params_.merge_edge_min_width) return false;
+    const RegionStats& ra = region_stats_[static_cast<std::size_t>(a)];
+    const RegionStats& rb = region_stats_[static_cast<std::size_t>(b)];
+    double d2 = 0;
+    for (int c = 0; c < 3; ++c) {
+      const double d = ra.c[c] / ra.n - rb.c[c] / rb.n;
+      d2 += d * d;
+    }
+    return d2 >= 0.25 * params_.merge_edge_veto * params_.merge_edge_veto;
+  };
   region_parent_.resize(regions);
   region_threshold_.resize(regions);
   region_pixels_.resize(regions);
@@ -1592,6 +1616,7 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
       continue;
     }
     if (static_cast<float>(pr.cut) > params_.merge_max_cut * static_cast<float>(pr.edges)) continue;
+    if (params_.merge_edge_veto > 0.0f && isOutline(a, b, pr)) continue;
     RegionStats& ra = region_stats_[static_cast<std::size_t>(a)];
     RegionStats& rb = region_stats_[static_cast<std::size_t>(b)];
     RegionStats u;

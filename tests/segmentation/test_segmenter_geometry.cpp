@@ -134,6 +134,32 @@ TEST(SegmenterGeometry, CompressionBlocksOnAPlaneAreOneSegmentPaperOnItIsNot) {
   expectOnePlaneAndSeparatePaper(f, paper);
 }
 
+TEST(SegmenterGeometry, AStepEdgeKeepsASheetOfPaperOffItsWallWhateverTheMergeThreshold) {
+  // A wall 2 m away in grey 200 and a sheet (100×140 px) 40 levels brighter; merge_k so large
+  // that the colour test alone would accept any two coplanar regions.
+  RgbdFrame f = slantedPlane(0.0, 2.0, 200);
+  cv::Mat paper(480, 640, CV_8U, cv::Scalar(0));
+  paper(cv::Rect(300, 150, 100, 140)).setTo(255);
+  f.color.setTo(cv::Scalar(240, 240, 250), paper);
+  SegmenterParams p;
+  p.merge_k = 1000.0f;
+  Segmenter no_veto(p);
+  Segmentation s;
+  no_veto.segment(f, s);
+  EXPECT_EQ(dominant(s.labels, paper).first, dominant(s.labels, paper == 0).first);
+  p.merge_edge_veto = 0.12f;
+  Segmenter veto(p);
+  veto.segment(f, s);
+  expectSeparate(s, paper, 0.97);
+  // A strip of that colour (5 px wide) is texture: it still merges.
+  RgbdFrame striped = slantedPlane(0.0, 2.0, 200);
+  cv::Mat strip(480, 640, CV_8U, cv::Scalar(0));
+  strip(cv::Rect(300, 150, 5, 140)).setTo(255);
+  striped.color.setTo(cv::Scalar(240, 240, 250), strip);
+  veto.segment(striped, s);
+  EXPECT_EQ(dominant(s.labels, strip).first, dominant(s.labels, strip == 0).first);
+}
+
 class SlantedPlane : public ::testing::TestWithParam<double> {};
 
 TEST_P(SlantedPlane, IsOneSegmentAtAnyIncidence) {
