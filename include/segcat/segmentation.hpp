@@ -94,13 +94,12 @@ struct SegmenterParams {
   // are not) or their boundary is weak (merge_boundary), and always only when the boundary is
   // mostly not depth-cut and the union lies on one plane. 0 = off (tuned: docs/segmentation.md).
   float merge_k = 5.0f;
-  // HSV-cone distance: a boundary whose mean pixel-edge weight is at least this, between regions
-  // whose mean colours differ by at least half of it, is an object's outline (a sheet of paper on
-  // a wall): the two never merge unless one is a strip. 0 = off, the default; 0.12 measured in
-  // docs/segmentation.md ("Outline veto").
-  float merge_edge_veto = 0.0f;
-  float merge_edge_min_width =
-      8.0f;  // px at 640×480: a region thinner (2·pixels/perimeter) is a strip
+  // HSV-cone distance: a boundary whose mean pixel-edge weight is at least this, around a region
+  // lying on another (not reaching the image border, touching nothing else but its own holes),
+  // with mean colours at least half of it apart, is an object's outline (a sheet on a wall): the
+  // two never merge unless one is a strip. 0 = off (docs/segmentation.md, "Outline veto").
+  float merge_edge_veto = 0.12f;
+  float merge_edge_min_width = 8.0f;  // px at 640×480: thinner (2·pixels/perimeter) = a strip
   // m: RMS distance of the union's points from its fitted plane allowed at 1 m; grows with z²
   // (Kinect depth noise ~z²) and is at least merge_plane_min.
   float merge_plane_coeff = 0.01f;
@@ -265,6 +264,7 @@ class Segmenter {
   std::vector<SegmentInfo> merged_segments_;  // the merged segments' info, swapped into the output
   std::vector<int> region_parent_;
   std::vector<float> region_threshold_;
+  std::vector<int> enclosure_holes_;  // mergeRegions' outline veto: the regions inside one
   std::vector<int> region_label_;
   // Per region, the track ID most prior samples in it carry (0 = none or no majority), and scratch.
   std::vector<std::int64_t> region_prior_;

@@ -1553,10 +1553,65 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
   auto thickness = [&](double pixels, double edges) {
     return std::max(1.0, 2.0 * pixels / std::max(edges, 1.0) * length_scale);
   };
-  // A step edge between two regions that are not strips (a sheet of paper on a wall, a poster)
-  // is an object's outline. Their mean colours differ by at least half the step, which the two
-  // sides of a line between equal colours (a tile joint, a groove, texture strips merged into
-  // blocks) do not.
+  region_parent_.resize(regions);
+  region_threshold_.resize(regions);
+  region_pixels_.resize(regions);
+  for (std::size_t l = 0; l < regions; ++l) {
+    region_parent_[l] = static_cast<int>(l);
+    region_pixels_[l] = l == 0 ? 1 : out.segments[l - 1].pixels;
+    region_threshold_[l] =
+        static_cast<float>(params_.merge_k / thickness(region_pixels_[l], perimeter[l]));
+  }
+  auto find = [this](int x) {
+    while (region_parent_[static_cast<std::size_t>(x)] != x) {
+      const int up = region_parent_[static_cast<std::size_t>(x)];
+      region_parent_[static_cast<std::size_t>(x)] = region_parent_[static_cast<std::size_t>(up)];
+      x = up;
+    }
+    return x;
+  };
+  // Whether region r lies on region `outer`: r does not reach the image border, and every other
+  // region r touches is one of its holes (touches only r or another hole), such as the text lines
+  // of a sheet. Scans of the segments and the pair table, run only for the few boundaries the
+  // cheaper outline tests pass.
+  constexpr std::size_t kMaxHoles = 64;
+  auto enclosedBy = [&](int r, int outer) {
+    for (std::size_t l = 1; l < regions; ++l) {  // r goes on out of view: not enclosed
+      const cv::Rect& box = out.segments[l - 1].bbox;
+      if ((box.x == 0 || box.y == 0 || box.x + box.width == w || box.y + box.height == h) &&
+          find(static_cast<int>(l)) == r) {
+        return false;
+      }
+    }
+    enclosure_holes_.clear();
+    const auto roots = [&](const RegionPair& pr) {
+      return std::pair<int, int>(find(static_cast<int>(pr.key >> 32)),
+                                 find(static_cast<int>(pr.key & 0xffffffffu)));
+    };
+    for (std::size_t i = 0; i < table; ++i) {
+      if (region_pairs_[i].key == 0) continue;
+      const auto [x, y] = roots(region_pairs_[i]);
+      if (x == y) continue;
+      if (x == r && y != outer) enclosure_holes_.push_back(y);
+      if (y == r && x != outer) enclosure_holes_.push_back(x);
+      if (enclosure_holes_.size() > kMaxHoles) return false;  // bounds the cost; not a sheet
+    }
+    const auto hole = [&](int x) {
+      return std::find(enclosure_holes_.begin(), enclosure_holes_.end(), x) !=
+             enclosure_holes_.end();
+    };
+    for (std::size_t i = 0; i < table && !enclosure_holes_.empty(); ++i) {
+      if (region_pairs_[i].key == 0) continue;
+      const auto [x, y] = roots(region_pairs_[i]);
+      if (x == y || x == r || y == r) continue;
+      if (hole(x) != hole(y)) return false;  // a hole touching something else: not a hole
+    }
+    return true;
+  };
+  // A step edge around a region lying on another (a sheet of paper on a wall, a poster) is an
+  // object's outline. Neither is a strip, and their mean colours differ by at least half the
+  // step, which the two sides of a line between equal colours (a tile joint, a groove, texture
+  // strips merged into blocks) do not.
   auto isOutline = [&](int a, int b, const RegionPair& pr) {
     if (static_cast<float>(pr.bins) * bin_width_ <
         params_.merge_edge_veto * static_cast<float>(pr.edges)) {
@@ -1574,24 +1629,10 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
       const double d = ra.c[c] / ra.n - rb.c[c] / rb.n;
       d2 += d * d;
     }
-    return d2 >= 0.25 * params_.merge_edge_veto * params_.merge_edge_veto;
-  };
-  region_parent_.resize(regions);
-  region_threshold_.resize(regions);
-  region_pixels_.resize(regions);
-  for (std::size_t l = 0; l < regions; ++l) {
-    region_parent_[l] = static_cast<int>(l);
-    region_pixels_[l] = l == 0 ? 1 : out.segments[l - 1].pixels;
-    region_threshold_[l] =
-        static_cast<float>(params_.merge_k / thickness(region_pixels_[l], perimeter[l]));
-  }
-  auto find = [this](int x) {
-    while (region_parent_[static_cast<std::size_t>(x)] != x) {
-      const int up = region_parent_[static_cast<std::size_t>(x)];
-      region_parent_[static_cast<std::size_t>(x)] = region_parent_[static_cast<std::size_t>(up)];
-      x = up;
-    }
-    return x;
+    if (d2 < 0.25 * params_.merge_edge_veto * params_.merge_edge_veto) return false;
+    return region_pixels_[static_cast<std::size_t>(a)] < region_pixels_[static_cast<std::size_t>(b)]
+               ? enclosedBy(a, b)
+               : enclosedBy(b, a);
   };
   const double cos_max = std::cos(params_.merge_normal_deg * 3.14159265358979 / 180.0);
   for (const std::uint32_t i : pair_order_) {

@@ -143,11 +143,12 @@ TEST(SegmenterGeometry, AStepEdgeKeepsASheetOfPaperOffItsWallWhateverTheMergeThr
   f.color.setTo(cv::Scalar(240, 240, 250), paper);
   SegmenterParams p;
   p.merge_k = 1000.0f;
+  p.merge_edge_veto = 0.0f;
   Segmenter no_veto(p);
   Segmentation s;
   no_veto.segment(f, s);
   EXPECT_EQ(dominant(s.labels, paper).first, dominant(s.labels, paper == 0).first);
-  p.merge_edge_veto = 0.12f;
+  p.merge_edge_veto = SegmenterParams{}.merge_edge_veto;
   Segmenter veto(p);
   veto.segment(f, s);
   expectSeparate(s, paper, 0.97);
@@ -158,6 +159,20 @@ TEST(SegmenterGeometry, AStepEdgeKeepsASheetOfPaperOffItsWallWhateverTheMergeThr
   striped.color.setTo(cv::Scalar(240, 240, 250), strip);
   veto.segment(striped, s);
   EXPECT_EQ(dominant(s.labels, strip).first, dominant(s.labels, strip == 0).first);
+  // Two parts side by side with that step (a refrigerator's two doors) lie on nothing: they
+  // merge as without the veto.
+  RgbdFrame halves = slantedPlane(0.0, 2.0, 200);
+  cv::Mat left(480, 640, CV_8U, cv::Scalar(0));
+  left(cv::Rect(0, 0, 320, 480)).setTo(255);
+  halves.color.setTo(cv::Scalar(240, 240, 250), left);
+  veto.segment(halves, s);
+  EXPECT_EQ(dominant(s.labels, left).first, dominant(s.labels, left == 0).first);
+  // ... and so do a sheet and a part that touches it (a frame leaning on the sheet, 30 px tall
+  // across its lower edge).
+  RgbdFrame touching = f;
+  touching.color(cv::Rect(250, 280, 200, 30)).setTo(cv::Scalar(60, 60, 180));
+  veto.segment(touching, s);
+  EXPECT_EQ(dominant(s.labels, paper).first, dominant(s.labels, paper == 0).first);
 }
 
 class SlantedPlane : public ::testing::TestWithParam<double> {};
