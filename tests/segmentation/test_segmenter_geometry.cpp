@@ -134,45 +134,51 @@ TEST(SegmenterGeometry, CompressionBlocksOnAPlaneAreOneSegmentPaperOnItIsNot) {
   expectOnePlaneAndSeparatePaper(f, paper);
 }
 
-TEST(SegmenterGeometry, AStepEdgeKeepsASheetOfPaperOffItsWallWhateverTheMergeThreshold) {
-  // A wall 2 m away in grey 200 and a sheet (100×140 px) 40 levels brighter; merge_k so large
-  // that the colour test alone would accept any two coplanar regions.
+// A wall 2 m away in grey 200 with `patch` 40 levels brighter; `mask` marks the patch.
+RgbdFrame wallWithBrighterPatch(const cv::Rect& patch, cv::Mat& mask) {
   RgbdFrame f = slantedPlane(0.0, 2.0, 200);
-  cv::Mat paper(480, 640, CV_8U, cv::Scalar(0));
-  paper(cv::Rect(300, 150, 100, 140)).setTo(255);
-  f.color.setTo(cv::Scalar(240, 240, 250), paper);
+  mask = cv::Mat(480, 640, CV_8U, cv::Scalar(0));
+  mask(patch).setTo(255);
+  f.color.setTo(cv::Scalar(240, 240, 250), mask);
+  return f;
+}
+
+// Whether the segmenter gives the pixels inside and outside `mask` one dominant segment.
+bool mergedWithItsSurroundings(Segmenter& segmenter, const RgbdFrame& f, const cv::Mat& mask) {
+  Segmentation s;
+  segmenter.segment(f, s);
+  return dominant(s.labels, mask).first == dominant(s.labels, mask == 0).first;
+}
+
+TEST(SegmenterGeometry, AStepEdgeKeepsASheetOfPaperOffItsWallWhateverTheMergeThreshold) {
+  // A sheet of 100×140 px; merge_k so large that the colour test alone would accept any two
+  // coplanar regions.
+  cv::Mat paper;
+  const RgbdFrame f = wallWithBrighterPatch(cv::Rect(300, 150, 100, 140), paper);
   SegmenterParams p;
   p.merge_k = 1000.0f;
   p.merge_edge_veto = 0.0f;
   Segmenter no_veto(p);
-  Segmentation s;
-  no_veto.segment(f, s);
-  EXPECT_EQ(dominant(s.labels, paper).first, dominant(s.labels, paper == 0).first);
+  EXPECT_TRUE(mergedWithItsSurroundings(no_veto, f, paper));
   p.merge_edge_veto = SegmenterParams{}.merge_edge_veto;
   Segmenter veto(p);
+  Segmentation s;
   veto.segment(f, s);
   expectSeparate(s, paper, 0.97);
   // A strip of that colour (5 px wide) is texture: it still merges.
-  RgbdFrame striped = slantedPlane(0.0, 2.0, 200);
-  cv::Mat strip(480, 640, CV_8U, cv::Scalar(0));
-  strip(cv::Rect(300, 150, 5, 140)).setTo(255);
-  striped.color.setTo(cv::Scalar(240, 240, 250), strip);
-  veto.segment(striped, s);
-  EXPECT_EQ(dominant(s.labels, strip).first, dominant(s.labels, strip == 0).first);
+  cv::Mat strip;
+  EXPECT_TRUE(mergedWithItsSurroundings(
+      veto, wallWithBrighterPatch(cv::Rect(300, 150, 5, 140), strip), strip));
   // Two parts side by side with that step (a refrigerator's two doors) lie on nothing: they
   // merge as without the veto.
-  RgbdFrame halves = slantedPlane(0.0, 2.0, 200);
-  cv::Mat left(480, 640, CV_8U, cv::Scalar(0));
-  left(cv::Rect(0, 0, 320, 480)).setTo(255);
-  halves.color.setTo(cv::Scalar(240, 240, 250), left);
-  veto.segment(halves, s);
-  EXPECT_EQ(dominant(s.labels, left).first, dominant(s.labels, left == 0).first);
-  // ... and so do a sheet and a part that touches it (a frame leaning on the sheet, 30 px tall
-  // across its lower edge).
+  cv::Mat left;
+  EXPECT_TRUE(
+      mergedWithItsSurroundings(veto, wallWithBrighterPatch(cv::Rect(0, 0, 320, 480), left), left));
+  // ... and so do a sheet and a part that touches both it and the wall (a frame leaning on the
+  // sheet, 30 px tall across its lower edge).
   RgbdFrame touching = f;
   touching.color(cv::Rect(250, 280, 200, 30)).setTo(cv::Scalar(60, 60, 180));
-  veto.segment(touching, s);
-  EXPECT_EQ(dominant(s.labels, paper).first, dominant(s.labels, paper == 0).first);
+  EXPECT_TRUE(mergedWithItsSurroundings(veto, touching, paper));
 }
 
 class SlantedPlane : public ::testing::TestWithParam<double> {};
