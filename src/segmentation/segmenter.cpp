@@ -1524,6 +1524,14 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
   }
 
   // 3. Pair weights (mean-colour distance) and their order.
+  auto squaredColourDistance = [](const RegionStats& a, const RegionStats& b) {
+    double d2 = 0;
+    for (int c = 0; c < 3; ++c) {
+      const double d = a.c[c] / a.n - b.c[c] / b.n;
+      d2 += d * d;
+    }
+    return d2;
+  };
   pair_order_.clear();
   detail::assignGrowing(pair_weight_, table, 0.0f);
   for (std::size_t i = 0; i < table; ++i) {
@@ -1532,12 +1540,7 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
     const RegionStats& a = region_stats_[pr.key >> 32];
     const RegionStats& b = region_stats_[pr.key & 0xffffffffu];
     if (a.n == 0 || b.n == 0) continue;
-    double d2 = 0;
-    for (int c = 0; c < 3; ++c) {
-      const double d = a.c[c] / a.n - b.c[c] / b.n;
-      d2 += d * d;
-    }
-    pair_weight_[i] = static_cast<float>(std::sqrt(d2));
+    pair_weight_[i] = static_cast<float>(std::sqrt(squaredColourDistance(a, b)));
     pair_order_.push_back(static_cast<std::uint32_t>(i));
   }
   std::sort(pair_order_.begin(), pair_order_.end(), [this](std::uint32_t a, std::uint32_t b) {
@@ -1617,22 +1620,16 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
         params_.merge_edge_veto * static_cast<float>(pr.edges)) {
       return false;
     }
-    const auto width = [&](int r) {
-      return 2.0 * region_pixels_[static_cast<std::size_t>(r)] / std::max(perimeter[r], 1) *
-             length_scale;
-    };
-    if (std::min(width(a), width(b)) < params_.merge_edge_min_width) return false;
-    const RegionStats& ra = region_stats_[static_cast<std::size_t>(a)];
-    const RegionStats& rb = region_stats_[static_cast<std::size_t>(b)];
-    double d2 = 0;
-    for (int c = 0; c < 3; ++c) {
-      const double d = ra.c[c] / ra.n - rb.c[c] / rb.n;
-      d2 += d * d;
+    const auto a_pixels = region_pixels_[static_cast<std::size_t>(a)];
+    const auto b_pixels = region_pixels_[static_cast<std::size_t>(b)];
+    if (std::min(thickness(a_pixels, perimeter[a]), thickness(b_pixels, perimeter[b])) <
+        params_.merge_edge_min_width) {
+      return false;
     }
+    const double d2 = squaredColourDistance(region_stats_[static_cast<std::size_t>(a)],
+                                            region_stats_[static_cast<std::size_t>(b)]);
     if (d2 < 0.25 * params_.merge_edge_veto * params_.merge_edge_veto) return false;
-    return region_pixels_[static_cast<std::size_t>(a)] < region_pixels_[static_cast<std::size_t>(b)]
-               ? enclosedBy(a, b)
-               : enclosedBy(b, a);
+    return a_pixels < b_pixels ? enclosedBy(a, b) : enclosedBy(b, a);
   };
   const double cos_max = std::cos(params_.merge_normal_deg * 3.14159265358979 / 180.0);
   for (const std::uint32_t i : pair_order_) {
