@@ -78,6 +78,8 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 CONFIG QUIET)
 find_package(Threads REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 find_package(PkgConfig REQUIRED)
 # The frame PNGs' encoder (src/io/png_writer.cpp; docs/architecture.md "PNG settings").
 pkg_check_modules(SEGCAT_DEFLATE REQUIRED IMPORTED_TARGET libdeflate)

@@ -40,7 +40,7 @@ foreach(module IN LISTS SEGCAT_MODULES)
   endif()
 endforeach()
 list(REVERSE SEGCAT_MODULES)
-set(SEGCAT_PC_REQUIRES "opencv4 eigen3 nlohmann_json zlib libdeflate")
+set(SEGCAT_PC_REQUIRES "opencv4 eigen3 nlohmann_json zlib libpng libjpeg libdeflate")
 if(SEGCAT_WITH_PCL)
   list(JOIN SEGCAT_PCL_MODULES " " pcl)
   string(APPEND SEGCAT_PC_REQUIRES " ${pcl}")
@@ -55,6 +55,8 @@ endif()
 configure_file(${PROJECT_SOURCE_DIR}/cmake/segcat.pc.in ${PROJECT_BINARY_DIR}/segcat.pc @ONLY)
 install(FILES ${PROJECT_BINARY_DIR}/segcat.pc DESTINATION ${CMAKE_INSTALL_LIBDIR}/pkgconfig)
 
+# Loaded by segcat::detail::opencvExtras() from here once installed.
+install(TARGETS segcat_opencv_extras LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/segcat)
 if(TARGET segcat_pcl_peer)  # loaded by eval::PclOrganizedSegmenter from here once installed
   install(TARGETS segcat_pcl_peer LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/segcat)
 endif()

@@ -22,10 +22,12 @@ endif()
 
 get_filename_component(SEGCAT_ROOT ${PROJECT_SOURCE_DIR}/.. ABSOLUTE)
 
-find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(ZLIB REQUIRED)
+find_package(PNG REQUIRED)
+find_package(JPEG REQUIRED)
 find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(SEGCAT_PCL REQUIRED IMPORTED_TARGET pcl_common pcl_io)
@@ -44,8 +46,8 @@ option(SEGCAT_FUZZ_PIPELINE "also the config and frames_jsonl targets (compiles 
 # SEGCAT_WITH_ROSBAG (as io/openni2.cpp without OpenNI2): the stub that io/source.cpp's openRosbag
 # call needs; the bag itself is rosbag_storage's to parse.
 set(parser_sources
-    core/core.cpp
-    io/text.cpp io/poses.cpp io/intrinsics.cpp io/images.cpp io/pair_source.cpp
+    core/core.cpp core/module.cpp
+    io/text.cpp io/poses.cpp io/intrinsics.cpp io/images.cpp io/image_codec.cpp io/pair_source.cpp
     io/tum.cpp io/seven_scenes.cpp io/pattern.cpp io/pcd.cpp
     io/source.cpp io/openni2.cpp io/rosbag.cpp
     features/sfv_stream.cpp
@@ -83,8 +85,22 @@ target_compile_options(segcat_fuzz_parsers PUBLIC ${SEGCAT_FUZZ_SANITIZERS} -fsa
                        -Wno-bitwise-conditional-parentheses)
 target_link_libraries(segcat_fuzz_parsers PUBLIC opencv_core opencv_imgproc opencv_imgcodecs
                       opencv_videoio opencv_rgbd Eigen3::Eigen nlohmann_json::nlohmann_json
-                      ZLIB::ZLIB Threads::Threads PkgConfig::SEGCAT_PCL
-                      PkgConfig::SEGCAT_DEFLATE)
+                      ZLIB::ZLIB PNG::PNG JPEG::JPEG Threads::Threads ${CMAKE_DL_LIBS}
+                      PkgConfig::SEGCAT_PCL PkgConfig::SEGCAT_DEFLATE)
+# The image formats segcat leaves to OpenCV (TIFF, PNM, ...) decode through the OpenCV extras
+# module, built here with the same sanitizers (src/core/module.hpp).
+add_library(segcat_opencv_extras MODULE ${SEGCAT_ROOT}/src/opencv_extras/opencv_extras_module.cpp)
+target_include_directories(segcat_opencv_extras PRIVATE ${SEGCAT_ROOT}/src)
+target_compile_options(segcat_opencv_extras PRIVATE ${SEGCAT_FUZZ_SANITIZERS})
+target_link_libraries(segcat_opencv_extras PRIVATE opencv_imgcodecs opencv_videoio opencv_highgui
+                                                   opencv_ximgproc)
+add_dependencies(segcat_fuzz_parsers segcat_opencv_extras)
+# Its path only in the loader's file, which therefore skips the precompiled headers (they need the
+# same macros everywhere).
+set_source_files_properties(
+  ${SEGCAT_ROOT}/src/core/module.cpp
+  PROPERTIES SKIP_PRECOMPILE_HEADERS ON
+             COMPILE_DEFINITIONS "SEGCAT_OPENCV_EXTRAS_BUILD_PATH=\"$<TARGET_FILE:segcat_opencv_extras>\";SEGCAT_OPENCV_EXTRAS_INSTALL_PATH=\"\"")
 target_precompile_headers(segcat_fuzz_parsers PRIVATE <Eigen/Geometry> <opencv2/core.hpp>
                           <nlohmann/json.hpp> <filesystem> <map> <regex> <string> <vector>)
 

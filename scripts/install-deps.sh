@@ -8,6 +8,7 @@ packages=(
   libopencv-dev libopencv-contrib-dev   # core, imgproc, imgcodecs, videoio (FFmpeg: --video), highgui,
                                         # rgbd, ximgproc (benchmark peer)
   libdeflate-dev                        # the frame PNGs' encoder
+  libpng-dev libjpeg-dev                # PNG and JPEG decoding (src/io/image_codec.cpp)
   libeigen3-dev libpcl-dev              # PCD input, OpenNI2 grabber, benchmark peer
   libopenni2-dev                        # live cameras
   librosbag-storage-dev libsensor-msgs-dev libgeometry-msgs-dev libtf2-msgs-dev  # ROS 1 bags

@@ -1,6 +1,25 @@
+# The OpenCV extras module (src/opencv_extras): OpenCV's codecs for the image formats other than
+# PNG and JPEG, its video writer, its windows and the ximgproc peer, loaded by core on first use
+# (src/core/module.hpp) so that the other runs do not link the ~300 libraries behind them.
+add_library(segcat_opencv_extras MODULE
+            ${PROJECT_SOURCE_DIR}/src/opencv_extras/opencv_extras_module.cpp)
+target_include_directories(segcat_opencv_extras PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(segcat_opencv_extras PRIVATE opencv_imgcodecs opencv_videoio opencv_highgui
+                                                   opencv_ximgproc)
+target_compile_features(segcat_opencv_extras PRIVATE cxx_std_20)
+set_target_properties(segcat_opencv_extras PROPERTIES CXX_VISIBILITY_PRESET hidden
+                                                      LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+
 # Module order is the dependency order.
-segcat_module(core opencv_core opencv_imgproc Eigen3::Eigen nlohmann_json::nlohmann_json)
-segcat_module(io segcat_core opencv_imgcodecs opencv_videoio PkgConfig::SEGCAT_DEFLATE)
+segcat_module(core opencv_core opencv_imgproc Eigen3::Eigen nlohmann_json::nlohmann_json
+              ${CMAKE_DL_LIBS})
+add_dependencies(segcat_core segcat_opencv_extras)
+target_compile_definitions(
+  segcat_core
+  PRIVATE SEGCAT_OPENCV_EXTRAS_BUILD_PATH="$<TARGET_FILE:segcat_opencv_extras>"
+          SEGCAT_OPENCV_EXTRAS_INSTALL_PATH="${CMAKE_INSTALL_FULL_LIBDIR}/segcat/$<TARGET_FILE_NAME:segcat_opencv_extras>")
+# PNG and JPEG decoding (src/io/image_codec.cpp) and the frame PNGs' encoder.
+segcat_module(io segcat_core PNG::PNG JPEG::JPEG PkgConfig::SEGCAT_DEFLATE)
 get_target_property(io_type segcat_io TYPE)
 if(SEGCAT_WITH_PCL AND io_type STREQUAL "STATIC_LIBRARY")
   target_compile_definitions(segcat_io PRIVATE SEGCAT_WITH_PCL=1)
@@ -31,10 +50,10 @@ segcat_module(objects segcat_tracking)
 segcat_module(synth segcat_io)
 segcat_module(pipeline segcat_objects segcat_io segcat_synth)
 segcat_module(eval segcat_pipeline segcat_synth)
-# The segmentation peers and the labelled mOSD loader live in eval only (SPEC §8).
+# The segmentation peers and the labelled mOSD loader live in eval only (SPEC §8); the OpenCV
+# peer runs in the OpenCV extras module.
 get_target_property(eval_type segcat_eval TYPE)
 if(eval_type STREQUAL "STATIC_LIBRARY")
-  target_link_libraries(segcat_eval PRIVATE opencv_ximgproc)
   if(SEGCAT_WITH_PCL)
     target_compile_definitions(segcat_eval PRIVATE SEGCAT_WITH_PCL=1)
     target_link_libraries(segcat_eval PRIVATE PkgConfig::SEGCAT_PCL ${CMAKE_DL_LIBS})

@@ -9,7 +9,9 @@ function(segcat_test name)
   endif()
   add_executable(test_${name} ${sources} ${CMAKE_CURRENT_SOURCE_DIR}/test_support.cpp)
   target_include_directories(test_${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${PROJECT_SOURCE_DIR}/src)
-  target_link_libraries(test_${name} PRIVATE ${ARGN} GTest::gtest_main GTest::gmock)
+  # The tests write and read images and videos with OpenCV directly, as a user would.
+  target_link_libraries(test_${name} PRIVATE ${ARGN} opencv_imgcodecs opencv_videoio
+                                             GTest::gtest_main GTest::gmock)
   target_compile_definitions(test_${name} PRIVATE SEGCAT_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   if(SEGCAT_BUILD_APPS)
     target_compile_definitions(test_${name} PRIVATE SEGCAT_BINARY="$<TARGET_FILE:segcat>")

@@ -1,7 +1,9 @@
 find_package(CLI11 CONFIG QUIET)
 file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_executable(segcat ${sources})
-target_link_libraries(segcat PRIVATE segcat_eval opencv_highgui)
+# The windows go through the OpenCV extras module (window.hpp, src/core/module.hpp).
+target_include_directories(segcat PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_link_libraries(segcat PRIVATE segcat_eval)
 if(TARGET CLI11::CLI11)
   target_link_libraries(segcat PRIVATE CLI11::CLI11)
 endif()

@@ -12,8 +12,8 @@
 #include "segcat/result_copy.hpp"
 #include "segcat/runner.hpp"
 
-#include <opencv2/highgui.hpp>
 #include <opencv2/imgproc.hpp>
+#include "window.hpp"
 
 #include <sys/socket.h>
 #include <sys/un.h>
@@ -99,9 +99,9 @@ class LiveView {
     if (!localDisplayReachable(display)) {
       throw Error("--view", std::string("cannot connect to display ") + display);
     }
-    cv::namedWindow(kWindow, cv::WINDOW_AUTOSIZE);
+    window::open(kWindow, cv::WINDOW_AUTOSIZE);
   }
-  ~LiveView() { cv::destroyWindow(kWindow); }
+  ~LiveView() { window::close(kWindow); }
   LiveView(const LiveView&) = delete;
   LiveView& operator=(const LiveView&) = delete;
 
@@ -131,10 +131,10 @@ class LiveView {
     std::snprintf(text, sizeof text, "frame %d  %.1f fps  %zu detections", frame.index, fps_,
                   r.detections.size());
     caption(text, cv::Point(6, 2 * h - 8), scale);
-    cv::imshow(kWindow, canvas_);
-    const int key = cv::waitKey(1);
+    window::show(kWindow, canvas_);
+    const int key = window::waitKey(1);
     if (key == 'q' || key == 27) return false;
-    return cv::getWindowProperty(kWindow, cv::WND_PROP_VISIBLE) > 0;
+    return window::visible(kWindow);
   }
 
  private:

@@ -9,6 +9,7 @@
 #include "segcat/io.hpp"
 #include "segcat/learning.hpp"
 #include "segcat/objects.hpp"
+#include "segcat/output.hpp"
 #include "segcat/pipeline.hpp"
 
 #include <opencv2/imgcodecs.hpp>
@@ -206,8 +207,11 @@ void runScripted(const LearnOptions& o, const GlobalOptions& global, const Confi
     if (!fs::is_regular_file(o.mask)) {
       throw Error(o.mask, "cannot read the selection mask image (no such file)");
     }
-    mask = cv::imread(o.mask, cv::IMREAD_UNCHANGED);
-    if (mask.empty()) throw Error(o.mask, "cannot read the selection mask image");
+    try {
+      mask = readImage(o.mask, cv::IMREAD_UNCHANGED);
+    } catch (const Error& e) {
+      throw Error(o.mask, "cannot read the selection mask image (" + e.reason() + ")");
+    }
     if (mask.depth() != CV_8U && mask.depth() != CV_16U) {
       throw Error(o.mask, "the selection mask must be an 8- or 16-bit image");
     }

@@ -7,7 +7,6 @@
 #include "segcat/output.hpp"
 
 #include <unistd.h>
-#include <opencv2/imgcodecs.hpp>
 
 #include <cstdio>
 #include <filesystem>
@@ -63,8 +62,14 @@ void runMap(const MapOptions& o, const GlobalOptions& global) {
       out.close();
       return static_cast<bool>(out);
     });
-    replaceFile(dir / "map.png",
-                [&](const fs::path& p) { return cv::imwrite(p.string(), picture); });
+    replaceFile(dir / "map.png", [&](const fs::path& p) {
+      try {
+        writeImage(p, picture);
+        return true;
+      } catch (const Error&) {
+        return false;
+      }
+    });
   } else {
     OutputFolder folder(o.output, o.overwrite, {o.detect_dir, global.config_file});
     folder.writeText("map.json", json);

@@ -2,9 +2,8 @@
 #include "commands.hpp"
 #include "progress.hpp"
 #include "segcat/config.hpp"
+#include "segcat/output.hpp"
 #include "segcat/synth.hpp"
-
-#include <opencv2/imgcodecs.hpp>
 
 #include <filesystem>
 #include <iostream>
@@ -98,9 +97,7 @@ void addSynthCommand(CLI::App& app, GlobalOptions& global) {
     if (!options->preview.empty()) {
       cv::Mat sheet;
       cv::vconcat(rows, sheet);
-      if (!cv::imwrite(options->preview, sheet, {cv::IMWRITE_PNG_COMPRESSION, 9})) {
-        throw Error(options->preview, "cannot write the contact sheet");
-      }
+      writeImage(options->preview, sheet);
     }
     if (!global.quiet) {
       std::cerr << "segcat: wrote " << options->frames << " frames of '" << scene.name << "' ("

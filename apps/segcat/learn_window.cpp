@@ -5,8 +5,8 @@
 #include "segcat/output.hpp"
 #include "segcat/pipeline.hpp"
 
-#include <opencv2/highgui.hpp>
 #include <opencv2/imgproc.hpp>
+#include "window.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -166,9 +166,9 @@ void runInteractiveLearning(const InteractiveLearning& session, const SourceOpti
     }
   }
 
-  cv::namedWindow(kLearnWindowName, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
+  window::open(kLearnWindowName, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
   MouseClicks clicks;
-  cv::setMouseCallback(kLearnWindowName, onMouse, &clicks);
+  window::onMouse(kLearnWindowName, onMouse, &clicks);
   cv::Mat overlay, view;
 
   // Selection: segments are remembered by track ID, so the selection survives frame steps.
@@ -209,11 +209,11 @@ void runInteractiveLearning(const InteractiveLearning& session, const SourceOpti
              "click: select/deselect   n/space: next frame   f: +10 frames   c: clear   "
              "Enter: learn   q/Esc: quit",
              message, overlay, view);
-    cv::imshow(kLearnWindowName, view);
-    const int key = cv::waitKey(30);
+    window::show(kLearnWindowName, view);
+    const int key = window::waitKey(30);
     if (key < 0) continue;
     if (isQuit(key)) {
-      cv::destroyWindow(kLearnWindowName);
+      window::close(kLearnWindowName);
       std::printf("quit before learning; %s left unchanged\n", session.store_path.c_str());
       return;
     }
@@ -254,8 +254,8 @@ void runInteractiveLearning(const InteractiveLearning& session, const SourceOpti
                             ? std::string("waiting for the selection to become consistent")
                             : std::string("sampling")),
              overlay, view);
-    cv::imshow(kLearnWindowName, view);
-    const int key = cv::waitKey(1);
+    window::show(kLearnWindowName, view);
+    const int key = window::waitKey(1);
     if (stopped) break;
     if (key >= 0 && isQuit(key)) {
       reason = "ended by the user";
@@ -278,10 +278,10 @@ void runInteractiveLearning(const InteractiveLearning& session, const SourceOpti
            "stopped: " + reason +
                (samples > 0 ? "; saving to " + session.store_path : "; nothing saved"),
            overlay, view);
-  cv::imshow(kLearnWindowName, view);
-  cv::waitKey(kSummaryMillis);
-  cv::destroyWindow(kLearnWindowName);
-  cv::waitKey(1);
+  window::show(kLearnWindowName, view);
+  window::waitKey(kSummaryMillis);
+  window::close(kLearnWindowName);
+  window::waitKey(1);
   saveLearnedTemplate(learner, session.category, selection_frame, f, reason,
                       session.input + " frames " + std::to_string(selection_frame) + "-" +
                           std::to_string(f) + " (interactive)",

@@ -132,6 +132,16 @@ std::string frameFileName(int frame);
 // Reads a 16-bit label or object PNG back as CV_32S; Error naming the file when it is not 16-bit.
 cv::Mat readLabelImage(const std::filesystem::path& path);
 
+// Reads an image file as cv::imread(file, flags) does, with the readers' checks (a regular file,
+// size limits, truncation); Error naming the file and the reason. PNG and JPEG are decoded by
+// segcat itself, other formats by OpenCV in the OpenCV extras module (docs/architecture.md).
+cv::Mat readImage(const std::filesystem::path& file, int flags);
+
+// Writes an image as cv::imwrite(file, image) does (format from the extension): PNGs of the types
+// the frame images use (8-bit grey or BGR, 16-bit grey) with segcat's own encoder, anything else
+// through OpenCV. Error naming the file on failure.
+void writeImage(const std::filesystem::path& file, const cv::Mat& image);
+
 // A stable, well-spread colour for an id (segment label, track id, instance), never black.
 cv::Vec3b idColor(std::int64_t id);
 

@@ -3,12 +3,12 @@
 // eval (and so the benchmarks) only.
 #include "segcat/eval_segmentation.hpp"
 
+#include "core/module.hpp"
+#include "opencv_extras/opencv_extras_api.hpp"
+
 #include <opencv2/imgproc.hpp>
-#include <opencv2/ximgproc/segmentation.hpp>
 
 #include <cmath>
-#include <cstdlib>
-#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -16,16 +16,12 @@
 #include <vector>
 
 #ifdef SEGCAT_WITH_PCL
-#include <dlfcn.h>
-
 #include "pcl_peer/pcl_peer_abi.h"
 #endif
 
 namespace segcat::eval {
 
 void opencvGraphSegment(const RgbdFrame& frame, const OpencvGraphParams& params, cv::Mat& labels) {
-  auto segmenter =
-      cv::ximgproc::segmentation::createGraphSegmentation(params.sigma, params.k, params.min_size);
   cv::Mat input = frame.color;
   if (params.depth_scale > 0) {
     cv::Mat channels[4];
@@ -36,7 +32,11 @@ void opencvGraphSegment(const RgbdFrame& frame, const OpencvGraphParams& params,
     cv::merge(channels, 4, input);
   }
   cv::Mat zero_based;
-  segmenter->processImage(input, zero_based);
+  std::string error;
+  if (!detail::opencvExtras().graphSegment(input, params.sigma, params.k, params.min_size,
+                                           zero_based, error)) {
+    throw Error("OpenCV GraphSegmentation", error);
+  }
   labels.create(frame.color.size(), CV_32S);
   for (int y = 0; y < labels.rows; ++y) {
     const int* in = zero_based.ptr<int>(y);
@@ -58,44 +58,20 @@ struct PclPeerModule {
 };
 
 PclPeerModule loadPclPeerModule() {
-  std::vector<std::string> candidates;
-  if (const char* env = std::getenv("SEGCAT_PCL_PEER"); env && *env) {
-    candidates.emplace_back(env);
-  } else {
-    candidates = {SEGCAT_PCL_PEER_BUILD_PATH, SEGCAT_PCL_PEER_INSTALL_PATH};
-  }
-  std::string path;
-  for (const std::string& candidate : candidates) {
-    std::error_code ec;
-    if (std::filesystem::is_regular_file(candidate, ec)) {
-      path = candidate;
-      break;
-    }
-  }
-  if (path.empty()) {
-    throw Error(candidates.front(), "PCL peer module not found (set SEGCAT_PCL_PEER to its path)");
-  }
-  // Closed again unless the module checks out (then it stays loaded for the process's life).
-  std::unique_ptr<void, int (*)(void*)> handle(dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL),
-                                               dlclose);
-  if (!handle) throw Error(path, std::string("cannot load the PCL peer module: ") + dlerror());
-  auto symbol = [&](const char* name) {
-    void* s = dlsym(handle.get(), name);
-    if (!s) throw Error(path, std::string("PCL peer module lacks ") + name);
-    return s;
-  };
+  const std::string what = "PCL peer module";
+  void* handle = detail::openModule(
+      "SEGCAT_PCL_PEER", {SEGCAT_PCL_PEER_BUILD_PATH, SEGCAT_PCL_PEER_INSTALL_PATH}, what);
+  auto symbol = [&](const char* name) { return detail::moduleSymbol(handle, name, what); };
   const auto version = reinterpret_cast<decltype(&segcat_pcl_peer_abi_version)>(
       symbol("segcat_pcl_peer_abi_version"));
   if (version() != SEGCAT_PCL_PEER_ABI_VERSION) {
-    throw Error(path, "PCL peer module of another segcat version (interface " +
-                          std::to_string(version()) + ", expected " +
-                          std::to_string(SEGCAT_PCL_PEER_ABI_VERSION) + ")");
+    throw Error(what, "module of another segcat build (interface " + std::to_string(version()) +
+                          ", expected " + std::to_string(SEGCAT_PCL_PEER_ABI_VERSION) + ")");
   }
   PclPeerModule m;
   m.create = reinterpret_cast<decltype(m.create)>(symbol("segcat_pcl_peer_create"));
   m.destroy = reinterpret_cast<decltype(m.destroy)>(symbol("segcat_pcl_peer_destroy"));
   m.segment = reinterpret_cast<decltype(m.segment)>(symbol("segcat_pcl_peer_segment"));
-  handle.release();
   return m;
 }
 

@@ -156,6 +156,8 @@ DepthDecoding depthDecoding(const SourceOptions& options, double default_units_p
 // depth and wrong channel counts throw Error(file, reason).
 class ImageDecoder {
  public:
+  // Any image (cv::IMREAD_* flags), with the checks every reader applies.
+  void read(const fs::path& file, int flags, cv::Mat& image);
   // Colour image as CV_8UC3 BGR (grey and 16-bit colour images are converted).
   void readColor(const fs::path& file, cv::Mat& color);
   // Depth image (16-bit PNG/TIFF/PGM; 32-bit float images are taken as metres) as CV_32F metres,

@@ -1,5 +1,7 @@
 // The one colour-image and depth-image decoder used by every image-based reader.
 #include "io/detail.hpp"
+#include "io/image_codec.hpp"
+#include "segcat/output.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -140,12 +142,11 @@ void ImageDecoder::load(const fs::path& file, int flags, cv::Mat& out) {
                                      " million are read)");
     }
   }
-  try {
-    cv::imdecode(bytes_, flags, &out);
-  } catch (const cv::Exception& e) {
-    throw Error(file.string(), "cannot decode image: " + e.err);
-  }
-  if (out.empty()) throw Error(file.string(), "cannot decode image (corrupt or not an image)");
+  decodeImage(bytes_, flags, out, file.string());
+}
+
+void ImageDecoder::read(const fs::path& file, int flags, cv::Mat& image) {
+  load(file, flags, image);
 }
 
 void ImageDecoder::readColor(const fs::path& file, cv::Mat& color) {
@@ -198,3 +199,14 @@ void ImageDecoder::convertDepth(const cv::Mat& raw, const DepthDecoding& decodin
 }
 
 }  // namespace segcat::io
+
+namespace segcat {
+
+cv::Mat readImage(const std::filesystem::path& file, int flags) {
+  io::ImageDecoder decoder;
+  cv::Mat image;
+  decoder.read(file, flags, image);
+  return image;
+}
+
+}  // namespace segcat

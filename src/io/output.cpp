@@ -2,8 +2,10 @@
 
 #include "segcat/frame_images.hpp"
 
+#include "core/module.hpp"
 #include "detail.hpp"
 #include "io/png_writer.hpp"
+#include "opencv_extras/opencv_extras_api.hpp"
 #include "reservoir.hpp"
 #include "segcat/core.hpp"
 #include "segcat/json_text.hpp"
@@ -17,6 +19,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <csignal>
@@ -313,9 +316,20 @@ void writeFramePng(const fs::path& staging, const std::string& sub, int frame,
   const fs::path folder = staging / sub;
   std::error_code ec;
   fs::create_directories(folder, ec);  // concurrent calls: the folder exists for every caller
-  const fs::path file = folder / frameFileName(frame);
-  if (!io::pngEncodable(image)) {
-    if (!cv::imwrite(file.string(), image)) throw Error(file.string(), "cannot write image");
+  writeImage(folder / frameFileName(frame), image);
+}
+
+}  // namespace
+
+void writeImage(const fs::path& file, const cv::Mat& image) {
+  std::string extension = file.extension().string();
+  std::transform(extension.begin(), extension.end(), extension.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (extension != ".png" || !io::pngEncodable(image)) {
+    std::string error;
+    if (!detail::opencvExtras().write(file.string(), image, {}, error)) {
+      throw Error(file.string(), error);
+    }
     return;
   }
   thread_local std::vector<std::uint8_t> png;
@@ -328,6 +342,8 @@ void writeFramePng(const fs::path& staging, const std::string& sub, int frame,
     throw Error(file.string(), "cannot write image (disk full?)");
   }
 }
+
+namespace {
 
 void writeLabelPng(const fs::path& staging, int frame, const cv::Mat& labels, cv::Mat& scratch16) {
   if (labels.type() == CV_16U) {
@@ -414,8 +430,11 @@ void OutputFolder::writeImage(const std::string& relative, const cv::Mat& image)
   const fs::path file = staging_ / relative;
   std::error_code ec;
   fs::create_directories(file.parent_path(), ec);
-  if (!cv::imwrite(file.string(), image))
-    throw Error((dir_ / relative).string(), "cannot write image");
+  try {
+    segcat::writeImage(file, image);
+  } catch (const Error& e) {
+    throw Error((dir_ / relative).string(), e.reason());
+  }
 }
 
 void OutputFolder::writeSummary(const nlohmann::json& summary) {
@@ -463,8 +482,7 @@ void OutputFolder::moveIntoPlace() {
 }
 
 cv::Mat readLabelImage(const fs::path& path) {
-  const cv::Mat raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-  if (raw.empty()) throw Error(path.string(), "cannot read image (missing or not an image)");
+  const cv::Mat raw = readImage(path, cv::IMREAD_UNCHANGED);
   if (raw.type() != CV_16U) throw Error(path.string(), "label image must be 16-bit single channel");
   cv::Mat labels;
   raw.convertTo(labels, CV_32S);

@@ -1,11 +1,11 @@
 // The overlay video of a run (--video FILE): OpenCV's VideoWriter through its FFmpeg backend,
 // staged beside the target (or inside the run's output staging folder) and moved into place at
 // commit(), like OutputFolder.
+#include "core/module.hpp"
 #include "detail.hpp"
+#include "opencv_extras/opencv_extras_api.hpp"
 #include "segcat/core.hpp"
 #include "segcat/output.hpp"
-
-#include <opencv2/videoio.hpp>
 
 #include <unistd.h>
 
@@ -19,8 +19,24 @@
 namespace segcat {
 namespace fs = std::filesystem;
 
+// OpenCV's FFmpeg video writer, in the OpenCV extras module.
 struct VideoOutput::Writer {
-  cv::VideoWriter writer;
+  void* handle = nullptr;
+  Writer() = default;
+  Writer(const Writer&) = delete;
+  Writer& operator=(const Writer&) = delete;
+  ~Writer() { release(); }
+  bool isOpened() const { return handle != nullptr; }
+  bool open(const std::string& file, int fourcc, double fps, cv::Size size) {
+    release();
+    handle = detail::opencvExtras().videoOpen(file, fourcc, fps, size);
+    return handle != nullptr;
+  }
+  void write(const cv::Mat& bgr) { detail::opencvExtras().videoWrite(handle, bgr); }
+  void release() {
+    if (handle) detail::opencvExtras().videoClose(handle);
+    handle = nullptr;
+  }
 };
 
 namespace {
@@ -116,7 +132,7 @@ VideoOutput::VideoOutput(fs::path path, double fps, bool overwrite,
 }
 
 VideoOutput::~VideoOutput() {
-  if (writer_) writer_->writer.release();
+  if (writer_) writer_->release();
   if (!committed_ && !in_folder_) {
     std::error_code ec;
     fs::remove(staging_, ec);
@@ -132,8 +148,9 @@ void VideoOutput::open() {
     if (!(fps_ > 0.0) || !std::isfinite(fps_)) fps_ = kDefaultFps;
   }
   for (const std::string& code : fourccsFor(lowercase(path_.extension().string()))) {
-    const int fourcc = cv::VideoWriter::fourcc(code[0], code[1], code[2], code[3]);
-    if (writer_->writer.open(staging_.string(), cv::CAP_FFMPEG, fourcc, fps_, size_, true)) {
+    int fourcc = 0;  // as cv::VideoWriter::fourcc: the four characters, the first lowest
+    for (int i = 3; i >= 0; --i) fourcc = (fourcc << 8) | static_cast<unsigned char>(code[i]);
+    if (writer_->open(staging_.string(), fourcc, fps_, size_)) {
       fourcc_ = code;
       return;
     }
@@ -155,27 +172,27 @@ void VideoOutput::add(const cv::Mat& bgr, double timestamp) {
                                     std::to_string(size_.height));
   }
   ++frames_;
-  if (!writer_->writer.isOpened()) {
+  if (!writer_->isOpened()) {
     buffered_.push_back(bgr.clone());
     timestamps_.push_back(timestamp);
     if (static_cast<int>(buffered_.size()) < kProbeFrames && requested_fps_ <= 0.0) return;
     open();
-    for (const cv::Mat& f : buffered_) writer_->writer.write(f);
+    for (const cv::Mat& f : buffered_) writer_->write(f);
     buffered_.clear();
     return;
   }
-  writer_->writer.write(bgr);
+  writer_->write(bgr);
 }
 
 void VideoOutput::finish() {
   if (finished_) return;
   if (frames_ == 0) throw Error(path_.string(), "no frames to write to the video");
-  if (!writer_->writer.isOpened()) {
+  if (!writer_->isOpened()) {
     open();
-    for (const cv::Mat& f : buffered_) writer_->writer.write(f);
+    for (const cv::Mat& f : buffered_) writer_->write(f);
     buffered_.clear();
   }
-  writer_->writer.release();
+  writer_->release();
   std::error_code ec;
   if (fs::file_size(staging_, ec) == 0 || ec) {
     throw Error(path_.string(), "the video writer wrote nothing (disk full?)");

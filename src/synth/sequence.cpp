@@ -129,8 +129,7 @@ SynthGroundTruth GroundTruthReader::read(std::size_t index) const {
   const std::string name = frameStem(static_cast<int>(index)) + ".png";
   auto load = [&](const char* sub, int type) {
     const fs::path file = folder_ / sub / name;
-    cv::Mat m = cv::imread(file.string(), cv::IMREAD_UNCHANGED);
-    if (m.empty()) throw Error(file.string(), "missing or not an image");
+    cv::Mat m = readImage(file, cv::IMREAD_UNCHANGED);
     if (m.type() != type) {
       throw Error(file.string(), std::string("expected a ") + (type == CV_8U ? "8" : "16") +
                                      "-bit single-channel PNG");
