@@ -34,6 +34,9 @@ struct SegmentFeatureVector {
   // or a world frame nobody declared level: FeatureParams::world_up). Not part of the thesis's
   // SFV nor of its wire record below.
   float height = std::numeric_limits<float>::quiet_NaN();
+  // Degrees: the angle between the surface and the horizontal, acos |normal · up| (0 = a floor,
+  // seat or table top, 90 = a wall or door); NaN where the height is. Not in the wire record.
+  float tilt = std::numeric_limits<float>::quiet_NaN();
 };
 
 struct FeatureParams {

@@ -69,9 +69,10 @@ double hueDistance(double a, double b);
 // ---------------------------------------------------------------------------------------------
 // Templates
 
-// The invariant SFV features a segment template describes, in this order everywhere. kHeight
-// (ours, not the thesis's) is known only where the frames' gravity was (SegmentFeatureVector::
-// height): a template without it, or a segment without it, leaves it out of SegmentMatch.
+// The invariant SFV features a segment template describes, in this order everywhere. kHeight and
+// kTilt (ours, not the thesis's) are known only where the frames' gravity was
+// (SegmentFeatureVector::height, tilt): a template without one, or a segment without it, leaves it
+// out of SegmentMatch (gravityFeature()).
 enum SegmentFeature : int {
   kLength = 0,
   kWidth,
@@ -82,9 +83,14 @@ enum SegmentFeature : int {
   kSat,
   kVal,
   kHeight,
+  kTilt,
   kSegmentFeatureCount
 };
-// Names used in the template store and reports ("length", ..., "val", "height").
+// kHeight and kTilt: measured only where the frame's gravity is known, optional in a template.
+constexpr bool gravityFeature(int feature) {
+  return feature == kHeight || feature == kTilt;
+}
+// Names used in the template store and reports ("length", ..., "val", "height", "tilt").
 const char* segmentFeatureName(int feature);
 // Feature `feature` of an SFV as a number (hue, sat, val in 0..255).
 double segmentFeature(const SegmentFeatureVector& sfv, int feature);
@@ -110,8 +116,8 @@ class SegmentTemplate {
   static SegmentTemplate fromSummary(std::int64_t samples,
                                      const std::array<FeatureSummary, kSegmentFeatureCount>& f);
   std::int64_t samples() const { return hue_.count(); }
-  // Whether `feature` was measured (in some of the samples); kHeight's mean and stddev are NaN
-  // when not.
+  // Whether `feature` was measured (in some of the samples); a gravity feature's mean and stddev
+  // are NaN when not.
   bool has(int feature) const;
   double mean(int feature) const;
   double stddev(int feature) const;
@@ -250,6 +256,11 @@ struct TemplateParams {
   double height_floor = 0.1;         // m
   double height_length_share = 0.5;  // × mean length
   bool use_height = true;            // height takes part (where template and segment have it)
+  // Tilt from the horizontal (ours; where known): σ ≥ tilt_floor, not scaled by scaledFloors (a
+  // seat is level whatever its size). 25°: held out, 8° and 15° lost file-cabinet frames that
+  // 25° keeps, and all three keep upright panels off level seats (docs/detection.md, "Tilt").
+  double tilt_floor = 25.0;  // degrees
+  bool use_tilt = true;      // tilt takes part (where template and segment have it)
 };
 void to_json(nlohmann::json& j, const TemplateParams& p);
 void from_json(const nlohmann::json& j, TemplateParams& p);

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <numbers>
 
 namespace segcat {
 
@@ -286,6 +287,10 @@ void FeatureExtractor::extract(const RgbdFrame& frame, const Segmentation& segme
     Eigen::Vector3d normal = solver.eigenvectors().col(0);
     if (normal.dot(centroid) > 0) normal = -normal;  // towards the camera at the origin
     f.normal = normal.cast<float>();
+    if (has_height) {
+      f.tilt = static_cast<float>(std::acos(std::min(1.0, std::abs(up_in_camera.dot(normal)))) *
+                                  (180.0 / std::numbers::pi));
+    }
     f.length = static_cast<float>(std::sqrt(12.0 * l1));
     f.width = static_cast<float>(std::sqrt(12.0 * l2));
     const double sum = l1 + l2 + l3;

@@ -21,7 +21,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TemplateParams, sigma_scale, len
                                                 sat_floor, val_floor, distance_floor,
                                                 distance_relative_floor, normal_dot_floor, use_hue,
                                                 use_sat, use_val, height_floor, height_length_share,
-                                                use_height)
+                                                use_height, tilt_floor, use_tilt)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(
     MatcherParams, segment_match_threshold, edge_match_threshold, same_object_fraction,
     join_convex_faces, crease_max_normal_dot, crease_tolerance, face_max_length_ratio,
@@ -116,6 +116,8 @@ double segmentSigma(const SegmentTemplate& st, int f, const TemplateParams& p) {
       return p.use_height && st.has(kHeight)
                  ? std::max({learned, p.height_floor, p.height_length_share * st.mean(kLength)})
                  : 0.0;
+    case kTilt:
+      return p.use_tilt && st.has(kTilt) ? std::max(learned, p.tilt_floor) : 0.0;
     default:
       return 0.0;
   }
@@ -234,7 +236,8 @@ float Matcher::scoreSegment(const CompiledSegment& st, const SegmentFeatureVecto
                                               static_cast<float>(sfv.hue),
                                               static_cast<float>(sfv.sat),
                                               static_cast<float>(sfv.val),
-                                              sfv.height};
+                                              sfv.height,
+                                              sfv.tilt};
   float score = 1.0f;
   int first = 0;
   if (at_border) {
@@ -244,7 +247,7 @@ float Matcher::scoreSegment(const CompiledSegment& st, const SegmentFeatureVecto
   }
   for (int f = first; f < kSegmentFeatureCount; ++f) {
     if (st.inv_sigma_sqrt2[f] == 0.0f || (at_border && f == kElongation)) continue;
-    if (f == kHeight && std::isnan(values[f])) continue;  // the frame's gravity is unknown
+    if (gravityFeature(f) && std::isnan(values[f])) continue;  // the frame's gravity is unknown
     float delta = std::abs(st.mean[f] - values[f]);
     if (f == kHue && delta > 128.0f) delta = 256.0f - delta;
     if (f == kHeight) delta = std::max(0.0f, delta - centroidSlack(st, sfv, at_border));

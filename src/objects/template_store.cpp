@@ -104,7 +104,7 @@ ObjectTemplate readTemplate(const Reader& r, const nlohmann::json& j, const std:
     std::array<FeatureSummary, kSegmentFeatureCount> f;
     for (int k = 0; k < kSegmentFeatureCount; ++k) {
       // The height is optional: templates learned without gravity (and older files) lack it.
-      if (k == kHeight && segs[i].is_object() && !segs[i].contains(segmentFeatureName(k))) {
+      if (gravityFeature(k) && segs[i].is_object() && !segs[i].contains(segmentFeatureName(k))) {
         f[k] = {std::numeric_limits<double>::quiet_NaN(), 0.0};
         continue;
       }
@@ -200,7 +200,7 @@ nlohmann::json templateStoreToJson(const TemplateStore& store) {
       for (const auto& st : t.segments) {
         nlohmann::json s = nlohmann::json::object();
         for (int k = 0; k < kSegmentFeatureCount; ++k) {
-          if (k != kHeight || st.has(k))
+          if (!gravityFeature(k) || st.has(k))
             s[segmentFeatureName(k)] = summaryJson(st.mean(k), st.stddev(k));
         }
         segs.push_back(std::move(s));

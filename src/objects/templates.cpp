@@ -109,7 +109,7 @@ double hueDistance(double a, double b) {
 
 const char* segmentFeatureName(int feature) {
   static constexpr const char* kNames[kSegmentFeatureCount] = {
-      "length", "width", "area", "flatness", "elongation", "hue", "sat", "val", "height"};
+      "length", "width", "area", "flatness", "elongation", "hue", "sat", "val", "height", "tilt"};
   return kNames[feature];
 }
 
@@ -133,6 +133,8 @@ double segmentFeature(const SegmentFeatureVector& sfv, int feature) {
       return sfv.val;
     case kHeight:
       return sfv.height;
+    case kTilt:
+      return sfv.tilt;
     default:
       return 0.0;
   }
@@ -154,7 +156,7 @@ void SegmentTemplate::add(const SegmentFeatureVector& sfv) {
   for (int f = 0; f < kSegmentFeatureCount; ++f) {
     if (f == kHue) {
       hue_.add(sfv.hue);
-    } else if (const double x = segmentFeature(sfv, f); std::isfinite(x) || f != kHeight) {
+    } else if (const double x = segmentFeature(sfv, f); std::isfinite(x) || !gravityFeature(f)) {
       linear_[f].add(x);
     }
   }
@@ -171,7 +173,7 @@ SegmentTemplate SegmentTemplate::fromSummary(
   for (int i = 0; i < kSegmentFeatureCount; ++i) {
     if (i == kHue) {
       st.hue_ = CircularStats::fromSummary(samples, f[i].mean, f[i].std);
-    } else if (i == kHeight && !std::isfinite(f[i].mean)) {
+    } else if (gravityFeature(i) && !std::isfinite(f[i].mean)) {
       st.linear_[i] = {};  // not measured
     } else {
       st.linear_[i] = RunningStats::fromSummary(samples, f[i].mean, f[i].std);
@@ -185,12 +187,12 @@ bool SegmentTemplate::has(int feature) const {
 }
 
 double SegmentTemplate::mean(int feature) const {
-  if (feature == kHeight && !has(feature)) return std::numeric_limits<double>::quiet_NaN();
+  if (gravityFeature(feature) && !has(feature)) return std::numeric_limits<double>::quiet_NaN();
   return feature == kHue ? hue_.mean() : linear_[feature].mean();
 }
 
 double SegmentTemplate::stddev(int feature) const {
-  if (feature == kHeight && !has(feature)) return std::numeric_limits<double>::quiet_NaN();
+  if (gravityFeature(feature) && !has(feature)) return std::numeric_limits<double>::quiet_NaN();
   return feature == kHue ? hue_.stddev() : linear_[feature].stddev();
 }
 

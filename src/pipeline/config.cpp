@@ -155,6 +155,7 @@ constexpr Range kRanges[] = {
     {"matcher.sigma.normal_dot_floor", 0, kBig},
     {"matcher.sigma.height_floor", 0, kBig},
     {"matcher.sigma.height_length_share", 0, kBig},
+    {"matcher.sigma.tilt_floor", 0, 90},
     // learner (objects.hpp)
     {"learner.select_min_fraction", 0, 1},
     {"learner.max_warmup_frames", 0, kBig},

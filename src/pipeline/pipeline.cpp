@@ -192,6 +192,7 @@ nlohmann::json sfvToJson(const SegmentFeatureVector& f) {
                       {"normal", vec(f.normal, 5)},
                       {"centroid", vec(f.centroid, 4)}};
   if (std::isfinite(f.height)) j["height"] = round(f.height, 4);
+  if (std::isfinite(f.tilt)) j["tilt"] = round(f.tilt, 2);
   return j;
 }
 

@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <numbers>
 #include <sstream>
 
 namespace segcat {
@@ -90,6 +91,29 @@ TEST(FeatureExtractor, HeightAboveTheFloorNeedsAPoseAndALevelWorld) {
   r.frame.world_from_camera.reset();  // and still nothing without a pose
   extractor.extract(r.frame, r.seg, out);
   EXPECT_TRUE(std::isnan(out.at(0).height));
+}
+
+// The tilt from the horizontal, for the same level camera: a wall facing it 90°, a floor-like
+// plane 0°, a plane turned 30° about the camera's x axis 60°; NaN without gravity.
+TEST(FeatureExtractor, TiltFromTheHorizontalNeedsAPoseAndALevelWorld) {
+  Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
+  world_from_camera.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // optical y = world −z (down)
+  world_from_camera.translation() = Eigen::Vector3d(4.0, -2.0, 1.5);
+  const auto tilt = [&](const Eigen::Vector3d& e2, bool with_gravity) {
+    Rendered r = plane({0.0, 0.3, 2.0}, Eigen::Vector3d::UnitX(), e2);
+    r.frame.world_from_camera = world_from_camera;
+    if (with_gravity) r.frame.gravity = WorldGravity{};
+    return extractOne(r).tilt;
+  };
+  EXPECT_NEAR(tilt(Eigen::Vector3d::UnitY(), true), 90.0, 0.05);  // spans x and y: a wall
+  // Spans x and optical z (world x and y): horizontal. Seen edge-on by a level camera, so it is
+  // tilted a little towards the camera (a plane seen exactly edge-on has no pixels).
+  EXPECT_NEAR(tilt(Eigen::Vector3d(0.0, 0.05, 1.0), true),
+              std::atan(0.05) * 180.0 / std::numbers::pi, 0.05);
+  const double a =
+      30.0 * std::numbers::pi / 180.0;  // e2 30° from optical y towards z: 60° from horizontal
+  EXPECT_NEAR(tilt(Eigen::Vector3d(0.0, std::cos(a), std::sin(a)), true), 60.0, 0.05);
+  EXPECT_TRUE(std::isnan(tilt(Eigen::Vector3d::UnitY(), false)));
 }
 
 TEST(FeatureExtractor, UniformColourGivesOpenCvsHsv) {

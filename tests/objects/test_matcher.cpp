@@ -102,6 +102,49 @@ TEST(SegmentMatchScore, HeightTakesPartWhereTemplateAndSegmentHaveIt) {
   EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], at(chair_back, 1.9f), off), 1.0);
 }
 
+SegmentFeatureVector tilted(SegmentFeatureVector s, float tilt) {
+  s.tilt = tilt;
+  return s;
+}
+
+TEST(SegmentMatchScore, TiltTakesPartWhereTemplateAndSegmentHaveIt) {
+  TemplateParams p = unitFloors();
+  p.tilt_floor = 15.0;
+  const SegmentFeatureVector seat = back({0, 0, 2});
+  const ObjectTemplate t = learnFrom({tilted(seat, 2.0f)});
+  ASSERT_TRUE(t.segments[0].has(kTilt));
+  EXPECT_NEAR(t.segments[0].mean(kTilt), 2.0, 1e-6);
+  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], tilted(seat, 2.0f), p), 1.0);
+  // σ = max(learned 0, tilt_floor 15°): one σ off.
+  EXPECT_NEAR(segmentMatchScore(t.segments[0], tilted(seat, 17.0f), p),
+              std::erfc(1.0 / std::sqrt(2.0)), 1e-5);
+  // The same panel standing upright (a cabinet's front) is not a seat.
+  EXPECT_LT(segmentMatchScore(t.segments[0], tilted(seat, 88.0f), p), 1e-8);
+  const auto factors = segmentMatchFactors(t.segments[0], tilted(seat, 88.0f), p);
+  EXPECT_EQ(factors[kTilt], *std::min_element(factors.begin(), factors.end()));
+  // Unknown on either side, or switched off: no factor.
+  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], seat, p), 1.0);
+  const ObjectTemplate without = learnFrom({seat});
+  EXPECT_FALSE(without.segments[0].has(kTilt));
+  EXPECT_DOUBLE_EQ(segmentMatchScore(without.segments[0], tilted(seat, 88.0f), p), 1.0);
+  TemplateParams off = p;
+  off.use_tilt = false;
+  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], tilted(seat, 88.0f), off), 1.0);
+}
+
+TEST(Matcher, AnUprightPanelDoesNotMatchALevelSeatUnlessItsTiltIsUnknown) {
+  TemplateStore store;
+  store.category("chair").templates.push_back(learnFrom({tilted(back({0, 0, 2}), 1.0f)}));
+  Matcher matcher(store, unitMatcherParams());
+  const std::vector<MatchCandidate> frame = {candidate(1, tilted(back({-1, 0, 3}), 89.0f)),
+                                             candidate(2, tilted(back({1, 0, 3}), 4.0f))};
+  const auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].labels, std::vector<int>{2});
+  const std::vector<MatchCandidate> unknown = {candidate(1, back({-1, 0, 3}))};
+  EXPECT_EQ(matcher.match(unknown, std::nullopt).size(), 1u);
+}
+
 TEST(Matcher, AHeightOffTheTemplatesRejectsTheSegmentUnlessItIsUnknown) {
   TemplateStore store;
   store.category("chair").templates.push_back(learnFrom({at(back({0, 0, 2}), 0.82f)}));
