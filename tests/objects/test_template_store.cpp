@@ -43,6 +43,9 @@ TemplateStore sampleStore() {
     a.height = 0.9f;  // the cabinet was learned with gravity known, the door without
     b.height = 0.6f - d;
     c.height = 0.3f;
+    a.tilt = 0.5f;  // the top
+    b.tilt = 89.0f + d;
+    c.tilt = 90.0f;
     const SegmentFeatureVector s[] = {a, b, c};
     cabinet.addSample(s);
   }
@@ -106,6 +109,15 @@ TEST(TemplateStore, RoundTripThroughAFile) {
   EXPECT_NEAR(loaded.categories.at(1).templates.at(0).segments.at(1).mean(kHeight), 0.595,
               1e-6);  // float heights
   EXPECT_FALSE(loaded.categories.at(0).templates.at(0).segments.at(0).has(kHeight));
+  // And so is the tilt.
+  int tilts = 0;
+  for (std::size_t at = text.find("\"tilt\""); at != std::string::npos;
+       at = text.find("\"tilt\"", at + 1)) {
+    ++tilts;
+  }
+  EXPECT_EQ(tilts, 3);
+  EXPECT_NEAR(loaded.categories.at(1).templates.at(0).segments.at(0).mean(kTilt), 0.5, 1e-6);
+  EXPECT_FALSE(loaded.categories.at(0).templates.at(0).segments.at(0).has(kTilt));
   // No temporary file is left behind.
   int files = 0;
   for ([[maybe_unused]] const auto& e : std::filesystem::directory_iterator(dir.path())) ++files;
