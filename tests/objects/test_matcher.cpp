@@ -77,67 +77,63 @@ SegmentFeatureVector at(SegmentFeatureVector s, float height) {
   return s;
 }
 
-TEST(SegmentMatchScore, HeightTakesPartWhereTemplateAndSegmentHaveIt) {
-  const TemplateParams p = unitFloors();
-  const SegmentFeatureVector chair_back = back({0, 0, 2});
-  const ObjectTemplate t = learnFrom({at(chair_back, 0.82f)});
-  ASSERT_TRUE(t.segments[0].has(kHeight));
-  EXPECT_NEAR(t.segments[0].mean(kHeight), 0.82, 1e-6);
-  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], at(chair_back, 0.82f), p), 1.0);
-  // σ = max(learned 0, height_floor 0.1, height_length_share 0.5 × length 0.5) = 0.25 m.
-  EXPECT_NEAR(segmentMatchScore(t.segments[0], at(chair_back, 1.07f), p),
-              std::erfc(1.0 / std::sqrt(2.0)), 1e-5);
-  // The same panel at a door's top (1.9 m) is not a chair's back.
-  EXPECT_LT(segmentMatchScore(t.segments[0], at(chair_back, 1.9f), p), 1e-4);  // 4.3 σ
-  const auto factors = segmentMatchFactors(t.segments[0], at(chair_back, 1.9f), p);
-  EXPECT_EQ(factors[kHeight], *std::min_element(factors.begin(), factors.end()));
-  // Unknown on either side, or switched off: the thesis's features alone.
-  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], chair_back, p), 1.0);
-  const ObjectTemplate without = learnFrom({chair_back});
-  EXPECT_FALSE(without.segments[0].has(kHeight));
-  EXPECT_TRUE(std::isnan(without.segments[0].mean(kHeight)));
-  EXPECT_DOUBLE_EQ(segmentMatchScore(without.segments[0], at(chair_back, 1.9f), p), 1.0);
-  TemplateParams off = p;
-  off.use_height = false;
-  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], at(chair_back, 1.9f), off), 1.0);
-}
-
 SegmentFeatureVector tilted(SegmentFeatureVector s, float tilt) {
   s.tilt = tilt;
   return s;
 }
 
-TEST(SegmentMatchScore, TiltTakesPartWhereTemplateAndSegmentHaveIt) {
+// The features known only with gravity: the height above the floor (σ = max(learned 0,
+// height_floor 0.1, height_length_share 0.5 × length 0.5) = 0.25 m; a panel at a door's top, 1.9
+// m, is no chair back) and the tilt from the horizontal (σ = tilt_floor, 15° here; an upright
+// panel, 88°, is no level seat).
+struct GravityFeatureCase {
+  const char* name;
+  int feature;
+  float learned;     // the template's value
+  float one_sigma;   // one effective σ from it
+  float far;         // another object's value
+  double far_score;  // the score stays below this there
+};
+
+class GravityFeatureMatch : public testing::TestWithParam<GravityFeatureCase> {
+ protected:
+  SegmentFeatureVector with(SegmentFeatureVector s, float value) const {
+    return GetParam().feature == kHeight ? at(s, value) : tilted(s, value);
+  }
+};
+
+TEST_P(GravityFeatureMatch, TakesPartWhereTemplateAndSegmentHaveIt) {
+  const GravityFeatureCase& c = GetParam();
   TemplateParams p = unitFloors();
   p.tilt_floor = 15.0;
-  const SegmentFeatureVector seat = back({0, 0, 2});
-  const ObjectTemplate t = learnFrom({tilted(seat, 2.0f)});
-  ASSERT_TRUE(t.segments[0].has(kTilt));
-  EXPECT_NEAR(t.segments[0].mean(kTilt), 2.0, 1e-6);
-  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], tilted(seat, 2.0f), p), 1.0);
-  // σ = max(learned 0, tilt_floor 15°): one σ off.
-  EXPECT_NEAR(segmentMatchScore(t.segments[0], tilted(seat, 17.0f), p),
+  const SegmentFeatureVector panel = back({0, 0, 2});
+  const ObjectTemplate t = learnFrom({with(panel, c.learned)});
+  ASSERT_TRUE(t.segments[0].has(c.feature));
+  EXPECT_NEAR(t.segments[0].mean(c.feature), c.learned, 1e-6);
+  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], with(panel, c.learned), p), 1.0);
+  EXPECT_NEAR(segmentMatchScore(t.segments[0], with(panel, c.one_sigma), p),
               std::erfc(1.0 / std::sqrt(2.0)), 1e-5);
-  // The same panel standing upright (a cabinet's front) is not a seat.
-  EXPECT_LT(segmentMatchScore(t.segments[0], tilted(seat, 88.0f), p), 1e-8);
-  const auto factors = segmentMatchFactors(t.segments[0], tilted(seat, 88.0f), p);
-  EXPECT_EQ(factors[kTilt], *std::min_element(factors.begin(), factors.end()));
-  // Unknown on either side, or switched off: no factor.
-  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], seat, p), 1.0);
-  const ObjectTemplate without = learnFrom({seat});
-  EXPECT_FALSE(without.segments[0].has(kTilt));
-  EXPECT_DOUBLE_EQ(segmentMatchScore(without.segments[0], tilted(seat, 88.0f), p), 1.0);
+  EXPECT_LT(segmentMatchScore(t.segments[0], with(panel, c.far), p), c.far_score);
+  const auto factors = segmentMatchFactors(t.segments[0], with(panel, c.far), p);
+  EXPECT_EQ(factors[c.feature], *std::min_element(factors.begin(), factors.end()));
+  // Unknown on either side, or switched off: the other features alone.
+  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], panel, p), 1.0);
+  const ObjectTemplate without = learnFrom({panel});
+  EXPECT_FALSE(without.segments[0].has(c.feature));
+  EXPECT_TRUE(std::isnan(without.segments[0].mean(c.feature)));
+  EXPECT_DOUBLE_EQ(segmentMatchScore(without.segments[0], with(panel, c.far), p), 1.0);
   TemplateParams off = p;
-  off.use_tilt = false;
-  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], tilted(seat, 88.0f), off), 1.0);
+  (c.feature == kHeight ? off.use_height : off.use_tilt) = false;
+  EXPECT_DOUBLE_EQ(segmentMatchScore(t.segments[0], with(panel, c.far), off), 1.0);
 }
 
-TEST(Matcher, AnUprightPanelDoesNotMatchALevelSeatUnlessItsTiltIsUnknown) {
+TEST_P(GravityFeatureMatch, AValueOffTheTemplatesRejectsTheSegmentUnlessItIsUnknown) {
+  const GravityFeatureCase& c = GetParam();
   TemplateStore store;
-  store.category("chair").templates.push_back(learnFrom({tilted(back({0, 0, 2}), 1.0f)}));
+  store.category("chair").templates.push_back(learnFrom({with(back({0, 0, 2}), c.learned)}));
   Matcher matcher(store, unitMatcherParams());
-  const std::vector<MatchCandidate> frame = {candidate(1, tilted(back({-1, 0, 3}), 89.0f)),
-                                             candidate(2, tilted(back({1, 0, 3}), 4.0f))};
+  const std::vector<MatchCandidate> frame = {candidate(1, with(back({-1, 0, 3}), c.far)),
+                                             candidate(2, with(back({1, 0, 3}), c.learned))};
   const auto found = matcher.match(frame, std::nullopt);
   ASSERT_EQ(found.size(), 1u);
   EXPECT_EQ(found[0].labels, std::vector<int>{2});
@@ -145,18 +141,11 @@ TEST(Matcher, AnUprightPanelDoesNotMatchALevelSeatUnlessItsTiltIsUnknown) {
   EXPECT_EQ(matcher.match(unknown, std::nullopt).size(), 1u);
 }
 
-TEST(Matcher, AHeightOffTheTemplatesRejectsTheSegmentUnlessItIsUnknown) {
-  TemplateStore store;
-  store.category("chair").templates.push_back(learnFrom({at(back({0, 0, 2}), 0.82f)}));
-  Matcher matcher(store, unitMatcherParams());
-  const std::vector<MatchCandidate> frame = {candidate(1, at(back({-1, 0, 3}), 1.93f)),
-                                             candidate(2, at(back({1, 0, 3}), 0.85f))};
-  const auto found = matcher.match(frame, std::nullopt);
-  ASSERT_EQ(found.size(), 1u);
-  EXPECT_EQ(found[0].labels, std::vector<int>{2});
-  const std::vector<MatchCandidate> unknown = {candidate(1, back({-1, 0, 3}))};
-  EXPECT_EQ(matcher.match(unknown, std::nullopt).size(), 1u);
-}
+INSTANTIATE_TEST_SUITE_P(
+    Matcher, GravityFeatureMatch,
+    testing::Values(GravityFeatureCase{"Height", kHeight, 0.82f, 1.07f, 1.9f, 1e-4},  // 4.3 σ
+                    GravityFeatureCase{"Tilt", kTilt, 2.0f, 17.0f, 88.0f, 1e-8}),     // 5.7 σ
+    [](const auto& info) { return std::string(info.param.name); });
 
 TEST(SegmentMatchScore, FactorsNameTheFeatureThatFails) {
   ObjectTemplate t = learnFrom({paper({0, 0, 1})});
