@@ -1,12 +1,17 @@
 #include "io/image_codec.hpp"
 
+#include <cstdio>  // before jpeglib.h, which uses FILE
+
 #include <jpeglib.h>
 #include <png.h>
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <bit>
 #include <csetjmp>
 #include <cstring>
+#include <string>
+#include <vector>
 
 #include "core/module.hpp"
 #include "opencv_extras/opencv_extras_api.hpp"
@@ -71,7 +76,8 @@ bool pngHeader(PngReader& r, int flags, int& width, int& height, int& type) {
       png_set_gray_to_rgb(r.png);
     type = CV_8UC3;
   } else {
-    if (depth == 16) png_set_swap(r.png);  // PNG stores 16-bit samples big-endian
+    // PNG stores 16-bit samples big-endian.
+    if (depth == 16 && std::endian::native == std::endian::little) png_set_swap(r.png);
     if (colour) png_set_bgr(r.png);
     const int channels = color == PNG_COLOR_TYPE_GRAY ? 1 : color == PNG_COLOR_TYPE_RGB ? 3 : 4;
     type = CV_MAKETYPE(depth == 16 ? CV_16U : CV_8U, channels);
@@ -107,7 +113,8 @@ bool decodePng(const unsigned char* data, std::size_t size, int flags, cv::Mat& 
   }
   if (type < 0) return false;
   image.create(height, width, type);
-  std::vector<png_bytep> rows(static_cast<std::size_t>(height));
+  thread_local std::vector<png_bytep> rows;  // the reader threads decode a frame each
+  rows.resize(static_cast<std::size_t>(height));
   for (int y = 0; y < height; ++y) rows[static_cast<std::size_t>(y)] = image.ptr<png_byte>(y);
   if (!pngRows(r, rows.data())) {
     throw Error(where, std::string("cannot decode image: ") + r.error);
