@@ -1,11 +1,11 @@
 // The interface of the OpenCV extras module (libsegcat_opencv_extras.so): OpenCV's image codecs
 // for the formats segcat does not decode itself (TIFF, PNM, BMP, EXR, ...), its video writer, its
 // windows and the ximgproc GraphSegmentation peer. Those OpenCV modules pull in ~300 shared
-// libraries (FFmpeg, GStreamer, GDAL, Qt) whose dynamic linking took a quarter of a second at
-// every start of segcat; in the module, only the runs that use them pay it. The module and segcat
-// are built together (same compiler, same OpenCV), so the table passes C++ types; kAbiVersion
-// guards against a module of another build. No function throws: failures return false or null
-// with the reason in `error`.
+// libraries (FFmpeg, GStreamer, GDAL, Qt) whose dynamic linking costs a quarter of a second at
+// the start of any process that links them; in the module, only the runs that use them pay it. The
+// module and segcat are built together (same compiler, same OpenCV), so the table passes C++ types;
+// kAbiVersion guards against a module of another build. No function throws: failures return false
+// or null with the reason in `error`.
 #pragma once
 
 #include <opencv2/core.hpp>
