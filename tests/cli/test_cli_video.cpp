@@ -8,6 +8,7 @@
 #include <opencv2/videoio.hpp>
 
 #include <algorithm>
+#include <cstdlib>
 #include <fstream>
 #include <string>
 
@@ -85,6 +86,28 @@ TEST_F(CliVideo, TrackTakesFpsStepAndAVideoInsideTheOutputFolder) {
   facts = readVideo(out2 / "track.avi");
   EXPECT_EQ(facts.frames, kFrames / 2);
   EXPECT_NEAR(facts.fps, 15.0, 0.01);
+}
+
+// PNG and JPEG frames need no OpenCV codec (src/io/image_codec.cpp): with the OpenCV extras module
+// missing a run still reads and writes its frames, and only --video, which needs OpenCV's
+// writer, fails: one line naming the module, no output left.
+TEST_F(CliVideo, WithoutTheOpenCvModuleFramesStillRunAndAVideoIsAOneLineError) {
+  const TempDir tmp;
+  const std::string module = "/nonexistent/libsegcat_opencv_extras.so";
+  setenv("SEGCAT_OPENCV_EXTRAS", module.c_str(), 1);
+  const CommandResult plain = runSegcat("segment " + shellQuote(sequence()) + " -o " +
+                                        shellQuote(tmp / "plain") + " --quiet");
+  const CommandResult video =
+      runSegcat("segment " + shellQuote(sequence()) + " -o " + shellQuote(tmp / "video") +
+                " --video " + shellQuote(tmp / "run.mp4") + " --quiet");
+  unsetenv("SEGCAT_OPENCV_EXTRAS");
+  EXPECT_EQ(plain.exit_code, 0) << plain.err;
+  EXPECT_EQ(countFiles(tmp / "plain" / "labels"), kFrames);
+  EXPECT_EQ(video.exit_code, 1);
+  EXPECT_EQ(video.err, "segcat: " + module + ": OpenCV extras module not found (set " +
+                           "SEGCAT_OPENCV_EXTRAS to its path)\n");
+  EXPECT_FALSE(fs::exists(tmp / "video"));
+  EXPECT_FALSE(fs::exists(tmp / "run.mp4"));
 }
 
 TEST_F(CliVideo, BadVideoPathsAreOneLineErrorsThatKeepTheOldVideo) {
