@@ -57,6 +57,9 @@ install(FILES ${PROJECT_BINARY_DIR}/segcat.pc DESTINATION ${CMAKE_INSTALL_LIBDIR
 
 # Loaded by segcat::detail::opencvExtras() from here once installed.
 install(TARGETS segcat_opencv_extras LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/segcat)
+if(TARGET segcat_pcl_io)  # loaded by segcat::detail::pclIo()
+  install(TARGETS segcat_pcl_io LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/segcat)
+endif()
 if(TARGET segcat_pcl_peer)  # loaded by eval::PclOrganizedSegmenter from here once installed
   install(TARGETS segcat_pcl_peer LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}/segcat)
 endif()

@@ -94,13 +94,23 @@ target_include_directories(segcat_opencv_extras PRIVATE ${SEGCAT_ROOT}/src)
 target_compile_options(segcat_opencv_extras PRIVATE ${SEGCAT_FUZZ_SANITIZERS})
 target_link_libraries(segcat_opencv_extras PRIVATE opencv_imgcodecs opencv_videoio opencv_highgui
                                                    opencv_ximgproc)
-add_dependencies(segcat_fuzz_parsers segcat_opencv_extras)
-# Its path only in the loader's file, which therefore skips the precompiled headers (they need the
-# same macros everywhere).
+# PCL's PCD reader runs in the PCL io module (src/pcl_io), built here the same way.
+add_library(segcat_pcl_io MODULE ${SEGCAT_ROOT}/src/pcl_io/pcl_io_module.cpp)
+target_include_directories(segcat_pcl_io PRIVATE ${SEGCAT_ROOT}/src)
+target_compile_options(segcat_pcl_io PRIVATE ${SEGCAT_FUZZ_SANITIZERS})
+target_compile_definitions(segcat_pcl_io PRIVATE EIGEN_MALLOC_ALREADY_ALIGNED=1)
+target_link_libraries(segcat_pcl_io PRIVATE PkgConfig::SEGCAT_PCL)
+add_dependencies(segcat_fuzz_parsers segcat_opencv_extras segcat_pcl_io)
+# Their paths only in the loaders' files, which therefore skip the precompiled headers (they need
+# the same macros everywhere).
 set_source_files_properties(
   ${SEGCAT_ROOT}/src/core/module.cpp
   PROPERTIES SKIP_PRECOMPILE_HEADERS ON
              COMPILE_DEFINITIONS "SEGCAT_OPENCV_EXTRAS_BUILD_PATH=\"$<TARGET_FILE:segcat_opencv_extras>\";SEGCAT_OPENCV_EXTRAS_INSTALL_PATH=\"\"")
+set_source_files_properties(
+  ${SEGCAT_ROOT}/src/io/pcd.cpp
+  PROPERTIES SKIP_PRECOMPILE_HEADERS ON
+             COMPILE_DEFINITIONS "SEGCAT_PCL_IO_BUILD_PATH=\"$<TARGET_FILE:segcat_pcl_io>\";SEGCAT_PCL_IO_INSTALL_PATH=\"\"")
 target_precompile_headers(segcat_fuzz_parsers PRIVATE <Eigen/Geometry> <opencv2/core.hpp>
                           <nlohmann/json.hpp> <filesystem> <map> <regex> <string> <vector>)
 

@@ -22,7 +22,20 @@ target_compile_definitions(
 segcat_module(io segcat_core PNG::PNG JPEG::JPEG PkgConfig::SEGCAT_DEFLATE)
 get_target_property(io_type segcat_io TYPE)
 if(SEGCAT_WITH_PCL AND io_type STREQUAL "STATIC_LIBRARY")
-  target_compile_definitions(segcat_io PRIVATE SEGCAT_WITH_PCL=1)
+  # PCL's PCD reader runs in the PCL io module (src/pcl_io), loaded on first use: its VTK
+  # dependencies are mapped only by the runs that read PCD files. The libraries use PCL's headers
+  # (and pcl_common through them).
+  add_library(segcat_pcl_io MODULE ${PROJECT_SOURCE_DIR}/src/pcl_io/pcl_io_module.cpp)
+  target_include_directories(segcat_pcl_io PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(segcat_pcl_io PRIVATE PkgConfig::SEGCAT_PCL)
+  target_compile_features(segcat_pcl_io PRIVATE cxx_std_20)
+  set_target_properties(segcat_pcl_io PROPERTIES CXX_VISIBILITY_PRESET hidden
+                                                 LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+  add_dependencies(segcat_io segcat_pcl_io)
+  target_compile_definitions(
+    segcat_io
+    PRIVATE SEGCAT_WITH_PCL=1 SEGCAT_PCL_IO_BUILD_PATH="$<TARGET_FILE:segcat_pcl_io>"
+            SEGCAT_PCL_IO_INSTALL_PATH="${CMAKE_INSTALL_FULL_LIBDIR}/segcat/$<TARGET_FILE_NAME:segcat_pcl_io>")
   target_link_libraries(segcat_io PRIVATE PkgConfig::SEGCAT_PCL)
 endif()
 if(SEGCAT_WITH_OPENNI2 AND io_type STREQUAL "STATIC_LIBRARY")

@@ -4,7 +4,6 @@
 
 #include <cstdlib>
 #include <filesystem>
-#include <mutex>
 
 #include "opencv_extras/opencv_extras_api.hpp"
 #include "segcat/core.hpp"
@@ -39,24 +38,9 @@ void* moduleSymbol(void* module, const char* name, const std::string& what) {
 }
 
 const opencv_extras::Api& opencvExtras() {
-  static std::mutex mutex;
-  static const opencv_extras::Api* api = nullptr;
-  std::lock_guard lock(mutex);
-  if (api) return *api;
-  const std::string what = "OpenCV extras module";
-  void* module =
-      openModule("SEGCAT_OPENCV_EXTRAS",
-                 {SEGCAT_OPENCV_EXTRAS_BUILD_PATH, SEGCAT_OPENCV_EXTRAS_INSTALL_PATH}, what);
-  const auto get = reinterpret_cast<decltype(&segcat_opencv_extras_api)>(
-      moduleSymbol(module, "segcat_opencv_extras_api", what));
-  const opencv_extras::Api* loaded = get();
-  if (!loaded || loaded->abi_version != opencv_extras::kAbiVersion) {
-    throw Error(what, "module of another segcat build (interface " +
-                          std::to_string(loaded ? loaded->abi_version : 0) + ", expected " +
-                          std::to_string(opencv_extras::kAbiVersion) + ")");
-  }
-  api = loaded;
-  return *api;
+  return loadModuleApi<opencv_extras::Api>(
+      "SEGCAT_OPENCV_EXTRAS", {SEGCAT_OPENCV_EXTRAS_BUILD_PATH, SEGCAT_OPENCV_EXTRAS_INSTALL_PATH},
+      "segcat_opencv_extras_api", "OpenCV extras module");
 }
 
 }  // namespace segcat::detail

@@ -4,8 +4,11 @@
 // dynamic linking at start-up (docs/architecture.md, "Dependencies").
 #pragma once
 
+#include <mutex>
 #include <string>
 #include <vector>
+
+#include "segcat/core.hpp"
 
 namespace segcat::opencv_extras {
 struct Api;
@@ -22,6 +25,30 @@ void* openModule(const char* env, const std::vector<std::string>& candidates,
 
 // The address of `name` in a module from openModule; throws segcat::Error when it is missing.
 void* moduleSymbol(void* module, const char* name, const std::string& what);
+
+// A module's table of functions `Api` (a struct whose first member, abi_version, defaults to the
+// interface version this build expects), loaded on the first call (thread-safe; a failure is
+// retried by the next call). Throws segcat::Error when the module is missing or of another build.
+template <class Api>
+const Api& loadModuleApi(const char* env, const std::vector<std::string>& candidates,
+                         const char* symbol, const std::string& what) {
+  static std::mutex mutex;
+  static const Api* api = nullptr;
+  std::lock_guard lock(mutex);
+  if (api) return *api;
+  // The entry point returns the table: a function of no arguments, called through its own type.
+  void* module = openModule(env, candidates, what);
+  const auto entry = reinterpret_cast<const Api* (*)()>(moduleSymbol(module, symbol, what));
+  const Api* table = entry();
+  const int expected = Api{}.abi_version;
+  if (!table || table->abi_version != expected) {
+    throw Error(what, "module of another segcat build (interface " +
+                          std::to_string(table ? table->abi_version : 0) + ", expected " +
+                          std::to_string(expected) + ")");
+  }
+  api = table;
+  return *api;
+}
 
 // The OpenCV extras module (src/opencv_extras), loaded on the first call (thread-safe; a failure
 // is retried by the next call): SEGCAT_OPENCV_EXTRAS when set, else the build tree's, else the

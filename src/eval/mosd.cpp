@@ -7,8 +7,10 @@
 #include <unordered_map>
 
 #ifdef SEGCAT_WITH_PCL
-#include <pcl/io/pcd_io.h>
+#include <pcl/conversions.h>
 #include <pcl/point_types.h>
+
+#include "pcl_io/pcl_io_api.hpp"
 #endif
 
 namespace segcat::eval {
@@ -44,9 +46,14 @@ int objectOfLabel(std::uint32_t label) {
 LabelledFrame loadMosdCloud(const std::string& path) {
 #ifdef SEGCAT_WITH_PCL
   if (!std::filesystem::is_regular_file(path)) throw Error(path, "no such file");
+  const pcl_io::Api& pcl = detail::pclIo();
   pcl::PCLPointCloud2 blob;
-  pcl::PCDReader reader;
-  if (reader.readHeader(path, blob) != 0) throw Error(path, "not a readable PCD file");
+  int data_type = 0;
+  unsigned int data_index = 0;
+  std::string error;
+  if (pcl.readHeader(path, blob, data_type, data_index, error) != 0) {
+    throw Error(path, "not a readable PCD file");
+  }
   const auto has = [&blob](const char* name) {
     return std::any_of(blob.fields.begin(), blob.fields.end(),
                        [name](const pcl::PCLPointField& f) { return f.name == name; });
@@ -55,7 +62,8 @@ LabelledFrame loadMosdCloud(const std::string& path) {
   if (!has("rgba") && !has("rgb")) throw Error(path, "PCD has no rgb/rgba field");
   if (blob.height <= 1) throw Error(path, "PCD is unorganized (height 1); need an organized cloud");
   pcl::PointCloud<pcl::PointXYZRGBL> cloud;
-  if (pcl::io::loadPCDFile(path, cloud) != 0) throw Error(path, "cannot read PCD data");
+  if (pcl.read(path, blob, error) != 0) throw Error(path, "cannot read PCD data");
+  pcl::fromPCLPointCloud2(blob, cloud);  // what pcl::io::loadPCDFile does after reading
   const int w = static_cast<int>(cloud.width), h = static_cast<int>(cloud.height);
   if (static_cast<std::size_t>(w) * h != cloud.size()) throw Error(path, "point count != w×h");
 

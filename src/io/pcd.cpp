@@ -1,10 +1,13 @@
-// Organized PCD clouds (one file or a folder of them) through PCL's io. The only file that
-// includes PCL headers (they compile slowly and must stay out of the public headers).
+// Organized PCD clouds (one file or a folder of them) through PCL's PCD reader, in the PCL io
+// module (src/pcl_io). The io file that includes PCL headers (they compile slowly and must stay out
+// of the public headers).
 #include "io/detail.hpp"
 
 #include <pcl/PCLPointCloud2.h>
-#include <pcl/console/print.h>
-#include <pcl/io/pcd_io.h>
+#include <pcl/common/io.h>
+
+#include "core/module.hpp"
+#include "pcl_io/pcl_io_api.hpp"
 
 #include <algorithm>
 #include <cctype>
@@ -34,6 +37,19 @@ std::vector<fs::path> listPcdFiles(const fs::path& path) {
 }
 
 #if SEGCAT_WITH_PCL
+}  // namespace segcat::io
+
+namespace segcat::detail {
+
+const pcl_io::Api& pclIo() {
+  return loadModuleApi<pcl_io::Api>("SEGCAT_PCL_IO",
+                                    {SEGCAT_PCL_IO_BUILD_PATH, SEGCAT_PCL_IO_INSTALL_PATH},
+                                    "segcat_pcl_io_api", "PCL io module");
+}
+
+}  // namespace segcat::detail
+
+namespace segcat::io {
 namespace {
 
 constexpr double kAssumedFrameRate = 30.0;  // Hz, when a file name carries no timestamp
@@ -348,18 +364,12 @@ class PcdSource final : public FrameSource {
       throw Error(file.string(), "PCD file larger than " + byteSize(kMaxImageBytes));
     }
     precheckHeader(file, static_cast<std::size_t>(file_size));
-    pcl::PCDReader reader;
-    Eigen::Vector4f origin;
-    Eigen::Quaternionf orientation;
-    int version = 0, data_type = 0;
+    const pcl_io::Api& pcl = detail::pclIo();
+    int data_type = 0;
     unsigned int data_index = 0;
-    int status = -1;
-    try {
-      status = reader.readHeader(file.string(), cloud_, origin, orientation, version, data_type,
-                                 data_index);
-    } catch (const std::exception& e) {
-      throw Error(file.string(), std::string("cannot read PCD: ") + e.what());
-    }
+    std::string error;
+    int status = pcl.readHeader(file.string(), cloud_, data_type, data_index, error);
+    if (!error.empty()) throw Error(file.string(), "cannot read PCD: " + error);
     if (status < 0 || cloud_.fields.empty() || cloud_.point_step == 0 ||
         static_cast<std::size_t>(cloud_.width) * cloud_.height == 0 || data_index > file_size) {
       throw Error(file.string(), "cannot read PCD (corrupted header)");
@@ -405,11 +415,8 @@ class PcdSource final : public FrameSource {
                                        std::to_string(needed) + " bytes)");
       }
     }
-    try {
-      status = reader.read(file.string(), cloud_, origin, orientation, version);
-    } catch (const std::exception& e) {
-      throw Error(file.string(), std::string("cannot read PCD: ") + e.what());
-    }
+    status = pcl.read(file.string(), cloud_, error);
+    if (!error.empty()) throw Error(file.string(), "cannot read PCD: " + error);
     if (status < 0) throw Error(file.string(), "cannot read PCD (corrupted data)");
     if (cloud_.data.size() < needed || cloud_.point_step < 12) {
       throw Error(file.string(), "cannot read PCD (data shorter than its header says)");
@@ -433,8 +440,6 @@ std::unique_ptr<FrameSource> openPcd(const fs::path& path, const SourceOptions& 
   if (!fs::exists(path, ec)) throw Error(path.string(), "no such file or folder");
   std::vector<fs::path> files = listPcdFiles(path);
   if (files.empty()) throw Error(path.string(), "no .pcd files");
-  // PCL reports read errors on stderr as well; ours (one line, naming the file) suffice.
-  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
   const fs::path folder = fs::is_directory(path, ec) ? path : path.parent_path();
   auto k = chooseIntrinsics(options, folder, std::nullopt);
   if (options.depth_scale || !options.depth_encoding.empty()) {

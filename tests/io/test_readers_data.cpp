@@ -7,6 +7,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 
 namespace segcat {
 namespace {
@@ -155,6 +157,25 @@ TEST(Pcd, SingleOrganizedCloudsWithRgbAndRgba) {
   EXPECT_EQ(office[0].color.at<cv::Vec3b>(240, 320), cv::Vec3b(0xb1, 0xb5, 0xc1));
   EXPECT_NEAR(office[0].intrinsics.fx, 525.0, 0.5);
   EXPECT_NEAR(office[0].intrinsics.cx, 320.0, 0.5);  // x = 0 at u = 320 in this cloud
+}
+
+// PCL's PCD reader is the PCL io module (src/pcl_io), loaded on the first PCD read: missing, it is
+// one error naming its path. In a fresh process (the module stays loaded once it is).
+TEST(Pcd, AMissingPclIoModuleIsAnErrorNamingItsPath) {
+  SEGCAT_SHARED_DATA(dir, "pcl-organized");
+  GTEST_FLAG_SET(death_test_style, "threadsafe");
+  EXPECT_EXIT(
+      {
+        setenv("SEGCAT_PCL_IO", "/nonexistent/libsegcat_pcl_io.so", 1);
+        try {
+          readAll(*openSource((dir / "office1.pcd").string(), {}));
+        } catch (const Error& e) {
+          std::fprintf(stderr, "%s|%s\n", e.file().c_str(), e.reason().c_str());
+          std::exit(3);
+        }
+        std::exit(0);
+      },
+      testing::ExitedWithCode(3), "/nonexistent/libsegcat_pcl_io.so.PCL io module not found");
 }
 
 TEST(Pcd, GrabberSequenceFolderHasTimestampsFromNames) {
