@@ -1,7 +1,7 @@
-// Loadable modules (dlopen): the libraries segcat uses only for some runs (PCL's segmentation, the
-// OpenCV modules for other image formats, video, windows and the ximgproc peer) live in modules
-// that a process maps when it first needs them, so that every other run does not pay their
-// dynamic linking at start-up (docs/architecture.md, "Dependencies").
+// Loadable modules (dlopen): the libraries segcat uses only for some runs (PCL's PCD reader and
+// segmentation, the OpenCV modules for other image formats, video, windows and the ximgproc peer)
+// live in modules that a process maps when it first needs them, so that every other run does not
+// pay their dynamic linking at start-up (docs/architecture.md, "Dependencies").
 #pragma once
 
 #include <mutex>
