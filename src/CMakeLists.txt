@@ -1,23 +1,28 @@
-# The OpenCV extras module (src/opencv_extras): OpenCV's codecs for the image formats other than
-# PNG and JPEG, its video writer, its windows and the ximgproc peer, loaded by core on first use
-# (src/core/module.hpp) so that the other runs do not link the ~300 libraries behind them.
-add_library(segcat_opencv_extras MODULE
-            ${PROJECT_SOURCE_DIR}/src/opencv_extras/opencv_extras_module.cpp)
-target_include_directories(segcat_opencv_extras PRIVATE ${PROJECT_SOURCE_DIR}/src)
-target_link_libraries(segcat_opencv_extras PRIVATE opencv_imgcodecs opencv_videoio opencv_highgui
-                                                   opencv_ximgproc)
-target_compile_features(segcat_opencv_extras PRIVATE cxx_std_20)
-set_target_properties(segcat_opencv_extras PROPERTIES CXX_VISIBILITY_PRESET hidden
-                                                      LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+# segcat_loadable_module(NAME USER MACRO LIBS...): src/NAME/NAME_module.cpp as the module
+# libsegcat_NAME.so (BUILD/lib, hidden symbols, installed into LIBDIR/segcat by install.cmake),
+# linking LIBS, which the static library USER opens with dlopen on first use
+# (src/core/module.hpp) from MACRO_BUILD_PATH, else MACRO_INSTALL_PATH.
+function(segcat_loadable_module name user macro)
+  add_library(segcat_${name} MODULE ${PROJECT_SOURCE_DIR}/src/${name}/${name}_module.cpp)
+  target_include_directories(segcat_${name} PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(segcat_${name} PRIVATE ${ARGN})
+  target_compile_features(segcat_${name} PRIVATE cxx_std_20)
+  set_target_properties(segcat_${name} PROPERTIES CXX_VISIBILITY_PRESET hidden
+                                                  LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+  add_dependencies(${user} segcat_${name})
+  target_compile_definitions(
+    ${user}
+    PRIVATE ${macro}_BUILD_PATH="$<TARGET_FILE:segcat_${name}>"
+            ${macro}_INSTALL_PATH="${CMAKE_INSTALL_FULL_LIBDIR}/segcat/$<TARGET_FILE_NAME:segcat_${name}>")
+endfunction()
 
 # Module order is the dependency order.
 segcat_module(core opencv_core opencv_imgproc Eigen3::Eigen nlohmann_json::nlohmann_json
               ${CMAKE_DL_LIBS})
-add_dependencies(segcat_core segcat_opencv_extras)
-target_compile_definitions(
-  segcat_core
-  PRIVATE SEGCAT_OPENCV_EXTRAS_BUILD_PATH="$<TARGET_FILE:segcat_opencv_extras>"
-          SEGCAT_OPENCV_EXTRAS_INSTALL_PATH="${CMAKE_INSTALL_FULL_LIBDIR}/segcat/$<TARGET_FILE_NAME:segcat_opencv_extras>")
+# OpenCV's codecs for the image formats other than PNG and JPEG, its video writer, its windows and
+# the ximgproc peer: the ~300 libraries behind them are mapped only by the runs that use them.
+segcat_loadable_module(opencv_extras segcat_core SEGCAT_OPENCV_EXTRAS opencv_imgcodecs
+                       opencv_videoio opencv_highgui opencv_ximgproc)
 # PNG and JPEG decoding (src/io/image_codec.cpp) and the frame PNGs' encoder.
 segcat_module(io segcat_core PNG::PNG JPEG::JPEG PkgConfig::SEGCAT_DEFLATE)
 get_target_property(io_type segcat_io TYPE)
@@ -25,17 +30,8 @@ if(SEGCAT_WITH_PCL AND io_type STREQUAL "STATIC_LIBRARY")
   # PCL's PCD reader runs in the PCL io module (src/pcl_io), loaded on first use: its VTK
   # dependencies are mapped only by the runs that read PCD files. The libraries use PCL's headers
   # (and pcl_common through them).
-  add_library(segcat_pcl_io MODULE ${PROJECT_SOURCE_DIR}/src/pcl_io/pcl_io_module.cpp)
-  target_include_directories(segcat_pcl_io PRIVATE ${PROJECT_SOURCE_DIR}/src)
-  target_link_libraries(segcat_pcl_io PRIVATE PkgConfig::SEGCAT_PCL)
-  target_compile_features(segcat_pcl_io PRIVATE cxx_std_20)
-  set_target_properties(segcat_pcl_io PROPERTIES CXX_VISIBILITY_PRESET hidden
-                                                 LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
-  add_dependencies(segcat_io segcat_pcl_io)
-  target_compile_definitions(
-    segcat_io
-    PRIVATE SEGCAT_WITH_PCL=1 SEGCAT_PCL_IO_BUILD_PATH="$<TARGET_FILE:segcat_pcl_io>"
-            SEGCAT_PCL_IO_INSTALL_PATH="${CMAKE_INSTALL_FULL_LIBDIR}/segcat/$<TARGET_FILE_NAME:segcat_pcl_io>")
+  segcat_loadable_module(pcl_io segcat_io SEGCAT_PCL_IO PkgConfig::SEGCAT_PCL)
+  target_compile_definitions(segcat_io PRIVATE SEGCAT_WITH_PCL=1)
   target_link_libraries(segcat_io PRIVATE PkgConfig::SEGCAT_PCL)
 endif()
 if(SEGCAT_WITH_OPENNI2 AND io_type STREQUAL "STATIC_LIBRARY")
@@ -72,15 +68,6 @@ if(eval_type STREQUAL "STATIC_LIBRARY")
     target_link_libraries(segcat_eval PRIVATE PkgConfig::SEGCAT_PCL ${CMAKE_DL_LIBS})
     # The PCL peer is a module loaded on first use (src/pcl_peer/pcl_peer_abi.h): every other run
     # of segcat does not map PCL's segmentation and features libraries.
-    add_library(segcat_pcl_peer MODULE ${PROJECT_SOURCE_DIR}/src/pcl_peer/pcl_peer_module.cpp)
-    target_link_libraries(segcat_pcl_peer PRIVATE PkgConfig::SEGCAT_PCL_PEER)
-    target_compile_features(segcat_pcl_peer PRIVATE cxx_std_20)
-    set_target_properties(segcat_pcl_peer PROPERTIES CXX_VISIBILITY_PRESET hidden
-                                                     LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
-    add_dependencies(segcat_eval segcat_pcl_peer)
-    target_compile_definitions(
-      segcat_eval
-      PRIVATE SEGCAT_PCL_PEER_BUILD_PATH="$<TARGET_FILE:segcat_pcl_peer>"
-              SEGCAT_PCL_PEER_INSTALL_PATH="${CMAKE_INSTALL_FULL_LIBDIR}/segcat/$<TARGET_FILE_NAME:segcat_pcl_peer>")
+    segcat_loadable_module(pcl_peer segcat_eval SEGCAT_PCL_PEER PkgConfig::SEGCAT_PCL_PEER)
   endif()
 endif()
