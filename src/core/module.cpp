@@ -10,8 +10,8 @@
 
 namespace segcat::detail {
 
-void* openModule(const char* env, const std::vector<std::string>& candidates,
-                 const std::string& what) {
+Module openModule(const char* env, const std::vector<std::string>& candidates,
+                  const std::string& what) {
   std::vector<std::string> paths = candidates;
   if (const char* from_env = std::getenv(env); from_env && *from_env) paths = {from_env};
   std::string path;
@@ -28,12 +28,12 @@ void* openModule(const char* env, const std::vector<std::string>& candidates,
   }
   void* handle = dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
   if (!handle) throw Error(path, "cannot load the " + what + ": " + dlerror());
-  return handle;
+  return {handle, path};
 }
 
-void* moduleSymbol(void* module, const char* name, const std::string& what) {
-  void* symbol = dlsym(module, name);
-  if (!symbol) throw Error(what, std::string("module lacks ") + name);
+void* moduleSymbol(const Module& module, const char* name, const std::string& what) {
+  void* symbol = dlsym(module.handle, name);
+  if (!symbol) throw Error(module.path, what + " lacks " + name);
   return symbol;
 }
 

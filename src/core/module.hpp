@@ -16,15 +16,22 @@ struct Api;
 
 namespace segcat::detail {
 
+// An opened module: its dlopen handle and the file it came from (errors name it).
+struct Module {
+  void* handle = nullptr;
+  std::string path;
+};
+
 // The module file for `what` (a human-readable name for errors): the path in the environment
 // variable `env` when that is set, else the first of `candidates` that exists (the build tree's,
 // then the installed one), opened with RTLD_NOW | RTLD_LOCAL and never closed. Throws
 // segcat::Error naming the file and the reason when it is missing or cannot be loaded.
-void* openModule(const char* env, const std::vector<std::string>& candidates,
-                 const std::string& what);
+Module openModule(const char* env, const std::vector<std::string>& candidates,
+                  const std::string& what);
 
-// The address of `name` in a module from openModule; throws segcat::Error when it is missing.
-void* moduleSymbol(void* module, const char* name, const std::string& what);
+// The address of `name` in `module`; throws segcat::Error naming the module's file when it is
+// missing.
+void* moduleSymbol(const Module& module, const char* name, const std::string& what);
 
 // A module's table of functions `Api` (a struct whose first member, abi_version, defaults to the
 // interface version this build expects), loaded on the first call (thread-safe; a failure is
@@ -37,14 +44,14 @@ const Api& loadModuleApi(const char* env, const std::vector<std::string>& candid
   std::lock_guard lock(mutex);
   if (api) return *api;
   // The entry point returns the table: a function of no arguments, called through its own type.
-  void* module = openModule(env, candidates, what);
+  const Module module = openModule(env, candidates, what);
   const auto entry = reinterpret_cast<const Api* (*)()>(moduleSymbol(module, symbol, what));
   const Api* table = entry();
   const int expected = Api{}.abi_version;
   if (!table || table->abi_version != expected) {
-    throw Error(what, "module of another segcat build (interface " +
-                          std::to_string(table ? table->abi_version : 0) + ", expected " +
-                          std::to_string(expected) + ")");
+    throw Error(module.path, what + " of another segcat build (interface " +
+                                 std::to_string(table ? table->abi_version : 0) + ", expected " +
+                                 std::to_string(expected) + ")");
   }
   api = table;
   return *api;

@@ -59,14 +59,15 @@ struct PclPeerModule {
 
 PclPeerModule loadPclPeerModule() {
   const std::string what = "PCL peer module";
-  void* handle = detail::openModule(
+  const detail::Module module = detail::openModule(
       "SEGCAT_PCL_PEER", {SEGCAT_PCL_PEER_BUILD_PATH, SEGCAT_PCL_PEER_INSTALL_PATH}, what);
-  auto symbol = [&](const char* name) { return detail::moduleSymbol(handle, name, what); };
+  auto symbol = [&](const char* name) { return detail::moduleSymbol(module, name, what); };
   const auto version = reinterpret_cast<decltype(&segcat_pcl_peer_abi_version)>(
       symbol("segcat_pcl_peer_abi_version"));
   if (version() != SEGCAT_PCL_PEER_ABI_VERSION) {
-    throw Error(what, "module of another segcat build (interface " + std::to_string(version()) +
-                          ", expected " + std::to_string(SEGCAT_PCL_PEER_ABI_VERSION) + ")");
+    throw Error(module.path, what + " of another segcat build (interface " +
+                                 std::to_string(version()) + ", expected " +
+                                 std::to_string(SEGCAT_PCL_PEER_ABI_VERSION) + ")");
   }
   PclPeerModule m;
   m.create = reinterpret_cast<decltype(m.create)>(symbol("segcat_pcl_peer_create"));

@@ -169,7 +169,6 @@ class ImageDecoder {
                     const std::string& where);
 
  private:
-  void load(const fs::path& file, int flags, cv::Mat& out);
   std::vector<unsigned char> bytes_;
   cv::Mat raw_;
   std::vector<float> table_;  // raw 16-bit value -> metres for table_decoding_

@@ -138,19 +138,12 @@ void jpegError(j_common_ptr info) {
 
 void jpegSilence(j_common_ptr, int) {}
 
-// A JPEG with an Exif block: cv::imdecode applies its orientation, so OpenCV decodes it.
-bool hasExif(const unsigned char* b, std::size_t n) {
-  std::size_t i = 2;
-  while (i + 4 <= n && b[i] == 0xFF) {
-    const int marker = b[i + 1];
-    if (marker == 0xDA || marker == 0xD9) return false;  // start of scan, end of image
-    if (marker == 0xD8 || marker == 0x01 || (marker >= 0xD0 && marker <= 0xD7)) {
-      i += 2;
-      continue;
+// Whether libjpeg saw an APP1 "Exif" marker (jpeg_save_markers before the header).
+bool hasExif(const jpeg_decompress_struct& info) {
+  for (jpeg_saved_marker_ptr m = info.marker_list; m != nullptr; m = m->next) {
+    if (m->marker == JPEG_APP0 + 1 && m->data_length >= 4 && std::memcmp(m->data, "Exif", 4) == 0) {
+      return true;
     }
-    const std::size_t length = (static_cast<std::size_t>(b[i + 2]) << 8) | b[i + 3];
-    if (marker == 0xE1 && i + 10 <= n && std::memcmp(b + i + 4, "Exif", 4) == 0) return true;
-    i += 2 + length;
   }
   return false;
 }
@@ -160,9 +153,11 @@ bool jpegHeader(jpeg_decompress_struct& info, JpegError& error, const unsigned c
   if (setjmp(error.jump)) return false;
   jpeg_create_decompress(&info);
   jpeg_mem_src(&info, data, static_cast<unsigned long>(size));
+  jpeg_save_markers(&info, JPEG_APP0 + 1, 16);  // enough of APP1 to see "Exif"
   jpeg_read_header(&info, TRUE);
   type = -1;
-  if (info.num_components == 4) return true;  // CMYK
+  // CMYK, and Exif (whose orientation cv::imdecode applies): OpenCV decodes them.
+  if (info.num_components == 4 || hasExif(info)) return true;
   if (flags == cv::IMREAD_COLOR || info.num_components != 1) {
     info.out_color_space = JCS_EXT_BGR;
     type = CV_8UC3;
@@ -186,7 +181,6 @@ bool jpegRows(jpeg_decompress_struct& info, JpegError& error, cv::Mat& image) {
 
 bool decodeJpeg(const unsigned char* data, std::size_t size, int flags, cv::Mat& image,
                 const std::string& where) {
-  if (hasExif(data, size)) return false;
   jpeg_decompress_struct info{};
   JpegError error{};
   info.err = jpeg_std_error(&error.manager);

@@ -102,7 +102,7 @@ std::optional<cv::Size> declaredImageSize(const std::vector<unsigned char>& b, s
 
 }  // namespace
 
-void ImageDecoder::load(const fs::path& file, int flags, cv::Mat& out) {
+void ImageDecoder::read(const fs::path& file, int flags, cv::Mat& out) {
   {
     std::error_code ec;
     if (!fs::exists(file, ec)) throw Error(file.string(), "no such file");
@@ -145,16 +145,12 @@ void ImageDecoder::load(const fs::path& file, int flags, cv::Mat& out) {
   decodeImage(bytes_, flags, out, file.string());
 }
 
-void ImageDecoder::read(const fs::path& file, int flags, cv::Mat& image) {
-  load(file, flags, image);
-}
-
 void ImageDecoder::readColor(const fs::path& file, cv::Mat& color) {
-  load(file, cv::IMREAD_COLOR, color);  // always 8-bit BGR
+  read(file, cv::IMREAD_COLOR, color);  // always 8-bit BGR
 }
 
 void ImageDecoder::readDepth(const fs::path& file, const DepthDecoding& decoding, cv::Mat& depth) {
-  load(file, cv::IMREAD_UNCHANGED, raw_);
+  read(file, cv::IMREAD_UNCHANGED, raw_);
   convertDepth(raw_, decoding, depth, file.string());
 }
 

@@ -19,7 +19,6 @@
 
 #include <algorithm>
 #include <atomic>
-#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <csignal>
@@ -311,27 +310,8 @@ OutputFolder::~OutputFolder() {
 
 namespace {
 
-void writeFramePng(const fs::path& staging, const std::string& sub, int frame,
-                   const cv::Mat& image) {
-  const fs::path folder = staging / sub;
-  std::error_code ec;
-  fs::create_directories(folder, ec);  // concurrent calls: the folder exists for every caller
-  writeImage(folder / frameFileName(frame), image);
-}
-
-}  // namespace
-
-void writeImage(const fs::path& file, const cv::Mat& image) {
-  std::string extension = file.extension().string();
-  std::transform(extension.begin(), extension.end(), extension.begin(),
-                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
-  if (extension != ".png" || !io::pngEncodable(image)) {
-    std::string error;
-    if (!detail::opencvExtras().write(file.string(), image, {}, error)) {
-      throw Error(file.string(), error);
-    }
-    return;
-  }
+// `image` (a pngEncodable type) as a PNG file, with segcat's encoder.
+void writePng(const fs::path& file, const cv::Mat& image) {
   thread_local std::vector<std::uint8_t> png;
   io::encodePng(image, png);
   std::FILE* out = std::fopen(file.c_str(), "wb");
@@ -340,6 +320,32 @@ void writeImage(const fs::path& file, const cv::Mat& image) {
   const bool written = std::fwrite(png.data(), 1, png.size(), out) == png.size();
   if (std::fclose(out) != 0 || !written) {
     throw Error(file.string(), "cannot write image (disk full?)");
+  }
+}
+
+void writeFramePng(const fs::path& staging, const std::string& sub, int frame,
+                   const cv::Mat& image) {
+  const fs::path folder = staging / sub;
+  std::error_code ec;
+  fs::create_directories(folder, ec);  // concurrent calls: the folder exists for every caller
+  const fs::path file = folder / frameFileName(frame);
+  if (io::pngEncodable(image)) {
+    writePng(file, image);
+  } else {
+    writeImage(file, image);
+  }
+}
+
+}  // namespace
+
+void writeImage(const fs::path& file, const cv::Mat& image) {
+  if (io::lower(file.extension().string()) == ".png" && io::pngEncodable(image)) {
+    writePng(file, image);
+    return;
+  }
+  std::string error;
+  if (!detail::opencvExtras().write(file.string(), image, {}, error)) {
+    throw Error(file.string(), error);
   }
 }
 

@@ -10,7 +10,6 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -40,11 +39,6 @@ struct VideoOutput::Writer {
 };
 
 namespace {
-
-std::string lowercase(std::string text) {
-  for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return text;
-}
 
 // The fourccs to try for a container, best first; empty when the extension is not supported.
 std::vector<std::string> fourccsFor(const std::string& extension) {
@@ -81,7 +75,7 @@ VideoOutput::VideoOutput(fs::path path, double fps, bool overwrite,
     : path_(std::move(path)), requested_fps_(fps), writer_(std::make_unique<Writer>()) {
   const std::string name = path_.string();
   if (path_.empty() || !path_.has_filename()) throw Error(name, "no video file name given");
-  const std::string extension = lowercase(path_.extension().string());
+  const std::string extension = io::lower(path_.extension().string());
   if (fourccsFor(extension).empty()) {
     throw Error(name, "unsupported video extension '" + path_.extension().string() +
                           "' (use .mp4, .mkv or .avi)");
@@ -147,7 +141,7 @@ void VideoOutput::open() {
     fps_ = fpsFromTimestamps(timestamps_);
     if (!(fps_ > 0.0) || !std::isfinite(fps_)) fps_ = kDefaultFps;
   }
-  for (const std::string& code : fourccsFor(lowercase(path_.extension().string()))) {
+  for (const std::string& code : fourccsFor(io::lower(path_.extension().string()))) {
     int fourcc = 0;  // as cv::VideoWriter::fourcc: the four characters, the first lowest
     for (int i = 3; i >= 0; --i) fourcc = (fourcc << 8) | static_cast<unsigned char>(code[i]);
     if (writer_->open(staging_.string(), fourcc, fps_, size_)) {
