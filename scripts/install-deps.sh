@@ -17,6 +17,7 @@ packages=(
   xvfb xdotool                          # the interactive-selection test
   jq                                    # scripts/eval_persistence.sh (make bench tables)
   python3-dev pybind11-dev python3-numpy python3-pytest  # the Python module (python/)
+  python3-opencv                        # scripts/sheet_segments.py (docs/detection.md, Paper)
 )
 if [ "${1:-}" = fuzz ]; then  # make fuzz only: clang++-14 with libFuzzer, ASan, UBSan
   packages+=(clang-14 libclang-rt-14-dev)
