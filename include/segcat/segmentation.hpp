@@ -86,6 +86,11 @@ struct SegmenterParams {
   // faces of a box). 0 = off.
   float crease_deg = 45.0f;
   int normal_radius = 3;  // cells (6 px at 640×480): half the window the normals are averaged over
+  // A crease line whose end lies within 2·(normal_radius + 1) cells of an outline (a depth-cut
+  // edge or missing depth) is continued along its direction to it: the normal windows lose their
+  // gradients near an outline, so creases stop short of it and the faces stay joined around the
+  // end (two faces of a cabinet meeting its top). false = the crease peaks alone.
+  bool crease_to_outline = true;
 
   // Region merging (thesis 4.4 and 7.1 "run a new Felzenszwalb algorithm on only the edges of the
   // super-pixels"): after the cleanup, adjacent segments are visited in order of the HSV-cone
@@ -185,6 +190,7 @@ class Segmenter {
   void buildGraph(const cv::Mat& color);
   void contourFilter(const cv::Mat& depth);
   void creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics);
+  void closeCreases(int gw, int gh, int cell, int max_cells);
   void sortEdges();
   template <bool kThesis>
   void superpixels();

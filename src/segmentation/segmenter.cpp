@@ -22,9 +22,9 @@ namespace json_detail {
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(
     SegmenterParams, T, k, A, D, depth_threshold, depth_adaptive, depth_noise_coeff,
     depth_threshold_min, hsv_bins, rule, threads, fill_gap, depth_slope, crease_deg, normal_radius,
-    merge_k, merge_edge_veto, merge_edge_min_width, merge_plane_coeff, merge_plane_min,
-    merge_normal_deg, merge_boundary, merge_max_cut, merge_prior_same, merge_prior_different, block,
-    border_band_min_valid, border_band_max_share)
+    crease_to_outline, merge_k, merge_edge_veto, merge_edge_min_width, merge_plane_coeff,
+    merge_plane_min, merge_normal_deg, merge_boundary, merge_max_cut, merge_prior_same,
+    merge_prior_different, block, border_band_min_valid, border_band_max_share)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const SegmenterParams& p) {
@@ -882,6 +882,7 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
       }
     }
   }
+  if (params_.crease_to_outline) closeCreases(gw, gh, cell, 2 * reach);
   // Cut every edge of a crease cell's pixels: the right edges of the cell's columns and the one
   // before it, the lower edges of its rows and the one above. The contour filter's histogram
   // moves with the keys (kAbsent and already cut keys stay; absent ones count in the spare slot),
@@ -913,6 +914,101 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
         std::uint16_t* kd = weight_down_.data() + static_cast<std::size_t>(y) * w;
         std::uint32_t* count = groupCount(y);
         for (int x = x0; x < x0 + cell; ++x) cutKey(count, kd[x]);
+      }
+    }
+  }
+}
+
+// The normals compared across a cell are averaged over windows reaching reach + radius cells
+// beyond it; near an outline those windows lose the gradients that span it, so a crease line
+// ends short of the outline and the two faces it separates stay joined around its end. Each end
+// of a line (a crease cell with no crease cell next to it in the line's direction) is traced
+// back to find the line's direction and, when an outline cell (a depth-cut or absent pixel edge:
+// a depth step, missing depth, the image border) lies within max_cells along it, continued to it
+// (bit 8). Ends are few, so only they are visited.
+void Segmenter::closeCreases(int gw, int gh, int cell, int max_cells) {
+  const int w = width_;
+  std::uint8_t* crease = crease_.data();
+  const auto at = [&](int i, int j) -> std::uint8_t {
+    return i < 0 || j < 0 || i >= gw || j >= gh
+               ? 0
+               : static_cast<std::uint8_t>(crease[static_cast<std::size_t>(j) * gw + i] & 7);
+  };
+  const auto outline = [&](int i, int j) {
+    if (i < 0 || j < 0 || i >= gw || j >= gh) return true;
+    for (int y = j * cell; y < (j + 1) * cell; ++y) {
+      const std::uint16_t* kr = weight_right_.data() + static_cast<std::size_t>(y) * w;
+      const std::uint16_t* kd = weight_down_.data() + static_cast<std::size_t>(y) * w;
+      for (int x = i * cell; x < (i + 1) * cell; ++x) {
+        if (kr[x] >= bins_ || kd[x] >= bins_) return true;  // cut, or kAbsent
+      }
+    }
+    return false;
+  };
+  // From end (i, j) of a line running along axis `along` (0: x, 1: y) in direction `step` (±1):
+  // back along the line for its mean sideways drift per cell, then forward to an outline.
+  const auto extend = [&](int i, int j, int along, int step) {
+    const auto cellAt = [&](int a, int s) { return along == 1 ? at(s, a) : at(a, s); };
+    int a = along == 1 ? j : i, side = along == 1 ? i : j;
+    const int a0 = a, side0 = side;
+    int traced = 0;
+    for (; traced < max_cells; ++traced) {  // trace back: the crease cell nearest sideways
+      const int back = a - step;
+      if (cellAt(back, side) != 0) {
+      } else if (cellAt(back, side - 1) != 0) {
+        --side;
+      } else if (cellAt(back, side + 1) != 0) {
+        ++side;
+      } else {
+        break;
+      }
+      a = back;
+    }
+    if (2 * traced < max_cells) return;  // a short fragment (noise), not a line
+    const double drift = static_cast<double>(side0 - side) / traced;
+    for (int k = 1; k <= max_cells; ++k) {
+      const int ak = a0 + k * step;
+      const int sk = side0 + static_cast<int>(std::lround(drift * k));
+      const int ci = along == 1 ? sk : ak, cj = along == 1 ? ak : sk;
+      if (at(ci, cj) != 0) return;  // meets another crease line
+      if (!outline(ci, cj)) continue;
+      for (int m = 1; m < k; ++m) {
+        const int am = a0 + m * step;
+        const int sm = side0 + static_cast<int>(std::lround(drift * m));
+        crease[static_cast<std::size_t>(along == 1 ? am : sm) * gw + (along == 1 ? sm : am)] |= 8;
+      }
+      return;
+    }
+  };
+  const std::size_t cells = static_cast<std::size_t>(gw) * gh;
+  for (std::size_t c0 = 0; c0 < cells; c0 += 8) {  // the peaks, 8 cells at a time (zero tail)
+    std::uint64_t word;
+    std::memcpy(&word, crease + c0, sizeof word);
+    word &= 0x0303030303030303ull;
+    while (word != 0) {
+      const int byte = __builtin_ctzll(word) / 8;
+      word &= ~(std::uint64_t{0xFF} << (8 * byte));
+      const std::size_t cell_index = c0 + static_cast<std::size_t>(byte);
+      const int i = static_cast<int>(cell_index % static_cast<std::size_t>(gw));
+      const int j = static_cast<int>(cell_index / static_cast<std::size_t>(gw));
+      const std::uint8_t c = at(i, j);
+      // Peaks along rows (bit 1) lie on lines running down the image; along columns (bit 2), on
+      // lines running across. An end has no crease cell beyond it.
+      if (c & 1) {
+        if (at(i - 1, j - 1) == 0 && at(i, j - 1) == 0 && at(i + 1, j - 1) == 0) {
+          extend(i, j, 1, -1);
+        }
+        if (at(i - 1, j + 1) == 0 && at(i, j + 1) == 0 && at(i + 1, j + 1) == 0) {
+          extend(i, j, 1, 1);
+        }
+      }
+      if (c & 2) {
+        if (at(i - 1, j - 1) == 0 && at(i - 1, j) == 0 && at(i - 1, j + 1) == 0) {
+          extend(i, j, 0, -1);
+        }
+        if (at(i + 1, j - 1) == 0 && at(i + 1, j) == 0 && at(i + 1, j + 1) == 0) {
+          extend(i, j, 0, 1);
+        }
       }
     }
   }

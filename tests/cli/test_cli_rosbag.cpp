@@ -123,8 +123,8 @@ TEST(CliRosbag, DetectOnABagOfTheSevenScenesFramesEqualsDetectOnTheFolder) {
   // A template learned on the folder, so that detect has something to find.
   const fs::path store = tmp / "store.json";
   const CommandResult learn =
-      runSegcat("learn " + shellQuote(folder) + " --category cabinet -t " + shellQuote(store) +
-                " --frame 0 --select-box 380,160,200,200 --count 10 --quiet");
+      runSegcat("learn " + shellQuote(folder) + " --category chair -t " + shellQuote(store) +
+                " --frame 0 --select-box 160,140,120,200 --count 20 --quiet");  // the chair
   ASSERT_EQ(learn.exit_code, 0) << learn.err;
 
   // The default motion (the poses): the folder's 4×4 matrices are read as the rotation of their

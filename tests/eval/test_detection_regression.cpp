@@ -37,13 +37,16 @@ TEST(DetectionRegression, CabinetOrbitLearnedFromTruthIsFoundAgain) {
   const auto counts = scoreRecorded(frames, store, matcher, eval);
   ASSERT_TRUE(counts.count("file_cabinet"));
   const CategoryCounts& c = counts.at("file_cabinet");
-  // Measured with the defaults (segmenter k 32 with the crease filter, the file cabinet's own σ,
-  // motion auto = the poses, the tracker scoring colour and centroid, the one learner from ground
-  // truth): 40 in view, 37 trackable, 3 missed (FN 0.075), 37 frames with a detection, none false.
+  // Measured with the defaults (segmenter k 32 with the crease filter continued to the outline,
+  // the file cabinet's own σ, motion auto = the poses, the tracker scoring colour and centroid,
+  // the one learner from ground truth): 40 in view, 37 trackable, 5 missed (FN 0.125), 35 frames
+  // with a detection, none false. (Without the continuation 3 missed: at 320×240 the crease
+  // between the cabinet's front and side also breaks in mid-height in some frames, so its faces
+  // are one segment in those and two in the others.)
   EXPECT_EQ(c.objects_in_view, 40);
   EXPECT_EQ(c.objects_trackable, 37);
-  EXPECT_EQ(c.objects_missed, 3);
-  EXPECT_EQ(c.frames_with_detection, 37);
+  EXPECT_EQ(c.objects_missed, 5);
+  EXPECT_EQ(c.frames_with_detection, 35);
   EXPECT_EQ(c.frames_with_false_detection, 0);
   EXPECT_LE(c.fnRate(), 0.25);
   EXPECT_LE(c.fpRate(), 0.10);

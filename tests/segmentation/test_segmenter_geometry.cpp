@@ -3,6 +3,7 @@
 // filter and region merging.
 #include "segcat/io.hpp"
 #include "segcat/segmentation.hpp"
+#include "segcat/synth.hpp"
 #include "test_support.hpp"
 
 #include <gtest/gtest.h>
@@ -309,6 +310,49 @@ TEST(SegmenterGeometry, TwoWallsOfOneColourMeetingInACornerAreTwoSegments) {
   Segmenter(no_creases).segment(f, s);
   cv::Mat right = left == 0;
   EXPECT_EQ(dominant(s.labels, left).first, dominant(s.labels, right).first);
+}
+
+TEST(SegmenterGeometry, ACreaseIsContinuedToTheOutlineItEndsShortOf) {
+  // A black file cabinet 3–3.8 m away on the office tour (seed 3, frame 120 of 300), its drawer
+  // fronts seen obliquely beside its side face, the depth with the sensor model (noise,
+  // disparity steps of ~3 cm, dropout on the black surfaces and its top). Near the top outline
+  // the normal windows lose their gradients, the crease between the two faces ends short of it,
+  // and the faces join around the end unless the crease is continued to the outline.
+  const synth::Scene scene = synth::makeScene("office-tour", 3);
+  synth::SynthParams params;
+  const auto poses = synth::makeCameraPath(scene, synth::PathKind::robot, 300, 3, params.path);
+  synth::Renderer renderer(scene, params, 3);
+  RgbdFrame f;
+  synth::FrameTruth truth;
+  renderer.render(poses[120], 120, f, truth);
+  const synth::SceneObject* cabinet = nullptr;  // the file cabinet filling most of the frame
+  int most = 0;
+  for (const synth::SceneObject& o : scene.objects) {
+    const int pixels = cv::countNonZero(truth.instances == o.instance_id);
+    if (o.category == synth::kFileCabinet && pixels > most) {
+      cabinet = &o;
+      most = pixels;
+    }
+  }
+  ASSERT_NE(cabinet, nullptr);
+  cv::Mat fronts(f.depth.size(), CV_8U, cv::Scalar(0)), side = fronts.clone();
+  for (const synth::Part& p : cabinet->parts) {
+    cv::Mat* mask = p.name == "body" ? &side : p.name.starts_with("drawer_") ? &fronts : nullptr;
+    if (mask) mask->setTo(255, (truth.parts == p.part_id) & (f.depth > 0.0f));
+  }
+  ASSERT_GT(cv::countNonZero(fronts), 3000);
+  ASSERT_GT(cv::countNonZero(side), 8000);
+  Segmentation s;
+  Segmenter().segment(f, s);
+  const auto [front_label, front_share] = dominant(s.labels, fronts);
+  const auto [side_label, side_share] = dominant(s.labels, side);
+  EXPECT_NE(front_label, side_label);
+  EXPECT_GT(front_share, 0.8);
+  EXPECT_GT(side_share, 0.8);
+  SegmenterParams peaks_only;
+  peaks_only.crease_to_outline = false;
+  Segmenter(peaks_only).segment(f, s);
+  EXPECT_EQ(dominant(s.labels, fronts).first, dominant(s.labels, side).first);
 }
 
 TEST(SegmenterGeometry, ANoisySlantedPlaneHasNoCreases) {
