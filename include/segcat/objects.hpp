@@ -311,7 +311,13 @@ struct MatcherParams {
   int border_memory_frames = 30;  // frames a detected track is remembered (1 s at 30 Hz)
   int border_min_sightings = 3;   // whole-view detections of a track before it counts at the border
   double border_min_area_fraction = 0.5;  // a border segment shows ≥ this × the ST's mean area
-  TemplateParams sigma;                   // σ floors and scale of every category not named below
+  // Partial views behind an occluder (ours; thesis 7.2 names occlusion as future work): a segment
+  // with at least this share of its boundary hidden by a nearer surface (SegmentInfo::occluded)
+  // is scored as a cut view like a border segment (one extent and the area may be smaller,
+  // elongation left out, centroid slack), without the border's recall: the occluder cuts it as
+  // the image border would. 0 = off (occluded segments are scored as whole views).
+  double occluded_min_share = 0.1;
+  TemplateParams sigma;  // σ floors and scale of every category not named below
   // Per category name: σ floors, scale and feature use replacing `sigma` for that category (how
   // far a category's members differ from the examples seen is a property of the category: door
   // panels come in many colours, refrigerators in few). Chosen per category by `segcat eval
@@ -356,6 +362,7 @@ struct MatchCandidate {
   bool touches_border = false;  // a pixel lies on the image border
   std::int64_t track_id = -1;   // tracking ID, -1 when unknown
   cv::Rect box;                 // bounding box of its pixels (the join's contact test), or empty
+  float occluded = 0.0f;  // SegmentInfo::occluded: share of its boundary a nearer surface hides
 };
 
 // Pairs of labels that touch in a label image (CV_32S; a pixel and its right or lower neighbour;
@@ -468,6 +475,11 @@ class Matcher {
                      bool at_border) const;
   // The size part of scoreSegment for a segment the image border cuts (MatcherParams).
   float borderSizeScore(const CompiledSegment& st, const SegmentFeatureVector& sfv) const;
+  bool cutView(const MatchCandidate& c) const {
+    return c.touches_border ||
+           (params_.occluded_min_share > 0.0 && c.occluded >= params_.occluded_min_share);
+  }
+
   // `distance_slack`, m: how far the centroid distance may be off without cost (border segments).
   float scoreEdge(const CompiledEdge& et, const SegmentFeatureVector& a,
                   const SegmentFeatureVector& b, float distance_slack) const;

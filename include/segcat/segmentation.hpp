@@ -20,6 +20,10 @@ struct SegmentInfo {
   // rows or columns along it that mostly have no depth (real sensors' registered depth leaves
   // 8–45 px; SegmenterParams::border_band_*). Its surface may go on out of view.
   bool touches_border = false;
+  // Share of its boundary (pixel edges to other labels, 0 included) across which the other side is
+  // nearer by more than the contour filter's depth threshold: a surface in front hides part of it
+  // (a door behind a cabinet, a cabinet behind a chair). 0..1.
+  float occluded = 0.0f;
 };
 
 // The output of the segmenter: compact labels 1..S, 0 = no depth.
@@ -201,6 +205,7 @@ class Segmenter {
   void reduceToBlocks(const RgbdFrame& frame);
   void expandLabels(const RgbdFrame& frame, Segmentation& out);
   void regionPriors(const Segmentation& out, std::span<const PriorSample> prior);
+  void markOccludedSegments(const cv::Mat& depth, Segmentation& out);
   int find(int x);
   int unite(int a, int b);  // roots a != b; returns the new root
 
@@ -266,6 +271,7 @@ class Segmenter {
   std::vector<std::uint32_t> pair_order_;
   std::vector<float> pair_weight_;
   std::vector<int> region_perimeter_;         // pixel edges to other labels (0 included)
+  std::vector<int> occluded_edges_;           // per label: boundary edges with a nearer other side
   std::vector<int> region_pixels_;            // pixels of each region (its root's: the merged size)
   std::vector<SegmentInfo> merged_segments_;  // the merged segments' info, swapped into the output
   std::vector<int> region_parent_;

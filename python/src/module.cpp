@@ -140,6 +140,7 @@ class PySegmenter {
       d["pixels"] = s.pixels;
       d["bbox"] = py::make_tuple(s.bbox.x, s.bbox.y, s.bbox.width, s.bbox.height);
       d["touches_border"] = s.touches_border;
+      d["occluded"] = s.occluded;
       list.append(d);
     }
     return list;
@@ -455,7 +456,7 @@ void bindCore(py::module_& m) {
            "`segcat segment` writes to labels/. Runs without holding the GIL.")
       .def_property_readonly("segments", &PySegmenter::segments,
                              "The last segment() call's segments: dicts with label, pixels, bbox "
-                             "(x, y, w, h) and touches_border.")
+                             "(x, y, w, h), touches_border and occluded.")
       .def("_params_json", &PySegmenter::paramsJson, "The parameters in use, as JSON text.");
 }
 

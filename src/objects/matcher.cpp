@@ -26,7 +26,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(
     MatcherParams, segment_match_threshold, edge_match_threshold, same_object_fraction,
     join_convex_faces, crease_max_normal_dot, crease_tolerance, face_max_length_ratio,
     face_max_flatness, fill_enclosed, match_border_segments, border_memory_frames,
-    border_min_sightings, border_min_area_fraction, sigma, category_sigma)
+    border_min_sightings, border_min_area_fraction, occluded_min_share, sigma, category_sigma)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const TemplateParams& p) {
@@ -337,7 +337,7 @@ void Matcher::rememberTracks(std::span<const MatchCandidate> segments) {
   for (std::size_t i = 0; i < segments.size(); ++i) {
     if (claimed_[i] <= 0 || segments[i].track_id < 0) continue;
     const int category = detections_[static_cast<std::size_t>(claimed_[i] - 1)].category_index;
-    const int whole = segments[i].touches_border ? 0 : 1;
+    const int whole = cutView(segments[i]) ? 0 : 1;
     const auto it = findTrack(memory_.begin(), memory_.begin() + remembered, segments[i].track_id);
     if (it != memory_.begin() + remembered) {
       it->sightings = (it->category == category ? it->sightings : 0) + whole;
@@ -374,8 +374,8 @@ void Matcher::matchTemplate(int t, std::span<const MatchCandidate> segments) {
     best_score_[i] = 0.0f;
     if (segments[i].touches_border && recalled_category_[i] != ct.category) continue;
     for (int k = 0; k < n; ++k) {
-      const float s = scoreSegment(segments_[ct.first_segment + k], segments[i].sfv,
-                                   segments[i].touches_border);
+      const float s =
+          scoreSegment(segments_[ct.first_segment + k], segments[i].sfv, cutView(segments[i]));
       if (s > seg_threshold) {
         sets_[k].push_back({i, s});
         best_score_[i] = std::max(best_score_[i], s);
@@ -402,12 +402,12 @@ void Matcher::matchTemplate(int t, std::span<const MatchCandidate> segments) {
       const CompiledSegment& st_b = segments_[ct.first_segment + b];
       for (const Hit& s : sets_[a]) {
         const MatchCandidate& cs = segments[s.segment];
-        const float slack_s = centroidSlack(st_a, cs.sfv, cs.touches_border);
+        const float slack_s = centroidSlack(st_a, cs.sfv, cutView(cs));
         for (const Hit& u : sets_[b]) {
           if (s.segment == u.segment) continue;
           const MatchCandidate& cu = segments[u.segment];
-          const float e = scoreEdge(et, cs.sfv, cu.sfv,
-                                    slack_s + centroidSlack(st_b, cu.sfv, cu.touches_border));
+          const float e =
+              scoreEdge(et, cs.sfv, cu.sfv, slack_s + centroidSlack(st_b, cu.sfv, cutView(cu)));
           if (e > edge_threshold) {
             links_.push_back({std::min(s.segment, u.segment), std::max(s.segment, u.segment), e});
           }

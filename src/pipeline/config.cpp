@@ -140,6 +140,7 @@ constexpr Range kRanges[] = {
     {"matcher.border_memory_frames", 0, 10000},
     {"matcher.border_min_sightings", 0, 10000},
     {"matcher.border_min_area_fraction", 0, 1},
+    {"matcher.occluded_min_share", 0, 1},
     {"matcher.sigma.sigma_scale", 0, kBig},
     {"matcher.sigma.length_floor", 0, kBig},
     {"matcher.sigma.width_floor", 0, kBig},

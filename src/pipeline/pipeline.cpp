@@ -171,6 +171,7 @@ void matchCandidates(const PipelineResult& result, std::vector<MatchCandidate>& 
     c.sfv = result.sfvs[i];
     c.pixels = infos[i].pixels;
     c.touches_border = infos[i].touches_border;
+    c.occluded = infos[i].occluded;
     c.box = infos[i].bbox;
     const bool has_track = i < tracked.size();
     c.consistent = has_track && tracked[i].consistent;
@@ -206,6 +207,7 @@ nlohmann::json segmentsToJson(const PipelineResult& result) {
     j["consistent"] = tracked && result.tracked.segments[s].consistent;
     j["pixels"] = infos[s].pixels;
     j["touches_border"] = infos[s].touches_border;
+    j["occluded"] = round(infos[s].occluded, 3);
     if (tracked) {
       j["mean_lifetime"] = round(result.tracked.segments[s].mean_lifetime, 3);
     }

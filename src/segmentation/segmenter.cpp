@@ -460,6 +460,7 @@ void Segmenter::finish(const RgbdFrame& frame, Segmentation& out,
     clock.addLap(timing_.blocks, cpu_timing_.blocks);  // after the reduction's time
   }
   markBorderSegments(out.labels, out.segments, params_);
+  markOccludedSegments(frame.depth, out);
   clock.addTotal(timing_.total, cpu_timing_.total);  // after prepare()'s
 }
 
@@ -1458,6 +1459,67 @@ SEGCAT_CLONES void relabelRow(int* __restrict labels, int w, const int* __restri
 }
 
 }  // namespace
+
+// SegmentInfo::occluded: the label boundaries are visited where a branch-free byte mask per row
+// says so (as in the region merging); an edge counts for both sides' boundary, and as occluded for
+// the farther side when the depths differ by more than the contour filter's threshold at their
+// mean. Across an edge to pixels without depth (the sensor's shadow beside an occluding edge), the
+// first pixel with depth up to kShadow pixels on decides.
+void Segmenter::markOccludedSegments(const cv::Mat& depth, Segmentation& out) {
+  const int w = out.labels.cols, h = out.labels.rows;
+  const auto labels_count = static_cast<std::size_t>(out.count()) + 1;
+  if (w == 0 || h == 0 || depth.size() != out.labels.size() || labels_count < 2) return;
+  detail::assignGrowing(region_perimeter_, labels_count, 0);
+  detail::assignGrowing(occluded_edges_, labels_count, 0);
+  int* boundary_edges = region_perimeter_.data();
+  int* occluded = occluded_edges_.data();
+  detail::assignGrowing(row_flags_, static_cast<std::size_t>(w) + 8, 0);  // zero tail
+  std::uint8_t* boundary = row_flags_.data();
+  const DepthThreshold threshold = depthThreshold(params_);
+  constexpr int kShadow = 8;  // px at 640×480
+  const int shadow = std::max(1, static_cast<int>(std::lround(kShadow * w / 640.0)));
+  // The depth of the first labelled pixel from (x, y) on in direction (dx, dy) within `shadow`
+  // pixels, or 0.
+  const auto beyond = [&](int x, int y, int dx, int dy) {
+    for (int k = 0; k < shadow; ++k, x += dx, y += dy) {
+      if (x < 0 || y < 0 || x >= w || y >= h) return 0.0f;
+      if (out.labels.ptr<int>(y)[x] != 0) return depth.ptr<float>(y)[x];
+    }
+    return 0.0f;
+  };
+  // Edge from (x, y) with label a to its neighbour (x + dx, y + dy) with label b.
+  const auto visit = [&](int x, int y, int dx, int dy, int a, int b) {
+    ++boundary_edges[a];
+    ++boundary_edges[b];
+    const float za = a != 0 ? depth.ptr<float>(y)[x] : beyond(x - dx, y - dy, -dx, -dy);
+    const float zb =
+        b != 0 ? depth.ptr<float>(y + dy)[x + dx] : beyond(x + 2 * dx, y + 2 * dy, dx, dy);
+    if ((a == 0 && b == 0) || !validDepth(za) || !validDepth(zb)) return;
+    const float step = threshold.at(0.5f * (za + zb));
+    if (a != 0 && za - zb > step) ++occluded[a];
+    if (b != 0 && zb - za > step) ++occluded[b];
+  };
+  for (int y = 0; y < h; ++y) {
+    const int* labels = out.labels.ptr<int>(y);
+    const int* below = y + 1 < h ? out.labels.ptr<int>(y + 1) : nullptr;
+    labelBoundaryRow(labels, below, w, boundary);
+    for (int x0 = 0; x0 < w; x0 += 8) {
+      std::uint64_t word;
+      std::memcpy(&word, boundary + x0, sizeof word);
+      while (word != 0) {
+        const int byte = __builtin_ctzll(word) / 8;
+        word &= ~(std::uint64_t{0xFF} << (8 * byte));
+        const int x = x0 + byte;
+        if (boundary[x] & 1) visit(x, y, 1, 0, labels[x], labels[x + 1]);
+        if (boundary[x] & 2) visit(x, y, 0, 1, labels[x], below[x]);
+      }
+    }
+  }
+  for (std::size_t l = 1; l < labels_count; ++l) {
+    out.segments[l - 1].occluded =
+        boundary_edges[l] > 0 ? static_cast<float>(occluded[l]) / boundary_edges[l] : 0.0f;
+  }
+}
 
 // Region merging: the region adjacency graph of the cleaned-up segments, its edges weighted by
 // the cone distance of the two segments' mean colours and visited in increasing order; two regions

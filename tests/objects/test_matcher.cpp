@@ -265,6 +265,33 @@ TEST(Matcher, ARecognisedTrackIsMatchedWhenTheBorderCutsIt) {
   EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
 }
 
+TEST(Matcher, ASegmentPartlyHiddenByANearerSurfaceIsACutViewWithoutRecall) {
+  Matcher matcher(paperAndChair(), unitMatcherParams());
+  // 60 % of the sheet, a tenth of its outline on a nearer surface, never seen whole before.
+  std::vector<MatchCandidate> frame = {cutPaper(4, 0.6f, false)};
+  frame[0].occluded = 0.1f;
+  auto found = matcher.match(frame, std::nullopt);
+  ASSERT_EQ(found.size(), 1u);
+  EXPECT_EQ(found[0].category, "paper");
+  EXPECT_FALSE(found[0].partial);  // partial says the image border cut it
+  // Less of its outline hidden: a whole, smaller sheet, which is no paper.
+  frame[0].occluded = 0.09f;
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
+  // Too little of the sheet left, or more than the template: not the sheet.
+  frame = {cutPaper(4, 0.45f, false)};
+  frame[0].occluded = 0.5f;
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
+  frame = {test::matchCandidate(5, door({0, 0, 2}), 1000, true, 7, false)};
+  frame[0].occluded = 0.5f;
+  EXPECT_TRUE(matcher.match(frame, std::nullopt).empty());
+  // occluded_min_share 0: scored as a whole view.
+  MatcherParams off = unitMatcherParams();
+  off.occluded_min_share = 0.0;
+  frame = {cutPaper(4, 0.6f, false)};
+  frame[0].occluded = 0.5f;
+  EXPECT_TRUE(Matcher(paperAndChair(), off).match(frame, std::nullopt).empty());
+}
+
 TEST(Matcher, ATrackIsForgottenAfterBorderMemoryFramesAndOnReset) {
   MatcherParams params = unitMatcherParams();
   params.border_memory_frames = 3;

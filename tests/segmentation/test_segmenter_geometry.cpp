@@ -355,6 +355,47 @@ TEST(SegmenterGeometry, ACreaseIsContinuedToTheOutlineItEndsShortOf) {
   EXPECT_EQ(dominant(s.labels, fronts).first, dominant(s.labels, side).first);
 }
 
+TEST(SegmenterGeometry, ASegmentHiddenInPartByANearerOneKnowsHowMuchOfItsOutline) {
+  // A door-coloured rectangle on a wall 3 m away, its lower part hidden by a box 1.5 m away, with
+  // a band of missing depth above the box (the sensor's shadow at an occluding edge) or without.
+  for (const int shadow : {0, 4}) {
+    RgbdFrame f;
+    f.intrinsics = Intrinsics{};
+    f.color.create(480, 640, CV_8UC3);
+    f.depth.create(480, 640, CV_32F);
+    std::mt19937 rng(12);
+    std::uniform_int_distribution<int> noise(-3, 3);
+    cv::Mat door(480, 640, CV_8U, cv::Scalar(0)), box = door.clone();
+    for (int v = 0; v < 480; ++v) {
+      for (int u = 0; u < 640; ++u) {
+        const bool in_box = u >= 150 && u < 490 && v >= 260;
+        const bool in_door = !in_box && u >= 200 && u < 440 && v >= 60;
+        cv::Vec3b c(150, 150, 150);
+        if (in_door) c = cv::Vec3b(40, 80, 140);
+        if (in_box) c = cv::Vec3b(90, 90, 90);
+        for (int k = 0; k < 3; ++k) c[k] = cv::saturate_cast<std::uint8_t>(c[k] + noise(rng));
+        f.color.at<cv::Vec3b>(v, u) = c;
+        f.depth.at<float>(v, u) = in_box ? 1.5f : 3.0f;
+        if (!in_box && u >= 150 && u < 490 && v >= 260 - shadow) f.depth.at<float>(v, u) = 0.0f;
+        if (in_door && v < 260 - shadow) door.at<std::uint8_t>(v, u) = 255;
+        if (in_box) box.at<std::uint8_t>(v, u) = 255;
+      }
+    }
+    Segmentation s;
+    Segmenter().segment(f, s);
+    const auto [door_label, door_share] = dominant(s.labels, door);
+    const auto [box_label, box_share] = dominant(s.labels, box);
+    ASSERT_GT(door_share, 0.95) << "shadow " << shadow;
+    ASSERT_GT(box_share, 0.95);
+    ASSERT_NE(door_label, dominant(s.labels, (door == 0) & (box == 0) & (f.depth > 0.0f)).first);
+    // The door's bottom edge, 240 of its ~2·(196 + 240) px of outline, lies on the box.
+    const float occluded = s.segments[static_cast<std::size_t>(door_label) - 1].occluded;
+    EXPECT_GT(occluded, 0.22f) << "shadow " << shadow;
+    EXPECT_LT(occluded, 0.32f) << "shadow " << shadow;
+    EXPECT_EQ(s.segments[static_cast<std::size_t>(box_label) - 1].occluded, 0.0f);
+  }
+}
+
 TEST(SegmenterGeometry, ANoisySlantedPlaneHasNoCreases) {
   // 60° incidence, 1.5 m, depth noise 3 mm·z² (7 mm at the far edge): still one segment.
   RgbdFrame f = slantedPlane(60.0, 1.5, 120);
