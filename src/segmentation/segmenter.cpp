@@ -1454,17 +1454,41 @@ SEGCAT_CLONES void labelBoundaryRow(const int* __restrict labels, const int* __r
   for (int x = 0; x < w; ++x) boundary[x] |= below[x] != labels[x] ? 2 : 0;
 }
 
+// Calls edge(x, y, down) for every pixel (x, y) whose label differs from its right neighbour's
+// (down false) or its lower neighbour's (down true), in raster order, for the rows while
+// more_rows() holds. A byte per pixel of a row (labelBoundaryRow, into `flags`: width + 8 bytes
+// with a zero tail) says where, and only its nonzero bytes are visited, 8 at a time: most of a
+// row is inside a segment.
+template <class Edge, class MoreRows>
+void forEachLabelBoundary(const cv::Mat& labels, std::uint8_t* flags, Edge&& edge,
+                          MoreRows&& more_rows) {
+  const int w = labels.cols, h = labels.rows;
+  for (int y = 0; y < h && more_rows(); ++y) {
+    labelBoundaryRow(labels.ptr<int>(y), y + 1 < h ? labels.ptr<int>(y + 1) : nullptr, w, flags);
+    for (int x0 = 0; x0 < w; x0 += 8) {
+      std::uint64_t word;
+      std::memcpy(&word, flags + x0, sizeof word);
+      while (word != 0) {
+        const int byte = __builtin_ctzll(word) / 8;
+        word &= ~(std::uint64_t{0xFF} << (8 * byte));
+        const int x = x0 + byte;
+        if (flags[x] & 1) edge(x, y, false);
+        if (flags[x] & 2) edge(x, y, true);
+      }
+    }
+  }
+}
+
 SEGCAT_CLONES void relabelRow(int* __restrict labels, int w, const int* __restrict new_label) {
   for (int x = 0; x < w; ++x) labels[x] = new_label[labels[x]];
 }
 
 }  // namespace
 
-// SegmentInfo::occluded: the label boundaries are visited where a branch-free byte mask per row
-// says so (as in the region merging); an edge counts for both sides' boundary, and as occluded for
-// the farther side when the depths differ by more than the contour filter's threshold at their
-// mean. Across an edge to pixels without depth (the sensor's shadow beside an occluding edge), the
-// first pixel with depth up to kShadow pixels on decides.
+// SegmentInfo::occluded: over the label boundaries (forEachLabelBoundary), an edge counts for both
+// sides' boundary, and as occluded for the farther side when the depths differ by more than the
+// contour filter's threshold at their mean. Across an edge to pixels without depth (the sensor's
+// shadow beside an occluding edge), the first pixel with depth up to kShadow pixels on decides.
 void Segmenter::markOccludedSegments(const cv::Mat& depth, Segmentation& out) {
   const int w = out.labels.cols, h = out.labels.rows;
   const auto labels_count = static_cast<std::size_t>(out.count()) + 1;
@@ -1474,7 +1498,6 @@ void Segmenter::markOccludedSegments(const cv::Mat& depth, Segmentation& out) {
   int* boundary_edges = region_perimeter_.data();
   int* occluded = occluded_edges_.data();
   detail::assignGrowing(row_flags_, static_cast<std::size_t>(w) + 8, 0);  // zero tail
-  std::uint8_t* boundary = row_flags_.data();
   const DepthThreshold threshold = depthThreshold(params_);
   constexpr int kShadow = 8;  // px at 640×480
   const int shadow = std::max(1, static_cast<int>(std::lround(kShadow * w / 640.0)));
@@ -1487,8 +1510,10 @@ void Segmenter::markOccludedSegments(const cv::Mat& depth, Segmentation& out) {
     }
     return 0.0f;
   };
-  // Edge from (x, y) with label a to its neighbour (x + dx, y + dy) with label b.
-  const auto visit = [&](int x, int y, int dx, int dy, int a, int b) {
+  // The edge from (x, y) to its right or lower neighbour.
+  const auto visit = [&](int x, int y, bool down) {
+    const int dx = down ? 0 : 1, dy = down ? 1 : 0;
+    const int a = out.labels.ptr<int>(y)[x], b = out.labels.ptr<int>(y + dy)[x + dx];
     ++boundary_edges[a];
     ++boundary_edges[b];
     const float za = a != 0 ? depth.ptr<float>(y)[x] : beyond(x - dx, y - dy, -dx, -dy);
@@ -1499,22 +1524,7 @@ void Segmenter::markOccludedSegments(const cv::Mat& depth, Segmentation& out) {
     if (a != 0 && za - zb > step) ++occluded[a];
     if (b != 0 && zb - za > step) ++occluded[b];
   };
-  for (int y = 0; y < h; ++y) {
-    const int* labels = out.labels.ptr<int>(y);
-    const int* below = y + 1 < h ? out.labels.ptr<int>(y + 1) : nullptr;
-    labelBoundaryRow(labels, below, w, boundary);
-    for (int x0 = 0; x0 < w; x0 += 8) {
-      std::uint64_t word;
-      std::memcpy(&word, boundary + x0, sizeof word);
-      while (word != 0) {
-        const int byte = __builtin_ctzll(word) / 8;
-        word &= ~(std::uint64_t{0xFF} << (8 * byte));
-        const int x = x0 + byte;
-        if (boundary[x] & 1) visit(x, y, 1, 0, labels[x], labels[x + 1]);
-        if (boundary[x] & 2) visit(x, y, 0, 1, labels[x], below[x]);
-      }
-    }
-  }
+  forEachLabelBoundary(out.labels, row_flags_.data(), visit, [] { return true; });
   for (std::size_t l = 1; l < labels_count; ++l) {
     out.segments[l - 1].occluded =
         boundary_edges[l] > 0 ? static_cast<float>(occluded[l]) / boundary_edges[l] : 0.0f;
@@ -1646,40 +1656,18 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
   };
   detail::assignGrowing(region_perimeter_, regions, 0);
   int* perimeter = region_perimeter_.data();
-  // Per row, a byte per pixel says whether its label differs from the right (1) and the lower
-  // (2) neighbour's, computed without branches; the pixels are then visited in raster order only
-  // where those bytes are nonzero, 8 at a time (most of a row is inside a segment).
-  detail::assignGrowing(row_flags_, static_cast<std::size_t>(w) + 8,
-                        0);  // zero tail: whole 8-byte words
-  std::uint8_t* boundary = row_flags_.data();
-  for (int y = 0; y < h && pairs * 2 < table; ++y) {
-    const int* labels = out.labels.ptr<int>(y);
-    const int* below = y + 1 < h ? out.labels.ptr<int>(y + 1) : nullptr;
-    const std::size_t row = static_cast<std::size_t>(y) * w;
-    labelBoundaryRow(labels, below, w, boundary);
-    for (int x0 = 0; x0 < w; x0 += 8) {
-      std::uint64_t word;
-      std::memcpy(&word, boundary + x0, sizeof word);
-      while (word != 0) {
-        const int byte = __builtin_ctzll(word) / 8;
-        word &= ~(std::uint64_t{0xFF} << (8 * byte));
-        const int x = x0 + byte;
-        const int a = labels[x];
-        if (boundary[x] & 1) {
-          const int b = labels[x + 1];
-          ++perimeter[a];
-          ++perimeter[b];
-          if (a != 0 && b != 0) add(a, b, weight_right_[row + x]);
-        }
-        if (boundary[x] & 2) {
-          const int b = below[x];
-          ++perimeter[a];
-          ++perimeter[b];
-          if (a != 0 && b != 0) add(a, b, weight_down_[row + x]);
-        }
-      }
-    }
-  }
+  detail::assignGrowing(row_flags_, static_cast<std::size_t>(w) + 8, 0);  // zero tail
+  forEachLabelBoundary(
+      out.labels, row_flags_.data(),
+      [&](int x, int y, bool down) {
+        const int a = out.labels.ptr<int>(y)[x];
+        const int b = down ? out.labels.ptr<int>(y + 1)[x] : out.labels.ptr<int>(y)[x + 1];
+        ++perimeter[a];
+        ++perimeter[b];
+        const std::size_t edge = static_cast<std::size_t>(y) * w + x;
+        if (a != 0 && b != 0) add(a, b, down ? weight_down_[edge] : weight_right_[edge]);
+      },
+      [&] { return pairs * 2 < table; });
 
   // 3. Pair weights (mean-colour distance) and their order.
   auto squaredColourDistance = [](const RegionStats& a, const RegionStats& b) {
