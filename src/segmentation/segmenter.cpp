@@ -83,6 +83,24 @@ class StageClock {
 constexpr float kMaxConeDistance = 2.0f;  // two opposite fully saturated hues
 constexpr int kReferencePixels = 640 * 480;
 
+// Calls fn(i) for every i in [0, n) whose byte has a bit of `mask` set (the bits as they were
+// when its 8-byte word was read), in increasing order, a word at a time: for sparse masks (label
+// boundaries, crease peaks). `bytes` holds n rounded up to 8 (a zero tail).
+template <class Fn>
+void forEachMarkedByte(const std::uint8_t* bytes, std::size_t n, std::uint8_t mask, Fn&& fn) {
+  const std::uint64_t word_mask = 0x0101010101010101ull * mask;
+  for (std::size_t i0 = 0; i0 < n; i0 += 8) {
+    std::uint64_t word;
+    std::memcpy(&word, bytes + i0, sizeof word);
+    word &= word_mask;
+    while (word != 0) {
+      const int byte = __builtin_ctzll(word) / 8;
+      word &= ~(std::uint64_t{0xFF} << (8 * byte));
+      fn(i0 + static_cast<std::size_t>(byte));
+    }
+  }
+}
+
 // Runs fn(block, row_begin, row_end) over [0, rows) on `threads` threads (contiguous row blocks
 // of rowBlock(rows, threads) rows, so the result is identical whatever the thread count as long as
 // fn writes only its own rows and its own per-block scratch).
@@ -862,27 +880,20 @@ void Segmenter::creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics)
       creasePeakRow(score_v + c, score_v + c - gw, score_v + c + gw, gw, threshold, 2, crease + c);
     }
   }
-  for (std::size_t c0 = 0; c0 < cells; c0 += 8) {
-    std::uint64_t word;
-    std::memcpy(&word, crease + c0, sizeof word);
-    word &= 0x0303030303030303ull;  // the peak bits, not the widening written meanwhile
-    while (word != 0) {
-      const int byte = __builtin_ctzll(word) / 8;
-      word &= ~(std::uint64_t{0xFF} << (8 * byte));
-      const std::size_t c = c0 + static_cast<std::size_t>(byte);
-      const std::uint8_t peak = crease[c];
-      if (peak & 1) {
-        const float v = score_h[c];
-        if (score_h[c - 1] >= 0.75f * v) crease[c - 1] |= 4;
-        if (score_h[c + 1] >= 0.75f * v) crease[c + 1] |= 4;
-      }
-      if (peak & 2) {
-        const float v = score_v[c];
-        if (score_v[c - gw] >= 0.75f * v) crease[c - gw] |= 4;
-        if (score_v[c + gw] >= 0.75f * v) crease[c + gw] |= 4;
-      }
+  // The peak bits (1, 2), not the widening written meanwhile.
+  forEachMarkedByte(crease, cells, 3, [&](std::size_t c) {
+    const std::uint8_t peak = crease[c];
+    if (peak & 1) {
+      const float v = score_h[c];
+      if (score_h[c - 1] >= 0.75f * v) crease[c - 1] |= 4;
+      if (score_h[c + 1] >= 0.75f * v) crease[c + 1] |= 4;
     }
-  }
+    if (peak & 2) {
+      const float v = score_v[c];
+      if (score_v[c - gw] >= 0.75f * v) crease[c - gw] |= 4;
+      if (score_v[c + gw] >= 0.75f * v) crease[c + gw] |= 4;
+    }
+  });
   if (params_.crease_to_outline) closeCreases(gw, gh, cell, 2 * reach);
   // Cut every edge of a crease cell's pixels: the right edges of the cell's columns and the one
   // before it, the lower edges of its rows and the one above. The contour filter's histogram
@@ -982,37 +993,29 @@ void Segmenter::closeCreases(int gw, int gh, int cell, int max_cells) {
     }
   };
   const std::size_t cells = static_cast<std::size_t>(gw) * gh;
-  for (std::size_t c0 = 0; c0 < cells; c0 += 8) {  // the peaks, 8 cells at a time (zero tail)
-    std::uint64_t word;
-    std::memcpy(&word, crease + c0, sizeof word);
-    word &= 0x0303030303030303ull;
-    while (word != 0) {
-      const int byte = __builtin_ctzll(word) / 8;
-      word &= ~(std::uint64_t{0xFF} << (8 * byte));
-      const std::size_t cell_index = c0 + static_cast<std::size_t>(byte);
-      const int i = static_cast<int>(cell_index % static_cast<std::size_t>(gw));
-      const int j = static_cast<int>(cell_index / static_cast<std::size_t>(gw));
-      const std::uint8_t c = at(i, j);
-      // Peaks along rows (bit 1) lie on lines running down the image; along columns (bit 2), on
-      // lines running across. An end has no crease cell beyond it.
-      if (c & 1) {
-        if (at(i - 1, j - 1) == 0 && at(i, j - 1) == 0 && at(i + 1, j - 1) == 0) {
-          extend(i, j, 1, -1);
-        }
-        if (at(i - 1, j + 1) == 0 && at(i, j + 1) == 0 && at(i + 1, j + 1) == 0) {
-          extend(i, j, 1, 1);
-        }
+  forEachMarkedByte(crease, cells, 3, [&](std::size_t cell_index) {  // the peaks
+    const int i = static_cast<int>(cell_index % static_cast<std::size_t>(gw));
+    const int j = static_cast<int>(cell_index / static_cast<std::size_t>(gw));
+    const std::uint8_t c = at(i, j);
+    // Peaks along rows (bit 1) lie on lines running down the image; along columns (bit 2), on
+    // lines running across. An end has no crease cell beyond it.
+    if (c & 1) {
+      if (at(i - 1, j - 1) == 0 && at(i, j - 1) == 0 && at(i + 1, j - 1) == 0) {
+        extend(i, j, 1, -1);
       }
-      if (c & 2) {
-        if (at(i - 1, j - 1) == 0 && at(i - 1, j) == 0 && at(i - 1, j + 1) == 0) {
-          extend(i, j, 0, -1);
-        }
-        if (at(i + 1, j - 1) == 0 && at(i + 1, j) == 0 && at(i + 1, j + 1) == 0) {
-          extend(i, j, 0, 1);
-        }
+      if (at(i - 1, j + 1) == 0 && at(i, j + 1) == 0 && at(i + 1, j + 1) == 0) {
+        extend(i, j, 1, 1);
       }
     }
-  }
+    if (c & 2) {
+      if (at(i - 1, j - 1) == 0 && at(i - 1, j) == 0 && at(i - 1, j + 1) == 0) {
+        extend(i, j, 0, -1);
+      }
+      if (at(i + 1, j - 1) == 0 && at(i + 1, j) == 0 && at(i + 1, j + 1) == 0) {
+        extend(i, j, 0, 1);
+      }
+    }
+  });
 }
 
 // Counting sort (thesis 4.3) of all present edges by key (uncut bins, then cut bins), stable in
@@ -1465,17 +1468,11 @@ void forEachLabelBoundary(const cv::Mat& labels, std::uint8_t* flags, Edge&& edg
   const int w = labels.cols, h = labels.rows;
   for (int y = 0; y < h && more_rows(); ++y) {
     labelBoundaryRow(labels.ptr<int>(y), y + 1 < h ? labels.ptr<int>(y + 1) : nullptr, w, flags);
-    for (int x0 = 0; x0 < w; x0 += 8) {
-      std::uint64_t word;
-      std::memcpy(&word, flags + x0, sizeof word);
-      while (word != 0) {
-        const int byte = __builtin_ctzll(word) / 8;
-        word &= ~(std::uint64_t{0xFF} << (8 * byte));
-        const int x = x0 + byte;
-        if (flags[x] & 1) edge(x, y, false);
-        if (flags[x] & 2) edge(x, y, true);
-      }
-    }
+    forEachMarkedByte(flags, static_cast<std::size_t>(w), 3, [&](std::size_t i) {
+      const int x = static_cast<int>(i);
+      if (flags[x] & 1) edge(x, y, false);
+      if (flags[x] & 2) edge(x, y, true);
+    });
   }
 }
 
