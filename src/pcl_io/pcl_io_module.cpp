@@ -9,40 +9,37 @@ namespace {
 
 using segcat::pcl_io::Api;
 
-void quiet() {
-  static const bool once = [] {
+// Runs a PCDReader call with PCL's own messages silenced (once) and its exceptions caught: their
+// message in `error`, status −1.
+template <class Call>
+int guarded(std::string& error, Call&& call) {
+  static const bool quiet = [] {
     pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
     return true;
   }();
-  (void)once;
+  (void)quiet;
+  Eigen::Vector4f origin;
+  Eigen::Quaternionf orientation;
+  int version = 0;
+  try {
+    return call(pcl::PCDReader(), origin, orientation, version);
+  } catch (const std::exception& e) {
+    error = e.what();
+    return -1;
+  }
 }
 
 int readHeader(const std::string& file, pcl::PCLPointCloud2& cloud, int& data_type,
                unsigned int& data_index, std::string& error) {
-  quiet();
-  Eigen::Vector4f origin;
-  Eigen::Quaternionf orientation;
-  int version = 0;
-  try {
-    return pcl::PCDReader().readHeader(file, cloud, origin, orientation, version, data_type,
-                                       data_index);
-  } catch (const std::exception& e) {
-    error = e.what();
-    return -1;
-  }
+  return guarded(error, [&](pcl::PCDReader reader, auto& origin, auto& orientation, int& version) {
+    return reader.readHeader(file, cloud, origin, orientation, version, data_type, data_index);
+  });
 }
 
 int read(const std::string& file, pcl::PCLPointCloud2& cloud, std::string& error) {
-  quiet();
-  Eigen::Vector4f origin;
-  Eigen::Quaternionf orientation;
-  int version = 0;
-  try {
-    return pcl::PCDReader().read(file, cloud, origin, orientation, version);
-  } catch (const std::exception& e) {
-    error = e.what();
-    return -1;
-  }
+  return guarded(error, [&](pcl::PCDReader reader, auto& origin, auto& orientation, int& version) {
+    return reader.read(file, cloud, origin, orientation, version);
+  });
 }
 
 const Api kApi{segcat::pcl_io::kAbiVersion, readHeader, read};

@@ -957,37 +957,43 @@ void Segmenter::closeCreases(int gw, int gh, int cell, int max_cells) {
     }
     return false;
   };
-  // From end (i, j) of a line running along axis `along` (0: x, 1: y) in direction `step` (±1):
-  // back along the line for its mean sideways drift per cell, then forward to an outline.
+  // From peak (i, j) of a line running along axis `along` (0: x, 1: y), towards `step` (±1): when
+  // it is an end (no crease cell beyond it), back along the line for its mean sideways drift per
+  // cell, then forward to an outline. Cells are addressed by (a along the axis, s across it).
   const auto extend = [&](int i, int j, int along, int step) {
-    const auto cellAt = [&](int a, int s) { return along == 1 ? at(s, a) : at(a, s); };
-    int a = along == 1 ? j : i, side = along == 1 ? i : j;
-    const int a0 = a, side0 = side;
-    int traced = 0;
-    for (; traced < max_cells; ++traced) {  // trace back: the crease cell nearest sideways
-      const int back = a - step;
-      if (cellAt(back, side) != 0) {
-      } else if (cellAt(back, side - 1) != 0) {
+    const auto index = [&](int a, int s) { return along == 1 ? std::pair(s, a) : std::pair(a, s); };
+    const auto crease_at = [&](int a, int s) {
+      const auto [ci, cj] = index(a, s);
+      return at(ci, cj) != 0;
+    };
+    const int a0 = along == 1 ? j : i, s0 = along == 1 ? i : j;
+    if (crease_at(a0 + step, s0 - 1) || crease_at(a0 + step, s0) || crease_at(a0 + step, s0 + 1)) {
+      return;
+    }
+    int a = a0, side = s0, traced = 0;
+    // Trace back: the crease cell straight behind, else the one beside it.
+    for (; traced < max_cells; ++traced, a -= step) {
+      if (crease_at(a - step, side)) continue;
+      if (crease_at(a - step, side - 1)) {
         --side;
-      } else if (cellAt(back, side + 1) != 0) {
+      } else if (crease_at(a - step, side + 1)) {
         ++side;
       } else {
         break;
       }
-      a = back;
     }
     if (2 * traced < max_cells) return;  // a short fragment (noise), not a line
-    const double drift = static_cast<double>(side0 - side) / traced;
+    const double drift = static_cast<double>(s0 - side) / traced;
+    const auto ahead = [&](int k) {
+      return index(a0 + k * step, s0 + static_cast<int>(std::lround(drift * k)));
+    };
     for (int k = 1; k <= max_cells; ++k) {
-      const int ak = a0 + k * step;
-      const int sk = side0 + static_cast<int>(std::lround(drift * k));
-      const int ci = along == 1 ? sk : ak, cj = along == 1 ? ak : sk;
+      const auto [ci, cj] = ahead(k);
       if (at(ci, cj) != 0) return;  // meets another crease line
       if (!outline(ci, cj)) continue;
       for (int m = 1; m < k; ++m) {
-        const int am = a0 + m * step;
-        const int sm = side0 + static_cast<int>(std::lround(drift * m));
-        crease[static_cast<std::size_t>(along == 1 ? am : sm) * gw + (along == 1 ? sm : am)] |= 8;
+        const auto [mi, mj] = ahead(m);
+        crease[static_cast<std::size_t>(mj) * gw + mi] |= 8;
       }
       return;
     }
@@ -996,24 +1002,11 @@ void Segmenter::closeCreases(int gw, int gh, int cell, int max_cells) {
   forEachMarkedByte(crease, cells, 3, [&](std::size_t cell_index) {  // the peaks
     const int i = static_cast<int>(cell_index % static_cast<std::size_t>(gw));
     const int j = static_cast<int>(cell_index / static_cast<std::size_t>(gw));
-    const std::uint8_t c = at(i, j);
     // Peaks along rows (bit 1) lie on lines running down the image; along columns (bit 2), on
-    // lines running across. An end has no crease cell beyond it.
-    if (c & 1) {
-      if (at(i - 1, j - 1) == 0 && at(i, j - 1) == 0 && at(i + 1, j - 1) == 0) {
-        extend(i, j, 1, -1);
-      }
-      if (at(i - 1, j + 1) == 0 && at(i, j + 1) == 0 && at(i + 1, j + 1) == 0) {
-        extend(i, j, 1, 1);
-      }
-    }
-    if (c & 2) {
-      if (at(i - 1, j - 1) == 0 && at(i - 1, j) == 0 && at(i - 1, j + 1) == 0) {
-        extend(i, j, 0, -1);
-      }
-      if (at(i + 1, j - 1) == 0 && at(i + 1, j) == 0 && at(i + 1, j + 1) == 0) {
-        extend(i, j, 0, 1);
-      }
+    // lines running across.
+    for (const int step : {-1, 1}) {
+      if (crease[cell_index] & 1) extend(i, j, 1, step);
+      if (crease[cell_index] & 2) extend(i, j, 0, step);
     }
   });
 }
