@@ -279,8 +279,9 @@ struct MatcherParams {
   double segment_match_threshold = 0.25;  // SegmentMatch score must exceed this (thesis 5.4.1)
   double edge_match_threshold = 0.75;     // EdgeMatch score must exceed this (thesis 5.4.2)
   // One object seen as several instances (a refrigerator's front and side face each matching a
-  // one-ST template): an instance whose centroid lies within this × the template's extent (its
-  // largest ST's mean length; the larger of the two templates') of an accepted detection of the
+  // one-ST template, a chair's seat and back each matching one): an instance whose centroid lies
+  // within this × the category's extent (over its templates, the largest ST mean length or, for a
+  // pair of STs, their mean distance plus half of each length) of an accepted detection of the
   // same category joins that detection instead of becoming a second one. 0 = off (the thesis).
   double same_object_fraction = 0.5;
   // Box-like objects (a cabinet's top, front and side, a refrigerator's front and side): a planar
@@ -293,6 +294,15 @@ struct MatcherParams {
   double crease_tolerance = 0.05;      // m: slack of the touching tests (depth noise, edge pixels)
   double face_max_length_ratio = 2.0;  // a joined face's length ≤ this × the matched segment's
   double face_max_flatness = 0.02;     // a joined face is planar (λ3/Σλ; planes ~0.001)
+  // Coplanar rims (ours, issue 16 masks): a door's frame, a panel's other pieces — segments no
+  // detection holds, on a matched segment's plane, touching it, and lying within its bounding box
+  // (grown by twice their own thickness for a thin rim: a frame around the panel, not the wall
+  // beside it) join its detection (joinConvexFaces). false = faces at convex creases only.
+  bool join_coplanar_rims = true;
+  double rim_min_normal_dot = 0.906;  // |n_a·n_b| at least: within 25° of the matched plane
+  double rim_max_pixel_ratio = 0.6;   // a thin rim's pixels ≤ this × the matched segment's
+  int rim_box_slack =
+      4;  // px: a larger rim lies within the matched box grown by this (edge pixels)
   // Objects mask: pixels no detection covers (unmatched fragments, pixels without depth) that a
   // detection's segments wholly enclose — not 4-connected to the outside of its bounding box
   // through pixels it does not cover — belong to it (issue 16: masks without holes). Pixels of
@@ -446,7 +456,7 @@ class Matcher {
     int first_segment = 0;  // into segments_
     int segment_count = 0;
     int first_edge = 0;   // into edges_
-    float extent = 0.0f;  // m: the largest ST's mean length (same_object_fraction)
+    float extent = 0.0f;  // m: the object's size, ST lengths and ST pairs' reach (see the ctor)
   };
   struct Hit {    // a candidate segment in an ST's set
     int segment;  // index into the frame's candidates
@@ -493,6 +503,9 @@ class Matcher {
   bool meetsDetectionAtCrease(int detection, const Found& f,
                               std::span<const MatchCandidate> segments);
   bool faceOf(const MatchCandidate& matched, const MatchCandidate& face);
+  // Whether `rim` lies on `matched`'s plane around it and touches it (join_coplanar_rims).
+  bool rimOf(const MatchCandidate& matched, const MatchCandidate& rim);
+  bool touches(const MatchCandidate& a, const MatchCandidate& b);
   void joinConvexFaces(std::span<const MatchCandidate> segments, std::size_t produced);
   // Per candidate: the category its track was last detected as within border_memory_frames, or −1.
   void recallTracks(std::span<const MatchCandidate> segments);
@@ -505,6 +518,7 @@ class Matcher {
   std::vector<CompiledSegment> segments_;
   std::vector<CompiledEdge> edges_;
   std::vector<CompiledTemplate> templates_;
+  std::vector<float> category_extent_;  // per category: its templates' largest extent, m
 
   // Per-frame working memory, reused.
   std::vector<int> eligible_;           // indices of the candidates that may be matched
@@ -527,7 +541,6 @@ class Matcher {
                               // it joined detection k as a face, 0 when no detection holds it
   std::vector<Detection> detections_;
   std::vector<double> detection_pixels_;  // per detection: its pixels (centroid weights)
-  std::vector<float> detection_extent_;   // per detection: its template's extent
   std::size_t detection_count_ = 0;
   std::vector<std::uint16_t> detection_of_label_;  // per label: detection index + 1, 0 = none
   std::vector<cv::Rect> detection_box_;            // per detection: its painted pixels' box

@@ -25,8 +25,9 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(TemplateParams, sigma_scale, len
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(
     MatcherParams, segment_match_threshold, edge_match_threshold, same_object_fraction,
     join_convex_faces, crease_max_normal_dot, crease_tolerance, face_max_length_ratio,
-    face_max_flatness, fill_enclosed, match_border_segments, border_memory_frames,
-    border_min_sightings, border_min_area_fraction, occluded_min_share, sigma, category_sigma)
+    face_max_flatness, join_coplanar_rims, rim_min_normal_dot, rim_max_pixel_ratio, rim_box_slack,
+    fill_enclosed, match_border_segments, border_memory_frames, border_min_sightings,
+    border_min_area_fraction, occluded_min_share, sigma, category_sigma)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const TemplateParams& p) {
@@ -185,6 +186,7 @@ Matcher::Matcher(const TemplateStore& store, MatcherParams params) : params_(par
   const double edge_cut = erfcInverse(params_.edge_match_threshold);
   const auto infinity = std::numeric_limits<float>::infinity();
   int max_segments = 0;
+  category_extent_.assign(store.categories.size(), 0.0f);
   for (std::size_t c = 0; c < store.categories.size(); ++c) {
     const Category& category = store.categories[c];
     category_names_.push_back(category.name);
@@ -218,6 +220,16 @@ Matcher::Matcher(const TemplateStore& store, MatcherParams params) : params_(par
         }
         edges_.push_back(ce);
       }
+      // The object's size: its STs' mean lengths, and for each pair of STs the distance of
+      // their centroids plus half of each length (a chair's seat and back).
+      for (int a = 0; a < ct.segment_count; ++a) {
+        for (int b = a + 1; b < ct.segment_count; ++b) {
+          const double reach = t.edge(a, b).mean(kDistance) +
+                               0.5 * (t.segments[a].mean(kLength) + t.segments[b].mean(kLength));
+          ct.extent = std::max(ct.extent, static_cast<float>(reach));
+        }
+      }
+      category_extent_[c] = std::max(category_extent_[c], ct.extent);
       templates_.push_back(ct);
       max_segments = std::max(max_segments, ct.segment_count);
     }
@@ -572,8 +584,7 @@ std::span<const Detection> Matcher::matchFrame(
       for (std::size_t k = 0; k < produced; ++k) {
         const Detection& d = detections_[k];
         if (d.category_index != ct.category) continue;
-        const double reach =
-            params_.same_object_fraction * std::max(ct.extent, detection_extent_[k]);
+        const double reach = params_.same_object_fraction * category_extent_[ct.category];
         const double distance = (d.centroid - centroid).norm();
         if (distance < nearest &&
             (distance <= reach || (params_.join_convex_faces &&
@@ -590,11 +601,9 @@ std::span<const Detection> Matcher::matchFrame(
       if (produced == detections_.size()) {
         detections_.emplace_back();
         detection_pixels_.push_back(0.0);
-        detection_extent_.push_back(0.0f);
       }
       Detection& d = detections_[produced];
       detection_pixels_[produced] = pixels;
-      detection_extent_[produced] = ct.extent;
       ++produced;
       d.category = category_names_[ct.category];
       d.category_index = ct.category;
@@ -663,9 +672,9 @@ bool Matcher::meetsDetectionAtCrease(int detection, const Found& f,
   return false;
 }
 
-// Every segment no detection holds that meets a matched segment at a convex crease joins that
-// segment's detection (the first such segment in candidate order: deterministic); joined faces
-// do not bring further faces in, so a detection grows by one crease at most.
+// Every segment no detection holds that meets a matched segment at a convex crease, or is a
+// coplanar rim of one, joins that segment's detection (the first such segment in candidate order:
+// deterministic); joined segments do not bring further ones in, so a detection grows by one step.
 void Matcher::joinConvexFaces(std::span<const MatchCandidate> segments, std::size_t produced) {
   if (produced == 0) return;
   const std::size_t count = segments.size();
@@ -675,9 +684,9 @@ void Matcher::joinConvexFaces(std::span<const MatchCandidate> segments, std::siz
     if (!(face.flatness <= params_.face_max_flatness) || face.length <= 0.0f) continue;
     for (std::size_t j = 0; j < count; ++j) {
       if (claimed_[j] <= 0) continue;  // matched segments only
-      if (face.length > params_.face_max_length_ratio * segments[j].sfv.length ||
-          !faceOf(segments[j], segments[i]))
-        continue;
+      const bool is_face = face.length <= params_.face_max_length_ratio * segments[j].sfv.length &&
+                           faceOf(segments[j], segments[i]);
+      if (!is_face && !(params_.join_coplanar_rims && rimOf(segments[j], segments[i]))) continue;
       const int k = claimed_[j] - 1;
       claimed_[i] = -(k + 1);
       Detection& d = detections_[static_cast<std::size_t>(k)];
@@ -694,12 +703,34 @@ void Matcher::joinConvexFaces(std::span<const MatchCandidate> segments, std::siz
 // Whether `face` meets `matched` at a convex crease, and touches it in the image when the frame's
 // adjacency is known.
 bool Matcher::faceOf(const MatchCandidate& matched, const MatchCandidate& face) {
-  if (!meetAtConvexCrease(matched.sfv, face.sfv, params_)) return false;
-  if (labels_ != nullptr) return touchInImage(*labels_, matched, face);
+  return meetAtConvexCrease(matched.sfv, face.sfv, params_) && touches(matched, face);
+}
+
+// A rim is either a small segment (≤ rim_max_pixel_ratio × the matched one's pixels) within the
+// matched box grown by twice its thickness, pixels / (box width + height) — a strip's width, about
+// 1.5 × it for a frame around three sides — or a segment of any size within the matched box grown
+// by rim_box_slack (the panel inside a matched door frame). A coplanar wall reaches beyond both.
+bool Matcher::rimOf(const MatchCandidate& matched, const MatchCandidate& rim) {
+  if (matched.box.empty() || rim.box.empty()) return false;
+  const SegmentFeatureVector& m = matched.sfv;
+  if (std::abs(m.normal.dot(rim.sfv.normal)) < params_.rim_min_normal_dot ||
+      std::abs((rim.sfv.centroid - m.centroid).dot(m.normal)) > params_.crease_tolerance)
+    return false;
+  const bool small = rim.pixels <= params_.rim_max_pixel_ratio * matched.pixels;
+  const int margin =
+      small ? 2 * rim.pixels / std::max(1, rim.box.width + rim.box.height) : params_.rim_box_slack;
+  const cv::Rect grown(matched.box.x - margin, matched.box.y - margin,
+                       matched.box.width + 2 * margin, matched.box.height + 2 * margin);
+  return (rim.box & grown) == rim.box && touches(matched, rim);
+}
+
+// Whether a and b touch in the image when the frame's adjacency is known (else true).
+bool Matcher::touches(const MatchCandidate& a, const MatchCandidate& b) {
+  if (labels_ != nullptr) return touchInImage(*labels_, a, b);
   if (adjacency_ == nullptr) return true;
-  const auto a = static_cast<std::uint64_t>(std::min(matched.label, face.label));
-  const auto b = static_cast<std::uint64_t>(std::max(matched.label, face.label));
-  return std::binary_search(adjacency_->begin(), adjacency_->end(), a << 32 | b);
+  const auto lo = static_cast<std::uint64_t>(std::min(a.label, b.label));
+  const auto hi = static_cast<std::uint64_t>(std::max(a.label, b.label));
+  return std::binary_search(adjacency_->begin(), adjacency_->end(), lo << 32 | hi);
 }
 
 void adjacentLabelPairs(const cv::Mat& labels, std::vector<std::uint64_t>& out) {

@@ -1,6 +1,7 @@
 #include "segcat/objects.hpp"
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 #include "sfv_fixtures.hpp"
 
 #include <algorithm>
@@ -434,6 +435,32 @@ TEST(Matcher, InstancesOfOneObjectJoinIntoOneDetection) {
   EXPECT_EQ(plain.match(frame, std::nullopt).size(), 3u);
 }
 
+// A chair's seat and back, each matched by a one-ST template, 0.36 m apart: beyond 0.5 × the
+// longest ST (0.5 m), so two detections, until the store also holds a two-ST chair (a green one,
+// which matches nothing here) whose seat and back reach 0.36 + (0.45 + 0.5) / 2 m: the category's
+// extent, within which the two join. A second chair 1.5 m away stays apart.
+TEST(Matcher, TheCategorysLargestTemplateSetsHowFarPartsOfOneObjectMayLie) {
+  TemplateStore store;
+  Category& chair = store.category("chair");
+  chair.templates.push_back(learnFrom({seat({0, 0.3f, 2.0f})}));
+  chair.templates.push_back(learnFrom({back({0, 0.0f, 2.2f})}));
+  const std::vector<MatchCandidate> frame = {
+      candidate(1, seat({0, 0.3f, 2.0f})), candidate(2, back({0, 0.0f, 2.2f})),
+      candidate(3, seat({1.5f, 0.3f, 2.0f})), candidate(4, back({1.5f, 0.0f, 2.2f}))};
+  const auto labelsFound = [&frame](const TemplateStore& s) {
+    Matcher matcher(s, unitMatcherParams());
+    std::vector<std::vector<int>> out;
+    for (const Detection& d : matcher.match(frame, std::nullopt)) out.push_back(d.labels);
+    std::sort(out.begin(), out.end());
+    return out;
+  };
+  EXPECT_EQ(labelsFound(store), (std::vector<std::vector<int>>{{1}, {2}, {3}, {4}}));
+  SegmentFeatureVector green_seat = seat({0, 0.3f, 2.0f}), green_back = back({0, 0.0f, 2.2f});
+  green_seat.hue = green_back.hue = 60;
+  chair.templates.push_back(learnFrom({green_seat, green_back}));
+  EXPECT_EQ(labelsFound(store), (std::vector<std::vector<int>>{{1, 2}, {3, 4}}));
+}
+
 // A cabinet 2 m in front of the camera (y down): its front face, its top seen from above, the
 // floor in front of it and the wall behind it.
 SegmentFeatureVector cabinetFront(float x = 0.0f) {
@@ -549,6 +576,48 @@ TEST(Matcher, InstancesMeetingAtAConvexCreaseAreOneDetection) {
   params.join_convex_faces = false;
   Matcher plain(store, params);
   EXPECT_EQ(plain.match(frame, std::nullopt).size(), 2u);
+}
+
+// A door panel matched, in a 100×110 label image: its frame (a ⊓ strip on the panel's plane)
+// joins; the wall around (coplanar, but its box reaches beyond the panel's), a coplanar strip
+// running off along the wall, and the handle (8 cm in front of the plane) do not.
+TEST(Matcher, CoplanarRimsAroundAMatchedSegmentJoinItsDetection) {
+  TemplateStore store;
+  store.category("door").templates.push_back(learnFrom({door({0, 0, 3})}));
+  cv::Mat labels(110, 100, CV_32S, cv::Scalar(3));  // 3: the wall
+  labels(cv::Rect(26, 6, 4, 94)).setTo(2);          // 2: the frame's left jamb
+  labels(cv::Rect(26, 6, 44, 4)).setTo(2);          // and its head
+  labels(cv::Rect(30, 10, 40, 90)).setTo(1);        // 1: the panel, x 30..69, y 10..99
+  labels(cv::Rect(70, 50, 30, 4)).setTo(4);         // 4: a strip along the wall
+  labels(cv::Rect(60, 50, 4, 6)).setTo(5);          // 5: the handle
+  auto make = [&labels](int label, const SegmentFeatureVector& sfv) {
+    MatchCandidate c = test::matchCandidate(label, sfv, cv::countNonZero(labels == label));
+    c.box = cv::boundingRect(labels == label);
+    c.touches_border =
+        c.box.x == 0 || c.box.y == 0 || c.box.br().x == labels.cols || c.box.br().y == labels.rows;
+    return c;
+  };
+  const std::vector<MatchCandidate> frame = {
+      make(1, door({0, 0, 3})), make(2, makeSfv(2.1f, 0.1f, 20, kFacing, {-0.45f, -0.05f, 3.0f})),
+      make(3, makeSfv(4.0f, 3.0f, 90, kFacing, {0, 0, 3.02f})),
+      make(4, makeSfv(0.6f, 0.05f, 90, kFacing, {0.75f, 0, 3.0f})),
+      make(5, makeSfv(0.1f, 0.05f, 0, kFacing, {0.35f, 0, 2.92f}))};
+  MatcherParams params = unitMatcherParams();
+  const auto labelsOfTheDoor = [&](const MatcherParams& p) {
+    Matcher matcher(store, p);
+    const auto found = matcher.match(frame, std::nullopt, &labels);
+    return found.size() == 1 ? found[0].labels : std::vector<int>{};
+  };
+  EXPECT_EQ(labelsOfTheDoor(params), (std::vector<int>{1, 2}));
+  // Counted as a larger rim (pixel ratio 0), the frame must lie within the panel's box grown by
+  // rim_box_slack: it reaches 4 px beyond it on the left and at the top.
+  params.rim_max_pixel_ratio = 0.0;
+  EXPECT_EQ(labelsOfTheDoor(params), (std::vector<int>{1, 2}));
+  params.rim_box_slack = 3;
+  EXPECT_EQ(labelsOfTheDoor(params), std::vector<int>{1});
+  params = unitMatcherParams();
+  params.join_coplanar_rims = false;
+  EXPECT_EQ(labelsOfTheDoor(params), std::vector<int>{1});
 }
 
 // Right and lower neighbours with different labels, 0 (no depth) in no pair; sorted, unique.
