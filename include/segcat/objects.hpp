@@ -301,8 +301,13 @@ struct MatcherParams {
   bool join_coplanar_rims = true;
   double rim_min_normal_dot = 0.906;  // |n_a·n_b| at least: within 25° of the matched plane
   double rim_max_pixel_ratio = 0.6;   // a thin rim's pixels ≤ this × the matched segment's
-  int rim_box_slack =
-      4;  // px: a larger rim lies within the matched box grown by this (edge pixels)
+  int rim_box_slack = 4;              // px: a larger rim lies within the matched box grown by this
+  // Parts no template matched (ours, issue 16 masks: a chair's back, legs and armrests): segments
+  // touching a detection's segments, in the image and in 3-D, within the object's size of it and
+  // smaller than it, join it, step by step (joinObjectParts). 0 steps = off.
+  int part_max_steps = 3;             // steps: a part joined in one may bring in others in the next
+  double part_reach_fraction = 0.6;   // a part lies within this × the category's extent, m
+  double part_max_pixel_ratio = 0.6;  // a part has at most this × the detection's pixels
   // Objects mask: pixels no detection covers (unmatched fragments, pixels without depth) that a
   // detection's segments wholly enclose — not 4-connected to the outside of its bounding box
   // through pixels it does not cover — belong to it (issue 16: masks without holes). Pixels of
@@ -507,6 +512,7 @@ class Matcher {
   bool rimOf(const MatchCandidate& matched, const MatchCandidate& rim);
   bool touches(const MatchCandidate& a, const MatchCandidate& b);
   void joinConvexFaces(std::span<const MatchCandidate> segments, std::size_t produced);
+  void joinObjectParts(std::span<const MatchCandidate> segments, std::size_t produced);
   // Per candidate: the category its track was last detected as within border_memory_frames, or −1.
   void recallTracks(std::span<const MatchCandidate> segments);
   // Remembers the tracks of this frame's matched segments.
@@ -518,7 +524,9 @@ class Matcher {
   std::vector<CompiledSegment> segments_;
   std::vector<CompiledEdge> edges_;
   std::vector<CompiledTemplate> templates_;
-  std::vector<float> category_extent_;  // per category: its templates' largest extent, m
+  std::vector<float> category_extent_;        // per category: its templates' largest extent, m
+  std::vector<Eigen::Vector3d> part_anchor_;  // joinObjectParts: detection centroids before parts
+  std::vector<int> part_claimed_;             // joinObjectParts: claimed_ at the step's start
 
   // Per-frame working memory, reused.
   std::vector<int> eligible_;           // indices of the candidates that may be matched

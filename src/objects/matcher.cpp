@@ -623,6 +623,7 @@ std::span<const Detection> Matcher::matchFrame(
   }
   if (params_.match_border_segments) rememberTracks(segments);
   if (params_.join_convex_faces) joinConvexFaces(segments, produced);
+  if (params_.part_max_steps > 0) joinObjectParts(segments, produced);
   for (std::size_t k = 0; k < produced; ++k) {
     Detection& d = detections_[k];
     if (world_from_camera) {
@@ -697,6 +698,51 @@ void Matcher::joinConvexFaces(std::span<const MatchCandidate> segments, std::siz
       d.partial = d.partial || segments[i].touches_border;
       break;
     }
+  }
+}
+
+// Parts no template matched (a chair's back, legs, armrests): in each step, a segment no
+// detection holds joins the detection of a segment it touches, in the image and in 3-D (centroids
+// within the two half diagonals), when it lies wholly within part_reach_fraction × the category's
+// extent of the detection's centroid before any part joined, and has at most part_max_pixel_ratio
+// × the detection's pixels. Segments joined in one step may bring in others in the next.
+void Matcher::joinObjectParts(std::span<const MatchCandidate> segments, std::size_t produced) {
+  if (produced == 0) return;
+  const std::size_t count = segments.size();
+  part_anchor_.resize(produced);
+  for (std::size_t k = 0; k < produced; ++k) part_anchor_[k] = detections_[k].centroid;
+  const double tolerance = params_.crease_tolerance;
+  for (int step = 0; step < params_.part_max_steps; ++step) {
+    part_claimed_.assign(claimed_.begin(), claimed_.begin() + static_cast<std::ptrdiff_t>(count));
+    bool joined = false;
+    for (std::size_t i = 0; i < count; ++i) {
+      if (part_claimed_[i] != 0) continue;
+      const SegmentFeatureVector& part = segments[i].sfv;
+      const Eigen::Vector3d centre = part.centroid.cast<double>();
+      const double half_part = 0.5 * std::hypot(part.length, part.width);
+      for (std::size_t j = 0; j < count; ++j) {
+        if (part_claimed_[j] == 0) continue;
+        const auto k = static_cast<std::size_t>(std::abs(part_claimed_[j]) - 1);
+        const double reach =
+            params_.part_reach_fraction * category_extent_[detections_[k].category_index];
+        const SegmentFeatureVector& held = segments[j].sfv;
+        if ((centre - part_anchor_[k]).norm() + half_part > reach ||
+            segments[i].pixels > params_.part_max_pixel_ratio * detection_pixels_[k] ||
+            (part.centroid - held.centroid).norm() >
+                half_part + 0.5 * std::hypot(held.length, held.width) + tolerance ||
+            !touches(segments[j], segments[i]))
+          continue;
+        claimed_[i] = -static_cast<int>(k + 1);
+        Detection& d = detections_[k];
+        d.labels.insert(std::upper_bound(d.labels.begin(), d.labels.end(), segments[i].label),
+                        segments[i].label);
+        addPixelWeighted(d.centroid, detection_pixels_[k], centre, segments[i].pixels);
+        d.partial = d.partial || segments[i].touches_border;
+        joined = true;
+        break;
+      }
+    }
+    if (!joined) break;
   }
 }
 

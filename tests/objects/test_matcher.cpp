@@ -461,6 +461,45 @@ TEST(Matcher, TheCategorysLargestTemplateSetsHowFarPartsOfOneObjectMayLie) {
   EXPECT_EQ(labelsFound(store), (std::vector<std::vector<int>>{{1, 2}, {3, 4}}));
 }
 
+// A chair whose seat alone matches (a one-ST template; a two-ST one, matching nothing here, makes
+// the category's extent 0.83 m): the post under the back touches the seat and joins in the first
+// step, the back touches only the post and joins in the second. The floor (larger than the chair)
+// and a bin that touches the seat in the image but stands 1 m behind it stay out.
+TEST(Matcher, PartsTouchingADetectionInTheImageAndIn3DJoinItStepByStep) {
+  TemplateStore store;
+  Category& chair = store.category("chair");
+  chair.templates.push_back(learnFrom({seat({0, 0.3f, 2.0f})}));
+  SegmentFeatureVector green_seat = seat({0, 0.3f, 2.0f}), green_back = back({0, 0.0f, 2.2f});
+  green_seat.hue = green_back.hue = 60;
+  chair.templates.push_back(learnFrom({green_seat, green_back}));
+  cv::Mat labels(60, 60, CV_32S, cv::Scalar(4));  // 4: the floor
+  labels(cv::Rect(10, 30, 30, 10)).setTo(1);      // 1: the seat
+  labels(cv::Rect(38, 20, 2, 10)).setTo(2);       // 2: the post, on the seat
+  labels(cv::Rect(30, 5, 10, 15)).setTo(3);       // 3: the back, on the post
+  labels(cv::Rect(0, 30, 10, 10)).setTo(5);       // 5: the bin, left of the seat
+  auto make = [&labels](int label, const SegmentFeatureVector& sfv) {
+    MatchCandidate c = test::matchCandidate(label, sfv, cv::countNonZero(labels == label));
+    c.box = cv::boundingRect(labels == label);
+    return c;
+  };
+  const std::vector<MatchCandidate> frame = {
+      make(1, seat({0, 0.3f, 2.0f})),
+      make(2, makeSfv(0.2f, 0.05f, 100, kFacing, {0.2f, 0.15f, 2.1f})),
+      make(3, makeSfv(0.3f, 0.25f, 100, kFacing, {0, 0.05f, 2.15f})),
+      make(4, makeSfv(2.0f, 1.0f, 90, kUp, {0, 0.6f, 2.0f})),
+      make(5, makeSfv(0.3f, 0.3f, 0, kFacing, {-0.5f, 0.3f, 3.0f}))};
+  const auto labelsOfTheChair = [&](int steps) {
+    MatcherParams params = unitMatcherParams();
+    params.part_max_steps = steps;
+    Matcher matcher(store, params);
+    const auto found = matcher.match(frame, std::nullopt, &labels);
+    return found.size() == 1 ? found[0].labels : std::vector<int>{};
+  };
+  EXPECT_EQ(labelsOfTheChair(3), (std::vector<int>{1, 2, 3}));
+  EXPECT_EQ(labelsOfTheChair(1), (std::vector<int>{1, 2}));
+  EXPECT_EQ(labelsOfTheChair(0), std::vector<int>{1});
+}
+
 // A cabinet 2 m in front of the camera (y down): its front face, its top seen from above, the
 // floor in front of it and the wall behind it.
 SegmentFeatureVector cabinetFront(float x = 0.0f) {
@@ -580,7 +619,8 @@ TEST(Matcher, InstancesMeetingAtAConvexCreaseAreOneDetection) {
 
 // A door panel matched, in a 100×110 label image: its frame (a ⊓ strip on the panel's plane)
 // joins; the wall around (coplanar, but its box reaches beyond the panel's), a coplanar strip
-// running off along the wall, and the handle (8 cm in front of the plane) do not.
+// running off along the wall, and the handle (8 cm in front of the plane) do not as rims (the
+// part join, off here, would take the handle and the strip).
 TEST(Matcher, CoplanarRimsAroundAMatchedSegmentJoinItsDetection) {
   TemplateStore store;
   store.category("door").templates.push_back(learnFrom({door({0, 0, 3})}));
@@ -603,6 +643,7 @@ TEST(Matcher, CoplanarRimsAroundAMatchedSegmentJoinItsDetection) {
       make(4, makeSfv(0.6f, 0.05f, 90, kFacing, {0.75f, 0, 3.0f})),
       make(5, makeSfv(0.1f, 0.05f, 0, kFacing, {0.35f, 0, 2.92f}))};
   MatcherParams params = unitMatcherParams();
+  params.part_max_steps = 0;  // the strip and the handle would join as parts
   const auto labelsOfTheDoor = [&](const MatcherParams& p) {
     Matcher matcher(store, p);
     const auto found = matcher.match(frame, std::nullopt, &labels);
@@ -615,7 +656,8 @@ TEST(Matcher, CoplanarRimsAroundAMatchedSegmentJoinItsDetection) {
   EXPECT_EQ(labelsOfTheDoor(params), (std::vector<int>{1, 2}));
   params.rim_box_slack = 3;
   EXPECT_EQ(labelsOfTheDoor(params), std::vector<int>{1});
-  params = unitMatcherParams();
+  params.rim_box_slack = 4;
+  params.rim_max_pixel_ratio = 0.6;
   params.join_coplanar_rims = false;
   EXPECT_EQ(labelsOfTheDoor(params), std::vector<int>{1});
 }
