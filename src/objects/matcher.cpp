@@ -26,8 +26,9 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(
     MatcherParams, segment_match_threshold, edge_match_threshold, same_object_fraction,
     join_convex_faces, crease_max_normal_dot, crease_tolerance, face_max_length_ratio,
     face_max_flatness, join_coplanar_rims, rim_min_normal_dot, rim_max_pixel_ratio, rim_box_slack,
-    fill_enclosed, match_border_segments, border_memory_frames, border_min_sightings,
-    border_min_area_fraction, occluded_min_share, sigma, category_sigma)
+    part_max_steps, part_reach_fraction, part_max_pixel_ratio, fill_enclosed, match_border_segments,
+    border_memory_frames, border_min_sightings, border_min_area_fraction, occluded_min_share, sigma,
+    category_sigma)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const TemplateParams& p) {

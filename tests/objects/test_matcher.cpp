@@ -758,6 +758,14 @@ TEST(MatcherParams, JsonRoundTrip) {
   EXPECT_FALSE(
       nlohmann::json({{"join_convex_faces", false}}).get<MatcherParams>().join_convex_faces);
   EXPECT_FALSE(nlohmann::json({{"fill_enclosed", false}}).get<MatcherParams>().fill_enclosed);
+  const MatcherParams parts =
+      nlohmann::json({{"part_max_steps", 1}, {"part_reach_fraction", 0.5}, {"rim_box_slack", 2}})
+          .get<MatcherParams>();
+  EXPECT_EQ(parts.part_max_steps, 1);
+  EXPECT_DOUBLE_EQ(parts.part_reach_fraction, 0.5);
+  EXPECT_DOUBLE_EQ(parts.part_max_pixel_ratio, 0.6);
+  EXPECT_EQ(parts.rim_box_slack, 2);
+  EXPECT_TRUE(parts.join_coplanar_rims);
 }
 
 }  // namespace
