@@ -490,11 +490,12 @@ class Matcher {
                      bool at_border) const;
   // The size part of scoreSegment for a segment the image border cuts (MatcherParams).
   float borderSizeScore(const CompiledSegment& st, const SegmentFeatureVector& sfv) const;
+  // Whether the candidate is seen cut, by the image border or by a nearer surface
+  // (occluded_min_share): scored with the border's size rules.
   bool cutView(const MatchCandidate& c) const {
     return c.touches_border ||
            (params_.occluded_min_share > 0.0 && c.occluded >= params_.occluded_min_share);
   }
-
   // `distance_slack`, m: how far the centroid distance may be off without cost (border segments).
   float scoreEdge(const CompiledEdge& et, const SegmentFeatureVector& a,
                   const SegmentFeatureVector& b, float distance_slack) const;
