@@ -461,6 +461,15 @@ TEST(Matcher, TheCategorysLargestTemplateSetsHowFarPartsOfOneObjectMayLie) {
   EXPECT_EQ(labelsFound(store), (std::vector<std::vector<int>>{{1, 2}, {3, 4}}));
 }
 
+// The candidate of `label` in a label image: its pixels, box and whether it touches the border.
+MatchCandidate candidateIn(const cv::Mat& labels, int label, const SegmentFeatureVector& sfv) {
+  MatchCandidate c = test::matchCandidate(label, sfv, cv::countNonZero(labels == label));
+  c.box = cv::boundingRect(labels == label);
+  c.touches_border =
+      c.box.x == 0 || c.box.y == 0 || c.box.br().x == labels.cols || c.box.br().y == labels.rows;
+  return c;
+}
+
 // A chair whose seat alone matches (a one-ST template; a two-ST one, matching nothing here, makes
 // the category's extent 0.83 m): the post under the back touches the seat and joins in the first
 // step, the back touches only the post and joins in the second. The floor (larger than the chair)
@@ -478,9 +487,7 @@ TEST(Matcher, PartsTouchingADetectionInTheImageAndIn3DJoinItStepByStep) {
   labels(cv::Rect(30, 5, 10, 15)).setTo(3);       // 3: the back, on the post
   labels(cv::Rect(0, 30, 10, 10)).setTo(5);       // 5: the bin, left of the seat
   auto make = [&labels](int label, const SegmentFeatureVector& sfv) {
-    MatchCandidate c = test::matchCandidate(label, sfv, cv::countNonZero(labels == label));
-    c.box = cv::boundingRect(labels == label);
-    return c;
+    return candidateIn(labels, label, sfv);
   };
   const std::vector<MatchCandidate> frame = {
       make(1, seat({0, 0.3f, 2.0f})),
@@ -631,11 +638,7 @@ TEST(Matcher, CoplanarRimsAroundAMatchedSegmentJoinItsDetection) {
   labels(cv::Rect(70, 50, 30, 4)).setTo(4);         // 4: a strip along the wall
   labels(cv::Rect(60, 50, 4, 6)).setTo(5);          // 5: the handle
   auto make = [&labels](int label, const SegmentFeatureVector& sfv) {
-    MatchCandidate c = test::matchCandidate(label, sfv, cv::countNonZero(labels == label));
-    c.box = cv::boundingRect(labels == label);
-    c.touches_border =
-        c.box.x == 0 || c.box.y == 0 || c.box.br().x == labels.cols || c.box.br().y == labels.rows;
-    return c;
+    return candidateIn(labels, label, sfv);
   };
   const std::vector<MatchCandidate> frame = {
       make(1, door({0, 0, 3})), make(2, makeSfv(2.1f, 0.1f, 20, kFacing, {-0.45f, -0.05f, 3.0f})),
