@@ -306,7 +306,7 @@ struct MatcherParams {
   // touching a detection's segments, in the image and in 3-D, within the object's size of it and
   // smaller than it, join it, step by step (joinObjectParts). 0 steps = off.
   int part_max_steps = 3;             // steps: a part joined in one may bring in others in the next
-  double part_reach_fraction = 0.6;   // a part lies within this × the category's extent, m
+  double part_reach_fraction = 0.6;   // a part lies within this × the category's extent
   double part_max_pixel_ratio = 0.6;  // a part has at most this × the detection's pixels
   // Objects mask: pixels no detection covers (unmatched fragments, pixels without depth) that a
   // detection's segments wholly enclose — not 4-connected to the outside of its bounding box
@@ -546,8 +546,9 @@ class Matcher {
   // During match(): the frame's label image or its adjacency, whichever the caller gave.
   const cv::Mat* labels_ = nullptr;
   const std::vector<std::uint64_t>* adjacency_ = nullptr;
-  std::vector<int> claimed_;  // per candidate: k + 1 when detection k matched it, −(k + 1) when
-                              // it joined detection k as a face, 0 when no detection holds it
+  // Per candidate: k + 1 when detection k matched it, −(k + 1) when it joined detection k as a
+  // face, rim or part, 0 when no detection holds it.
+  std::vector<int> claimed_;
   std::vector<Detection> detections_;
   std::vector<double> detection_pixels_;  // per detection: its pixels (centroid weights)
   std::size_t detection_count_ = 0;
