@@ -294,10 +294,10 @@ struct MatcherParams {
   double crease_tolerance = 0.05;      // m: slack of the touching tests (depth noise, edge pixels)
   double face_max_length_ratio = 2.0;  // a joined face's length ≤ this × the matched segment's
   double face_max_flatness = 0.02;     // a joined face is planar (λ3/Σλ; planes ~0.001)
-  // Coplanar rims (ours, issue 16 masks): a door's frame, a panel's other pieces — segments no
-  // detection holds, on a matched segment's plane, touching it, and lying within its bounding box
-  // (grown by twice their own thickness for a thin rim: a frame around the panel, not the wall
-  // beside it) join its detection (joinConvexFaces). false = faces at convex creases only.
+  // Coplanar rims (ours, issue 16 masks): a door's frame, a panel's other pieces — planar segments
+  // no detection holds, on a matched segment's plane, touching it, and lying within its bounding
+  // box (grown by twice their own thickness for a thin rim: a frame around the panel, not the wall
+  // beside it) join its detection (joinFacesAndRims). false = faces at convex creases only.
   bool join_coplanar_rims = true;
   double rim_min_normal_dot = 0.906;  // |n_a·n_b| at least: within 25° of the matched plane
   double rim_max_pixel_ratio = 0.6;   // a thin rim's pixels ≤ this × the matched segment's
@@ -460,8 +460,7 @@ class Matcher {
     int template_index = 0;
     int first_segment = 0;  // into segments_
     int segment_count = 0;
-    int first_edge = 0;   // into edges_
-    float extent = 0.0f;  // m: the object's size, ST lengths and ST pairs' reach (see the ctor)
+    int first_edge = 0;  // into edges_
   };
   struct Hit {    // a candidate segment in an ST's set
     int segment;  // index into the frame's candidates
@@ -512,7 +511,8 @@ class Matcher {
   // Whether `rim` lies on `matched`'s plane around it and touches it (join_coplanar_rims).
   bool rimOf(const MatchCandidate& matched, const MatchCandidate& rim);
   bool touches(const MatchCandidate& a, const MatchCandidate& b);
-  void joinConvexFaces(std::span<const MatchCandidate> segments, std::size_t produced);
+  void joinSegment(std::size_t k, std::size_t i, const MatchCandidate& segment);
+  void joinFacesAndRims(std::span<const MatchCandidate> segments, std::size_t produced);
   void joinObjectParts(std::span<const MatchCandidate> segments, std::size_t produced);
   // Per candidate: the category its track was last detected as within border_memory_frames, or −1.
   void recallTracks(std::span<const MatchCandidate> segments);

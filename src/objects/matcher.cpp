@@ -93,6 +93,11 @@ void addPixelWeighted(Eigen::Vector3d& centroid, double& total_pixels, const Eig
   total_pixels = total;
 }
 
+// Half the diagonal √(l² + w²) of a segment's extents, m: how far it reaches from its centroid.
+float halfDiagonal(const SegmentFeatureVector& s) {
+  return 0.5f * std::hypot(s.length, s.width);
+}
+
 // Effective σ of ST feature f (see TemplateParams); 0 when the feature does not take part.
 double segmentSigma(const SegmentTemplate& st, int f, const TemplateParams& p) {
   const double learned = p.sigma_scale * st.stddev(f);
@@ -200,8 +205,11 @@ Matcher::Matcher(const TemplateStore& store, MatcherParams params) : params_(par
       ct.first_segment = static_cast<int>(segments_.size());
       ct.segment_count = t.segmentCount();
       ct.first_edge = static_cast<int>(edges_.size());
+      // The object's size: its STs' mean lengths, and for each pair of STs the distance of
+      // their centroids plus half of each length (a chair's seat and back).
+      float extent = 0.0f;
       for (const SegmentTemplate& st : t.segments) {
-        ct.extent = std::max(ct.extent, static_cast<float>(st.mean(kLength)));
+        extent = std::max(extent, static_cast<float>(st.mean(kLength)));
         CompiledSegment cs;
         for (int f = 0; f < kSegmentFeatureCount; ++f) {
           const double sigma = segmentSigma(st, f, sigma_params);
@@ -221,16 +229,14 @@ Matcher::Matcher(const TemplateStore& store, MatcherParams params) : params_(par
         }
         edges_.push_back(ce);
       }
-      // The object's size: its STs' mean lengths, and for each pair of STs the distance of
-      // their centroids plus half of each length (a chair's seat and back).
       for (int a = 0; a < ct.segment_count; ++a) {
         for (int b = a + 1; b < ct.segment_count; ++b) {
           const double reach = t.edge(a, b).mean(kDistance) +
                                0.5 * (t.segments[a].mean(kLength) + t.segments[b].mean(kLength));
-          ct.extent = std::max(ct.extent, static_cast<float>(reach));
+          extent = std::max(extent, static_cast<float>(reach));
         }
       }
-      category_extent_[c] = std::max(category_extent_[c], ct.extent);
+      category_extent_[c] = std::max(category_extent_[c], extent);
       templates_.push_back(ct);
       max_segments = std::max(max_segments, ct.segment_count);
     }
@@ -623,7 +629,7 @@ std::span<const Detection> Matcher::matchFrame(
     if (joined) addPixelWeighted(d.centroid, detection_pixels_[join], centroid, pixels);
   }
   if (params_.match_border_segments) rememberTracks(segments);
-  if (params_.join_convex_faces) joinConvexFaces(segments, produced);
+  if (params_.join_convex_faces || params_.join_coplanar_rims) joinFacesAndRims(segments, produced);
   if (params_.part_max_steps > 0) joinObjectParts(segments, produced);
   for (std::size_t k = 0; k < produced; ++k) {
     Detection& d = detections_[k];
@@ -674,10 +680,22 @@ bool Matcher::meetsDetectionAtCrease(int detection, const Found& f,
   return false;
 }
 
-// Every segment no detection holds that meets a matched segment at a convex crease, or is a
-// coplanar rim of one, joins that segment's detection (the first such segment in candidate order:
-// deterministic); joined segments do not bring further ones in, so a detection grows by one step.
-void Matcher::joinConvexFaces(std::span<const MatchCandidate> segments, std::size_t produced) {
+// Candidate `i` (`segment`) joins detection k without being matched: its label, pixels (centroid)
+// and border.
+void Matcher::joinSegment(std::size_t k, std::size_t i, const MatchCandidate& segment) {
+  claimed_[i] = -static_cast<int>(k + 1);
+  Detection& d = detections_[k];
+  d.labels.insert(std::upper_bound(d.labels.begin(), d.labels.end(), segment.label), segment.label);
+  addPixelWeighted(d.centroid, detection_pixels_[k], segment.sfv.centroid.cast<double>(),
+                   segment.pixels);
+  d.partial = d.partial || segment.touches_border;
+}
+
+// Every planar segment no detection holds that meets a matched segment at a convex crease
+// (join_convex_faces), or is a coplanar rim of one (join_coplanar_rims), joins that segment's
+// detection (the first such segment in candidate order: deterministic); joined segments do not
+// bring further ones in, so a detection grows by one step.
+void Matcher::joinFacesAndRims(std::span<const MatchCandidate> segments, std::size_t produced) {
   if (produced == 0) return;
   const std::size_t count = segments.size();
   for (std::size_t i = 0; i < count; ++i) {
@@ -686,17 +704,11 @@ void Matcher::joinConvexFaces(std::span<const MatchCandidate> segments, std::siz
     if (!(face.flatness <= params_.face_max_flatness) || face.length <= 0.0f) continue;
     for (std::size_t j = 0; j < count; ++j) {
       if (claimed_[j] <= 0) continue;  // matched segments only
-      const bool is_face = face.length <= params_.face_max_length_ratio * segments[j].sfv.length &&
+      const bool is_face = params_.join_convex_faces &&
+                           face.length <= params_.face_max_length_ratio * segments[j].sfv.length &&
                            faceOf(segments[j], segments[i]);
       if (!is_face && !(params_.join_coplanar_rims && rimOf(segments[j], segments[i]))) continue;
-      const int k = claimed_[j] - 1;
-      claimed_[i] = -(k + 1);
-      Detection& d = detections_[static_cast<std::size_t>(k)];
-      d.labels.insert(std::upper_bound(d.labels.begin(), d.labels.end(), segments[i].label),
-                      segments[i].label);
-      addPixelWeighted(d.centroid, detection_pixels_[static_cast<std::size_t>(k)],
-                       face.centroid.cast<double>(), segments[i].pixels);
-      d.partial = d.partial || segments[i].touches_border;
+      joinSegment(static_cast<std::size_t>(claimed_[j] - 1), i, segments[i]);
       break;
     }
   }
@@ -720,7 +732,7 @@ void Matcher::joinObjectParts(std::span<const MatchCandidate> segments, std::siz
       if (part_claimed_[i] != 0) continue;
       const SegmentFeatureVector& part = segments[i].sfv;
       const Eigen::Vector3d centre = part.centroid.cast<double>();
-      const double half_part = 0.5 * std::hypot(part.length, part.width);
+      const double half_part = halfDiagonal(part);
       for (std::size_t j = 0; j < count; ++j) {
         if (part_claimed_[j] == 0) continue;
         const auto k = static_cast<std::size_t>(std::abs(part_claimed_[j]) - 1);
@@ -729,16 +741,10 @@ void Matcher::joinObjectParts(std::span<const MatchCandidate> segments, std::siz
         const SegmentFeatureVector& held = segments[j].sfv;
         if ((centre - part_anchor_[k]).norm() + half_part > reach ||
             segments[i].pixels > params_.part_max_pixel_ratio * detection_pixels_[k] ||
-            (part.centroid - held.centroid).norm() >
-                half_part + 0.5 * std::hypot(held.length, held.width) + tolerance ||
+            (part.centroid - held.centroid).norm() > half_part + halfDiagonal(held) + tolerance ||
             !touches(segments[j], segments[i]))
           continue;
-        claimed_[i] = -static_cast<int>(k + 1);
-        Detection& d = detections_[k];
-        d.labels.insert(std::upper_bound(d.labels.begin(), d.labels.end(), segments[i].label),
-                        segments[i].label);
-        addPixelWeighted(d.centroid, detection_pixels_[k], centre, segments[i].pixels);
-        d.partial = d.partial || segments[i].touches_border;
+        joinSegment(k, i, segments[i]);
         joined = true;
         break;
       }
@@ -806,8 +812,8 @@ bool meetAtConvexCrease(const SegmentFeatureVector& a, const SegmentFeatureVecto
   if (std::abs(a.normal.dot(b.normal)) > params.crease_max_normal_dot) return false;
   const Eigen::Vector3f offset = b.centroid - a.centroid;
   const float tolerance = static_cast<float>(params.crease_tolerance);
-  const float half_a = 0.5f * std::hypot(a.length, a.width);
-  const float half_b = 0.5f * std::hypot(b.length, b.width);
+  const float half_a = halfDiagonal(a);
+  const float half_b = halfDiagonal(b);
   if (offset.norm() > half_a + half_b + tolerance) return false;
   const float b_behind_a = -offset.dot(a.normal);  // normals face the camera
   const float a_behind_b = offset.dot(b.normal);

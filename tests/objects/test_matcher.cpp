@@ -486,15 +486,12 @@ TEST(Matcher, PartsTouchingADetectionInTheImageAndIn3DJoinItStepByStep) {
   labels(cv::Rect(38, 20, 2, 10)).setTo(2);       // 2: the post, on the seat
   labels(cv::Rect(30, 5, 10, 15)).setTo(3);       // 3: the back, on the post
   labels(cv::Rect(0, 30, 10, 10)).setTo(5);       // 5: the bin, left of the seat
-  auto make = [&labels](int label, const SegmentFeatureVector& sfv) {
-    return candidateIn(labels, label, sfv);
-  };
   const std::vector<MatchCandidate> frame = {
-      make(1, seat({0, 0.3f, 2.0f})),
-      make(2, makeSfv(0.2f, 0.05f, 100, kFacing, {0.2f, 0.15f, 2.1f})),
-      make(3, makeSfv(0.3f, 0.25f, 100, kFacing, {0, 0.05f, 2.15f})),
-      make(4, makeSfv(2.0f, 1.0f, 90, kUp, {0, 0.6f, 2.0f})),
-      make(5, makeSfv(0.3f, 0.3f, 0, kFacing, {-0.5f, 0.3f, 3.0f}))};
+      candidateIn(labels, 1, seat({0, 0.3f, 2.0f})),
+      candidateIn(labels, 2, makeSfv(0.2f, 0.05f, 100, kFacing, {0.2f, 0.15f, 2.1f})),
+      candidateIn(labels, 3, makeSfv(0.3f, 0.25f, 100, kFacing, {0, 0.05f, 2.15f})),
+      candidateIn(labels, 4, makeSfv(2.0f, 1.0f, 90, kUp, {0, 0.6f, 2.0f})),
+      candidateIn(labels, 5, makeSfv(0.3f, 0.3f, 0, kFacing, {-0.5f, 0.3f, 3.0f}))};
   const auto labelsOfTheChair = [&](int steps) {
     MatcherParams params = unitMatcherParams();
     params.part_max_steps = steps;
@@ -637,14 +634,12 @@ TEST(Matcher, CoplanarRimsAroundAMatchedSegmentJoinItsDetection) {
   labels(cv::Rect(30, 10, 40, 90)).setTo(1);        // 1: the panel, x 30..69, y 10..99
   labels(cv::Rect(70, 50, 30, 4)).setTo(4);         // 4: a strip along the wall
   labels(cv::Rect(60, 50, 4, 6)).setTo(5);          // 5: the handle
-  auto make = [&labels](int label, const SegmentFeatureVector& sfv) {
-    return candidateIn(labels, label, sfv);
-  };
   const std::vector<MatchCandidate> frame = {
-      make(1, door({0, 0, 3})), make(2, makeSfv(2.1f, 0.1f, 20, kFacing, {-0.45f, -0.05f, 3.0f})),
-      make(3, makeSfv(4.0f, 3.0f, 90, kFacing, {0, 0, 3.02f})),
-      make(4, makeSfv(0.6f, 0.05f, 90, kFacing, {0.75f, 0, 3.0f})),
-      make(5, makeSfv(0.1f, 0.05f, 0, kFacing, {0.35f, 0, 2.92f}))};
+      candidateIn(labels, 1, door({0, 0, 3})),
+      candidateIn(labels, 2, makeSfv(2.1f, 0.1f, 20, kFacing, {-0.45f, -0.05f, 3.0f})),
+      candidateIn(labels, 3, makeSfv(4.0f, 3.0f, 90, kFacing, {0, 0, 3.02f})),
+      candidateIn(labels, 4, makeSfv(0.6f, 0.05f, 90, kFacing, {0.75f, 0, 3.0f})),
+      candidateIn(labels, 5, makeSfv(0.1f, 0.05f, 0, kFacing, {0.35f, 0, 2.92f}))};
   MatcherParams params = unitMatcherParams();
   params.part_max_steps = 0;  // the strip and the handle would join as parts
   const auto labelsOfTheDoor = [&](const MatcherParams& p) {
