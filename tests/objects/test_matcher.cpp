@@ -656,6 +656,8 @@ TEST(Matcher, CoplanarRimsAroundAMatchedSegmentJoinItsDetection) {
   EXPECT_EQ(labelsOfTheDoor(params), std::vector<int>{1});
   params.rim_box_slack = 4;
   params.rim_max_pixel_ratio = 0.6;
+  params.join_convex_faces = false;  // rims do not depend on the convex-face join
+  EXPECT_EQ(labelsOfTheDoor(params), (std::vector<int>{1, 2}));
   params.join_coplanar_rims = false;
   EXPECT_EQ(labelsOfTheDoor(params), std::vector<int>{1});
 }
