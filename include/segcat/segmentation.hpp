@@ -51,6 +51,13 @@ struct SegmenterParams {
   float k = 32.0f;
   float A = 0.0f;  // superpixel joining threshold (thesis 4.4), HSV-cone distance (tuned: 0 = off)
   int D = 30;      // minimum segment size at 640×480, px; scales with the pixel count (thesis 4.4)
+  // Mean-colour veto of the superpixels (ours; thesis 7.1 fragmentation, SRM-like): two
+  // components of at least superpixel_veto_min_size px (at 640×480) each whose mean HSV-cone
+  // colours lie more than this apart are not joined, whatever their edge weight: a sheet 16 grey
+  // levels brighter than its wall leaks into it through outline edges below the wall's noise
+  // threshold. 0 = off (docs/segmentation.md, "Mean-colour veto").
+  float superpixel_mean_veto = 0.0f;
+  int superpixel_veto_min_size = 64;
   float depth_threshold = 0.05f;  // contour filter: cut an edge when |Δz| > this, m (thesis 4.2)
   bool depth_adaptive = true;     // tuned: cut at max(depth_threshold_min, depth_noise_coeff·z²)
   // 1/m: adaptive threshold per z̄² (tuned; 1 cm at 1 m, 4 cm at 2 m, 16 cm at 4 m; noise ~z²).
@@ -109,6 +116,11 @@ struct SegmenterParams {
   // two never merge unless one is a strip. 0 = off (docs/segmentation.md, "Outline veto").
   float merge_edge_veto = 0.12f;
   float merge_edge_min_width = 8.0f;  // px at 640×480: thinner (2·pixels/perimeter) = a strip
+  // Outline veto: share of the region's boundary (its holes' aside) that must be with the region
+  // it lies on; 1 = wholly enclosed.
+  float merge_enclosure_share = 1.0f;
+  // Merge the weak boundaries (merge_boundary) of all pairs before the colour rule (ours).
+  bool merge_weak_first = false;
   // m: RMS distance of the union's points from its fitted plane allowed at 1 m; grows with z²
   // (Kinect depth noise ~z²) and is at least merge_plane_min.
   float merge_plane_coeff = 0.01f;
@@ -196,7 +208,7 @@ class Segmenter {
   void creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics);
   void closeCreases(int gw, int gh, int cell, int max_cells);
   void sortEdges();
-  template <bool kThesis>
+  template <bool kThesis, bool kVeto>
   void superpixels();
   void joinSuperpixels();
   void cleanup(Segmentation& out);
@@ -248,9 +260,10 @@ class Segmenter {
   // "same parent" test and the finds touch 4 bytes per pixel.
   std::vector<int> parent_;
   std::vector<Root> root_;
-  std::vector<int> bounds_;       // per label x0, y0, x1, y1 while building the output
-  cv::Mat filled_depth_;          // depth with small gaps filled (fill_gap > 0)
-  std::vector<int> column_last_;  // gap filling: last row with depth per column
+  std::vector<float> root_color_;  // superpixel_mean_veto > 0: per root, sums of cone x, y, v, pad
+  std::vector<int> bounds_;        // per label x0, y0, x1, y1 while building the output
+  cv::Mat filled_depth_;           // depth with small gaps filled (fill_gap > 0)
+  std::vector<int> column_last_;   // gap filling: last row with depth per column
 
   // Region merging scratch (sized by the segment count, reused).
   struct RegionStats {
@@ -276,7 +289,9 @@ class Segmenter {
   std::vector<SegmentInfo> merged_segments_;  // the merged segments' info, swapped into the output
   std::vector<int> region_parent_;
   std::vector<float> region_threshold_;
-  std::vector<int> enclosure_holes_;  // mergeRegions' outline veto: the regions inside one
+  std::vector<int> enclosure_holes_;          // mergeRegions' outline veto: the regions inside one
+  std::vector<std::uint8_t> enclosure_open_;  // per enclosure_holes_ entry: touches others too
+  std::vector<std::uint64_t> outline_pairs_;  // pairs of regions found to be an outline
   std::vector<int> region_label_;
   // Per region, the track ID most prior samples in it carry (0 = none or no majority), and scratch.
   std::vector<std::int64_t> region_prior_;

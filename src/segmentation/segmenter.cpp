@@ -24,7 +24,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(
     depth_threshold_min, hsv_bins, rule, threads, fill_gap, depth_slope, crease_deg, normal_radius,
     crease_to_outline, merge_k, merge_edge_veto, merge_edge_min_width, merge_plane_coeff,
     merge_plane_min, merge_normal_deg, merge_boundary, merge_max_cut, merge_prior_same,
-    merge_prior_different, block, border_band_min_valid, border_band_max_share)
+    merge_prior_different, block, border_band_min_valid, border_band_max_share,
+    superpixel_mean_veto, superpixel_veto_min_size, merge_enclosure_share, merge_weak_first)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const SegmenterParams& p) {
@@ -281,6 +282,12 @@ Segmenter::Segmenter(SegmenterParams params) : params_(std::move(params)) {
       params_.normal_radius > 32) {
     throw Error("segmenter", "crease_deg must be in [0, 180] and normal_radius in [1, 32]");
   }
+  if (!(params_.superpixel_mean_veto >= 0.0f) || params_.superpixel_veto_min_size < 1 ||
+      !(params_.merge_enclosure_share >= 0.0f && params_.merge_enclosure_share <= 1.0f)) {
+    throw Error("segmenter",
+                "superpixel_mean_veto must be >= 0, superpixel_veto_min_size >= 1 and "
+                "merge_enclosure_share in [0, 1]");
+  }
   bins_ = params_.hsv_bins;
   bin_width_ = kMaxConeDistance / static_cast<float>(bins_ - 1);
 }
@@ -445,10 +452,11 @@ void Segmenter::prepare(const RgbdFrame& frame, Segmentation& out) {
   clock.lap(timing_.creases, cpu_timing_.creases);
   sortEdges();
   clock.lap(timing_.sort, cpu_timing_.sort);
+  const bool veto = params_.superpixel_mean_veto > 0.0f;
   if (params_.rule == "thesis") {
-    superpixels<true>();
+    veto ? superpixels<true, true>() : superpixels<true, false>();
   } else {
-    superpixels<false>();
+    veto ? superpixels<false, true>() : superpixels<false, false>();
   }
   clock.lap(timing_.union_find, cpu_timing_.union_find);
   joinSuperpixels();
@@ -1095,7 +1103,7 @@ int Segmenter::unite(int a, int b) {
 
 // Felzenszwalb superpixels over the uncut edges in weight order (thesis Algorithm 1, or the
 // original rule of Felzenszwalb & Huttenlocher 2004).
-template <bool kThesis>
+template <bool kThesis, bool kVeto>
 void Segmenter::superpixels() {
   const int n = static_cast<int>(parent_.size());
   // k/|C| with |C| in blocks: k / block² keeps the threshold of a region of the same area.
@@ -1107,6 +1115,51 @@ void Segmenter::superpixels() {
     parent[i] = i;
     roots[i] = {1, initial};
   }
+  // Mean-colour veto: per root the sums of its cone coordinates (4 floats, one 16-byte slot).
+  float* colors = nullptr;
+  int veto_size = 0;
+  float veto2 = 0.0f;
+  if constexpr (kVeto) {
+    root_color_.resize(4 * static_cast<std::size_t>(n));
+    colors = root_color_.data();
+    for (int i = 0; i < n; ++i) {
+      colors[4 * i] = cone_x_[i];
+      colors[4 * i + 1] = cone_y_[i];
+      colors[4 * i + 2] = cone_v_[i];
+      colors[4 * i + 3] = 0.0f;
+    }
+    // px at 640×480, scaled with the pixel count as D is (blocks count as pixels here).
+    veto_size = std::max(
+        1, static_cast<int>(std::lround(static_cast<double>(params_.superpixel_veto_min_size) * n /
+                                        kReferencePixels)));
+    veto2 = params_.superpixel_mean_veto * params_.superpixel_mean_veto;
+  }
+  // Whether components a and b, both large, differ in mean colour by more than the veto.
+  auto vetoed = [&](int a, int b) {
+    if constexpr (!kVeto) {
+      return false;
+    } else {
+      const int na = roots[a].size, nb = roots[b].size;
+      if (na < veto_size || nb < veto_size) return false;
+      const float* ca = colors + 4 * static_cast<std::size_t>(a);
+      const float* cb = colors + 4 * static_cast<std::size_t>(b);
+      const float ia = 1.0f / static_cast<float>(na), ib = 1.0f / static_cast<float>(nb);
+      const float dx = ca[0] * ia - cb[0] * ib, dy = ca[1] * ia - cb[1] * ib,
+                  dv = ca[2] * ia - cb[2] * ib;
+      return dx * dx + dy * dy + dv * dv > veto2;
+    }
+  };
+  // unite() and, with the veto, the colour sums of the new root.
+  auto join = [&](int a, int b) {
+    const int r = unite(a, b);
+    if constexpr (kVeto) {
+      const int other = r == a ? b : a;
+      float* cr = colors + 4 * static_cast<std::size_t>(r);
+      const float* co = colors + 4 * static_cast<std::size_t>(other);
+      for (int c = 0; c < 3; ++c) cr[c] += co[c];
+    }
+    return r;
+  };
   const int w = width_;
   const std::uint32_t* edges = sorted_.data();
   const auto uncut = static_cast<std::uint32_t>(uncut_count_);
@@ -1141,12 +1194,13 @@ void Segmenter::superpixels() {
       const int b = parent[b2] == b2 ? b2 : find(b2);
       int root_p = a, root_q = b;
       if constexpr (kThesis) {
-        if (a != b && weight < roots[a].threshold && weight < roots[b].threshold) {
-          root_p = root_q = unite(a, b);
+        if (a != b && weight < roots[a].threshold && weight < roots[b].threshold && !vetoed(a, b)) {
+          root_p = root_q = join(a, b);
           roots[root_p].threshold += k / static_cast<float>(roots[root_p].size);
         }
-      } else if (a != b && weight <= roots[a].threshold && weight <= roots[b].threshold) {
-        root_p = root_q = unite(a, b);
+      } else if (a != b && weight <= roots[a].threshold && weight <= roots[b].threshold &&
+                 !vetoed(a, b)) {
+        root_p = root_q = join(a, b);
         roots[root_p].threshold = weight + k / static_cast<float>(roots[root_p].size);
       }
       // Point the endpoints at their roots: neighbours then share them.
@@ -1709,10 +1763,11 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
     }
     return x;
   };
-  // Whether region r lies on region `outer`: r does not reach the image border, and every other
-  // region r touches is one of its holes (touches only r or another hole), such as the text lines
-  // of a sheet. Scans of the segments and the pair table, run only for the few boundaries the
-  // cheaper outline tests pass.
+  // Whether region r lies on region `outer`: r does not reach the image border, and of its
+  // boundary with regions other than its holes (regions touching only r or another hole, such as
+  // the text lines of a sheet) at least merge_enclosure_share is with `outer` (a sheet on a wall
+  // beside a door frame; not a refrigerator's lower door below the upper one). Scans of the
+  // segments and the pair table, run only for the few boundaries the cheaper outline tests pass.
   constexpr std::size_t kMaxHoles = 64;
   auto enclosedBy = [&](int r, int outer) {
     for (std::size_t l = 1; l < regions; ++l) {  // r goes on out of view: not enclosed
@@ -1727,34 +1782,61 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
       return std::pair<int, int>(find(static_cast<int>(pr.key >> 32)),
                                  find(static_cast<int>(pr.key & 0xffffffffu)));
     };
+    std::int64_t with_outer = 0;
     for (std::size_t i = 0; i < table; ++i) {
       if (region_pairs_[i].key == 0) continue;
       const auto [x, y] = roots(region_pairs_[i]);
       if (x == y) continue;
+      if ((x == r && y == outer) || (x == outer && y == r)) with_outer += region_pairs_[i].edges;
       if (x == r && y != outer) enclosure_holes_.push_back(y);
       if (y == r && x != outer) enclosure_holes_.push_back(x);
       if (enclosure_holes_.size() > kMaxHoles) return false;  // bounds the cost; not a sheet
     }
-    const auto hole = [&](int x) {
-      return std::find(enclosure_holes_.begin(), enclosure_holes_.end(), x) !=
-             enclosure_holes_.end();
+    std::sort(enclosure_holes_.begin(), enclosure_holes_.end());
+    enclosure_holes_.erase(std::unique(enclosure_holes_.begin(), enclosure_holes_.end()),
+                           enclosure_holes_.end());
+    // Neighbours of r touching something else than r or another neighbour are not holes.
+    enclosure_open_.assign(enclosure_holes_.size(), 0);
+    const auto neighbour = [&](int x) {
+      const auto it = std::lower_bound(enclosure_holes_.begin(), enclosure_holes_.end(), x);
+      return it != enclosure_holes_.end() && *it == x
+                 ? static_cast<int>(it - enclosure_holes_.begin())
+                 : -1;
     };
     for (std::size_t i = 0; i < table && !enclosure_holes_.empty(); ++i) {
       if (region_pairs_[i].key == 0) continue;
       const auto [x, y] = roots(region_pairs_[i]);
       if (x == y || x == r || y == r) continue;
-      if (hole(x) != hole(y)) return false;  // a hole touching something else: not a hole
+      const int hx = neighbour(x), hy = neighbour(y);
+      if (hx >= 0 && hy < 0) enclosure_open_[static_cast<std::size_t>(hx)] = 1;
+      if (hy >= 0 && hx < 0) enclosure_open_[static_cast<std::size_t>(hy)] = 1;
     }
-    return true;
+    std::int64_t with_others = 0;
+    for (std::size_t i = 0; i < table && !enclosure_holes_.empty(); ++i) {
+      if (region_pairs_[i].key == 0) continue;
+      const auto [x, y] = roots(region_pairs_[i]);
+      const int other = x == r ? y : y == r ? x : -1;
+      if (other < 0 || other == outer || other == r) continue;
+      if (enclosure_open_[static_cast<std::size_t>(neighbour(other))]) {
+        with_others += region_pairs_[i].edges;
+      }
+    }
+    if (with_others == 0) return true;
+    return static_cast<double>(with_outer) >=
+           params_.merge_enclosure_share * static_cast<double>(with_outer + with_others);
   };
   // A step edge around a region lying on another (a sheet of paper on a wall, a poster) is an
   // object's outline. Neither is a strip, and their mean colours differ by at least half the
   // step, which the two sides of a line between equal colours (a tile joint, a groove, texture
   // strips merged into blocks) do not.
-  auto isOutline = [&](int a, int b, const RegionPair& pr) {
-    if (static_cast<float>(pr.bins) * bin_width_ <
-        params_.merge_edge_veto * static_cast<float>(pr.edges)) {
-      return false;
+  // Judged on the whole boundary between the two regions (all their members' pairs); a pair of
+  // regions found to be an outline stays one (later pairs of the same two are not merged).
+  outline_pairs_.clear();
+  auto isOutline = [&](int a, int b) {
+    const std::uint64_t key = (static_cast<std::uint64_t>(std::min(a, b)) << 32) |
+                              static_cast<std::uint32_t>(std::max(a, b));
+    if (std::find(outline_pairs_.begin(), outline_pairs_.end(), key) != outline_pairs_.end()) {
+      return true;
     }
     const auto a_pixels = region_pixels_[static_cast<std::size_t>(a)];
     const auto b_pixels = region_pixels_[static_cast<std::size_t>(b)];
@@ -1765,76 +1847,99 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
     const double d2 = squaredColourDistance(region_stats_[static_cast<std::size_t>(a)],
                                             region_stats_[static_cast<std::size_t>(b)]);
     if (d2 < 0.25 * params_.merge_edge_veto * params_.merge_edge_veto) return false;
-    return a_pixels < b_pixels ? enclosedBy(a, b) : enclosedBy(b, a);
+    std::int64_t edges = 0, bins = 0;
+    for (std::size_t i = 0; i < table; ++i) {
+      const RegionPair& pr = region_pairs_[i];
+      if (pr.key == 0) continue;
+      const int x = find(static_cast<int>(pr.key >> 32));
+      const int y = find(static_cast<int>(pr.key & 0xffffffffu));
+      if ((x == a && y == b) || (x == b && y == a)) {
+        edges += pr.edges;
+        bins += pr.bins;
+      }
+    }
+    if (static_cast<double>(bins) * bin_width_ <
+        params_.merge_edge_veto * static_cast<double>(edges)) {
+      return false;
+    }
+    if (!(a_pixels < b_pixels ? enclosedBy(a, b) : enclosedBy(b, a))) return false;
+    outline_pairs_.push_back(key);
+    return true;
   };
   const double cos_max = std::cos(params_.merge_normal_deg * 3.14159265358979 / 180.0);
-  for (const std::uint32_t i : pair_order_) {
-    const RegionPair& pr = region_pairs_[i];
-    const float weight = pair_weight_[i];
-    const int a = find(static_cast<int>(pr.key >> 32));
-    const int b = find(static_cast<int>(pr.key & 0xffffffffu));
-    if (a == b) continue;
-    // Hysteresis: regions that were one segment in the previous frame merge more easily, regions
-    // that were two less easily.
-    const std::int64_t prior_a = region_prior_[static_cast<std::size_t>(a)];
-    const std::int64_t prior_b = region_prior_[static_cast<std::size_t>(b)];
-    const float bias = prior_a == 0 || prior_b == 0 ? 1.0f
-                       : prior_a == prior_b         ? 1.0f + params_.merge_prior_same
-                                                    : 1.0f - params_.merge_prior_different;
-    // A boundary as weak as the inside of a superpixel (a lighting gradient, compression blocks)
-    // separates nothing, whatever the mean colours.
-    const bool weak_boundary = static_cast<float>(pr.bins) * bin_width_ <=
-                               bias * params_.merge_boundary * static_cast<float>(pr.edges);
-    if (!weak_boundary && (weight > bias * region_threshold_[static_cast<std::size_t>(a)] ||
-                           weight > bias * region_threshold_[static_cast<std::size_t>(b)])) {
-      continue;
+  // With merge_weak_first, the weak boundaries (pieces of one smooth surface that the superpixels'
+  // mean-colour veto kept apart) merge first, so that a sheet then lies on its whole wall.
+  for (int pass = params_.merge_weak_first ? 0 : 1; pass < 2; ++pass) {
+    for (const std::uint32_t i : pair_order_) {
+      const RegionPair& pr = region_pairs_[i];
+      const float weight = pair_weight_[i];
+      const int a = find(static_cast<int>(pr.key >> 32));
+      const int b = find(static_cast<int>(pr.key & 0xffffffffu));
+      if (a == b) continue;
+      // Hysteresis: regions that were one segment in the previous frame merge more easily, regions
+      // that were two less easily.
+      const std::int64_t prior_a = region_prior_[static_cast<std::size_t>(a)];
+      const std::int64_t prior_b = region_prior_[static_cast<std::size_t>(b)];
+      const float bias = prior_a == 0 || prior_b == 0 ? 1.0f
+                         : prior_a == prior_b         ? 1.0f + params_.merge_prior_same
+                                                      : 1.0f - params_.merge_prior_different;
+      // A boundary as weak as the inside of a superpixel (a lighting gradient, compression blocks)
+      // separates nothing, whatever the mean colours.
+      const bool weak_boundary = static_cast<float>(pr.bins) * bin_width_ <=
+                                 bias * params_.merge_boundary * static_cast<float>(pr.edges);
+      if (pass == 0 && !weak_boundary) continue;
+      if (!weak_boundary && (weight > bias * region_threshold_[static_cast<std::size_t>(a)] ||
+                             weight > bias * region_threshold_[static_cast<std::size_t>(b)])) {
+        continue;
+      }
+      if (static_cast<float>(pr.cut) > params_.merge_max_cut * static_cast<float>(pr.edges))
+        continue;
+      if (params_.merge_edge_veto > 0.0f && isOutline(a, b)) continue;
+      RegionStats& ra = region_stats_[static_cast<std::size_t>(a)];
+      RegionStats& rb = region_stats_[static_cast<std::size_t>(b)];
+      RegionStats u;
+      u.n = ra.n + rb.n;
+      u.w = ra.w + rb.w;
+      for (int c = 0; c < 3; ++c) {
+        u.c[c] = ra.c[c] + rb.c[c];
+        u.p[c] = ra.p[c] + rb.p[c];
+      }
+      for (int c = 0; c < 6; ++c) u.pp[c] = ra.pp[c] + rb.pp[c];
+      // Geometry: the union lies on one plane (RMS distance within the depth noise), and where
+      // both regions span enough points to have a normal, their normals agree.
+      double lambda = 0;
+      Eigen::Vector3d normal;
+      if (!planeOf(u.w, u.p, u.pp, lambda, normal)) continue;
+      const double z = u.p[2] / u.w;
+      const double tolerance =
+          std::max<double>(params_.merge_plane_min, params_.merge_plane_coeff * z * z);
+      if (lambda > tolerance * tolerance) continue;
+      // A region has a normal when it spans well over the noise across its long axis too.
+      constexpr double kMinPoints = 16;
+      const double min_spread = 9.0 * tolerance * tolerance;
+      double la = 0, lb = 0, ma = 0, mb = 0;
+      Eigen::Vector3d na, nb;
+      if (ra.w >= kMinPoints && rb.w >= kMinPoints && planeOf(ra.w, ra.p, ra.pp, la, na, &ma) &&
+          planeOf(rb.w, rb.p, rb.pp, lb, nb, &mb) && ma > min_spread && mb > min_spread &&
+          std::abs(na.dot(nb)) < cos_max) {
+        continue;
+      }
+      // Union: the larger region's label stays root (ties: the smaller label).
+      int root = a, child = b;
+      if (rb.n > ra.n || (rb.n == ra.n && b < a)) std::swap(root, child);
+      region_parent_[static_cast<std::size_t>(child)] = root;
+      region_stats_[static_cast<std::size_t>(root)] = u;
+      if (region_prior_[static_cast<std::size_t>(root)] == 0) {
+        region_prior_[static_cast<std::size_t>(root)] =
+            region_prior_[static_cast<std::size_t>(child)];
+      }
+      const int pixels =
+          region_pixels_[static_cast<std::size_t>(a)] + region_pixels_[static_cast<std::size_t>(b)];
+      perimeter[root] = std::max(1, perimeter[a] + perimeter[b] - 2 * pr.edges);
+      region_pixels_[static_cast<std::size_t>(root)] = pixels;
+      region_threshold_[static_cast<std::size_t>(root)] =
+          weight + static_cast<float>(params_.merge_k / thickness(pixels, perimeter[root]));
     }
-    if (static_cast<float>(pr.cut) > params_.merge_max_cut * static_cast<float>(pr.edges)) continue;
-    if (params_.merge_edge_veto > 0.0f && isOutline(a, b, pr)) continue;
-    RegionStats& ra = region_stats_[static_cast<std::size_t>(a)];
-    RegionStats& rb = region_stats_[static_cast<std::size_t>(b)];
-    RegionStats u;
-    u.n = ra.n + rb.n;
-    u.w = ra.w + rb.w;
-    for (int c = 0; c < 3; ++c) {
-      u.c[c] = ra.c[c] + rb.c[c];
-      u.p[c] = ra.p[c] + rb.p[c];
-    }
-    for (int c = 0; c < 6; ++c) u.pp[c] = ra.pp[c] + rb.pp[c];
-    // Geometry: the union lies on one plane (RMS distance within the depth noise), and where
-    // both regions span enough points to have a normal, their normals agree.
-    double lambda = 0;
-    Eigen::Vector3d normal;
-    if (!planeOf(u.w, u.p, u.pp, lambda, normal)) continue;
-    const double z = u.p[2] / u.w;
-    const double tolerance =
-        std::max<double>(params_.merge_plane_min, params_.merge_plane_coeff * z * z);
-    if (lambda > tolerance * tolerance) continue;
-    // A region has a normal when it spans well over the noise across its long axis too.
-    constexpr double kMinPoints = 16;
-    const double min_spread = 9.0 * tolerance * tolerance;
-    double la = 0, lb = 0, ma = 0, mb = 0;
-    Eigen::Vector3d na, nb;
-    if (ra.w >= kMinPoints && rb.w >= kMinPoints && planeOf(ra.w, ra.p, ra.pp, la, na, &ma) &&
-        planeOf(rb.w, rb.p, rb.pp, lb, nb, &mb) && ma > min_spread && mb > min_spread &&
-        std::abs(na.dot(nb)) < cos_max) {
-      continue;
-    }
-    // Union: the larger region's label stays root (ties: the smaller label).
-    int root = a, child = b;
-    if (rb.n > ra.n || (rb.n == ra.n && b < a)) std::swap(root, child);
-    region_parent_[static_cast<std::size_t>(child)] = root;
-    region_stats_[static_cast<std::size_t>(root)] = u;
-    if (region_prior_[static_cast<std::size_t>(root)] == 0) {
-      region_prior_[static_cast<std::size_t>(root)] =
-          region_prior_[static_cast<std::size_t>(child)];
-    }
-    const int pixels =
-        region_pixels_[static_cast<std::size_t>(a)] + region_pixels_[static_cast<std::size_t>(b)];
-    perimeter[root] = std::max(1, perimeter[a] + perimeter[b] - 2 * pr.edges);
-    region_pixels_[static_cast<std::size_t>(root)] = pixels;
-    region_threshold_[static_cast<std::size_t>(root)] =
-        weight + static_cast<float>(params_.merge_k / thickness(pixels, perimeter[root]));
   }
 
   // 5. Compact labels again in raster order of first pixel: old labels are in that order, so a

@@ -180,6 +180,48 @@ TEST(SegmenterGeometry, AStepEdgeKeepsASheetOfPaperOffItsWallWhateverTheMergeThr
   RgbdFrame touching = f;
   touching.color(cv::Rect(250, 280, 200, 30)).setTo(cv::Scalar(60, 60, 180));
   EXPECT_TRUE(mergedWithItsSurroundings(veto, touching, paper));
+  // With merge_enclosure_share 0.6 the sheet lies on its wall still: the frame takes 100 of its
+  // 480 boundary pixel edges.
+  p.merge_enclosure_share = 0.6f;
+  Segmenter mostly(p);
+  mostly.segment(touching, s);
+  expectSeparate(s, paper, 0.9);
+}
+
+// A wall 2 m away, grey 180 with sensor noise (uniform ±3 levels), and on it a sheet `step`
+// levels brighter with the same noise.
+RgbdFrame noisyWallWithSheet(const cv::Rect& sheet, int step, cv::Mat& mask) {
+  RgbdFrame f = slantedPlane(0.0, 2.0, 180);
+  mask = cv::Mat(480, 640, CV_8U, cv::Scalar(0));
+  mask(sheet).setTo(255);
+  cv::add(f.color, cv::Scalar(step, step, step), f.color, mask);
+  return f;
+}
+
+TEST(SegmenterGeometry, TheMeanColourVetoKeepsASheetApartAndSplitsNoWallByItsNoise) {
+  // A sheet 16 levels brighter (mean colours 0.063 apart, above the veto) stays a segment of its
+  // own; a wall with noise alone stays one segment (its components' means differ by far less).
+  SegmenterParams p;
+  p.merge_k = 0.0f;  // superpixels and cleanup only
+  p.superpixel_mean_veto = 0.03f;
+  Segmenter veto(p);
+  Segmentation s;
+  cv::Mat sheet;
+  veto.segment(noisyWallWithSheet(cv::Rect(300, 150, 60, 80), 16, sheet), s);
+  expectSeparate(s, sheet, 0.95);
+  const RgbdFrame wall = noisyWallWithSheet(cv::Rect(300, 150, 60, 80), 0, sheet);
+  veto.segment(wall, s);
+  EXPECT_GT(dominant(s.labels, wall.depth > 0.0f).second, 0.97) << s.count() << " segments";
+  // Between components smaller than superpixel_veto_min_size the veto does not apply: with a
+  // minimum of a whole image, the result is the plain segmentation's.
+  p.superpixel_veto_min_size = 640 * 480;
+  Segmenter unbounded(p);
+  p.superpixel_mean_veto = 0.0f;
+  Segmenter plain(p);
+  Segmentation t;
+  unbounded.segment(wall, s);
+  plain.segment(wall, t);
+  EXPECT_EQ(cv::countNonZero(s.labels != t.labels), 0);
 }
 
 class SlantedPlane : public ::testing::TestWithParam<double> {};
@@ -563,6 +605,15 @@ TEST(SegmenterGeometry, BadGeometryParametersAreRejected) {
   EXPECT_THROW(Segmenter{p}, Error);
   p = {};
   p.crease_deg = 181.0f;
+  EXPECT_THROW(Segmenter{p}, Error);
+  p = {};
+  p.superpixel_mean_veto = -0.1f;
+  EXPECT_THROW(Segmenter{p}, Error);
+  p = {};
+  p.superpixel_veto_min_size = 0;
+  EXPECT_THROW(Segmenter{p}, Error);
+  p = {};
+  p.merge_enclosure_share = 1.5f;
   EXPECT_THROW(Segmenter{p}, Error);
   p = {};
   p.crease_deg = -1.0f;
