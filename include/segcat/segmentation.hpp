@@ -55,7 +55,8 @@ struct SegmenterParams {
   // components of at least superpixel_veto_min_size px (at 640×480) each whose mean HSV-cone
   // colours lie more than this apart are not joined, whatever their edge weight: a sheet 16 grey
   // levels brighter than its wall leaks into it through outline edges below the wall's noise
-  // threshold. 0 = off (docs/segmentation.md, "Mean-colour veto").
+  // threshold. 0 = off: it also splits real surfaces along their shading (docs/segmentation.md,
+  // "Options for faint outlines").
   float superpixel_mean_veto = 0.0f;
   int superpixel_veto_min_size = 64;
   float depth_threshold = 0.05f;  // contour filter: cut an edge when |Δz| > this, m (thesis 4.2)
@@ -117,10 +118,16 @@ struct SegmenterParams {
   float merge_edge_veto = 0.12f;
   float merge_edge_min_width = 8.0f;  // px at 640×480: thinner (2·pixels/perimeter) = a strip
   // Outline veto: share of the region's boundary (its holes' aside) that must be with the region
-  // it lies on; 1 = wholly enclosed.
+  // it lies on or with other coplanar regions across an outline; 1 = wholly enclosed by the one.
   float merge_enclosure_share = 1.0f;
-  // Merge the weak boundaries (merge_boundary) of all pairs before the colour rule (ours).
-  bool merge_weak_first = false;
+  // HSV-cone distance: a boundary is also an outline when the mean of the colour steps across it
+  // (each pixel edge's colour difference, signed from one region to the other) is at least this
+  // long: noise cancels in the mean, a sheet's faint step does not. 0 = off (docs/segmentation.md,
+  // "Options for faint outlines": it costs TUM persistence).
+  float merge_edge_contrast = 0.0f;
+  // ... and at least this share of the two regions' mean-colour distance (a lighting gradient
+  // between two pieces of a wall changes little across their boundary).
+  float merge_edge_step_share = 0.35f;
   // m: RMS distance of the union's points from its fitted plane allowed at 1 m; grows with z²
   // (Kinect depth noise ~z²) and is at least merge_plane_min.
   float merge_plane_coeff = 0.01f;
@@ -278,6 +285,7 @@ class Segmenter {
     int edges;          // pixel edges between a and b
     int cut;            // of those, depth-cut
     std::int64_t bins;  // sum of their weight bins
+    float step[3];      // sum over them of a's pixel's cone colour minus b's (x, y, v)
   };
   std::vector<RegionStats> region_stats_;
   std::vector<RegionPair> region_pairs_;
@@ -291,6 +299,11 @@ class Segmenter {
   std::vector<float> region_threshold_;
   std::vector<int> enclosure_holes_;          // mergeRegions' outline veto: the regions inside one
   std::vector<std::uint8_t> enclosure_open_;  // per enclosure_holes_ entry: touches others too
+  struct BoundarySums {  // over the pixel edges of a boundary between two regions
+    std::int64_t edges = 0, bins = 0, cut = 0;
+    double step[3] = {0.0, 0.0, 0.0};  // colour steps, from one side to the other
+  };
+  std::vector<BoundarySums> enclosure_sums_;  // per enclosure_holes_ entry: its boundary with r
   std::vector<std::uint64_t> outline_pairs_;  // pairs of regions found to be an outline
   std::vector<int> region_label_;
   // Per region, the track ID most prior samples in it carry (0 = none or no majority), and scratch.

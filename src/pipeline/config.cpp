@@ -89,6 +89,8 @@ constexpr Range kRanges[] = {
     {"segmenter.merge_edge_veto", 0, 2},
     {"segmenter.merge_edge_min_width", 0, 1000},
     {"segmenter.merge_enclosure_share", 0, 1},
+    {"segmenter.merge_edge_contrast", 0, 2},
+    {"segmenter.merge_edge_step_share", 0, 1},
     {"segmenter.superpixel_mean_veto", 0, 2},
     {"segmenter.superpixel_veto_min_size", 1, kBig},
     {"segmenter.merge_plane_coeff", 0, 100},

@@ -25,7 +25,8 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(
     crease_to_outline, merge_k, merge_edge_veto, merge_edge_min_width, merge_plane_coeff,
     merge_plane_min, merge_normal_deg, merge_boundary, merge_max_cut, merge_prior_same,
     merge_prior_different, block, border_band_min_valid, border_band_max_share,
-    superpixel_mean_veto, superpixel_veto_min_size, merge_enclosure_share, merge_weak_first)
+    superpixel_mean_veto, superpixel_veto_min_size, merge_enclosure_share, merge_edge_contrast,
+    merge_edge_step_share)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const SegmenterParams& p) {
@@ -283,10 +284,13 @@ Segmenter::Segmenter(SegmenterParams params) : params_(std::move(params)) {
     throw Error("segmenter", "crease_deg must be in [0, 180] and normal_radius in [1, 32]");
   }
   if (!(params_.superpixel_mean_veto >= 0.0f) || params_.superpixel_veto_min_size < 1 ||
-      !(params_.merge_enclosure_share >= 0.0f && params_.merge_enclosure_share <= 1.0f)) {
+      !(params_.merge_enclosure_share >= 0.0f && params_.merge_enclosure_share <= 1.0f) ||
+      !(params_.merge_edge_contrast >= 0.0f) ||
+      !(params_.merge_edge_step_share >= 0.0f && params_.merge_edge_step_share <= 1.0f)) {
     throw Error("segmenter",
-                "superpixel_mean_veto must be >= 0, superpixel_veto_min_size >= 1 and "
-                "merge_enclosure_share in [0, 1]");
+                "superpixel_mean_veto and merge_edge_contrast must be >= 0, "
+                "superpixel_veto_min_size >= 1, merge_enclosure_share and merge_edge_step_share "
+                "in [0, 1]");
   }
   bins_ = params_.hsv_bins;
   bin_width_ = kMaxConeDistance / static_cast<float>(bins_ - 1);
@@ -1675,13 +1679,22 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
   // 2. Adjacent pairs with their pixel-edge and cut-edge counts (open addressing).
   std::size_t table = 64;
   while (table < 16 * regions) table *= 2;
-  detail::assignGrowing(region_pairs_, table, RegionPair{0, 0, 0, 0});
+  detail::assignGrowing(region_pairs_, table, RegionPair{0, 0, 0, 0, {0.0f, 0.0f, 0.0f}});
   const std::size_t mask = table - 1;
   std::size_t pairs = 0;
-  auto add = [&](int a, int b, int key_value) {
+  const float* cone[3] = {cone_x_.data(), cone_y_.data(), cone_v_.data()};
+  const bool with_steps = params_.merge_edge_contrast > 0.0f;
+  auto add = [&](int a, int b, int key_value, std::size_t pa, std::size_t pb) {
     const bool cut = key_value >= bins_;
     const int bin = cut ? key_value - bins_ : key_value;
-    if (a > b) std::swap(a, b);
+    if (a > b) {
+      std::swap(a, b);
+      std::swap(pa, pb);
+    }
+    float step[3] = {0.0f, 0.0f, 0.0f};  // only the contrast test reads it
+    if (with_steps) {
+      for (int c = 0; c < 3; ++c) step[c] = cone[c][pa] - cone[c][pb];
+    }
     const std::uint64_t key = (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b);
     for (std::size_t i = (key * 0x9E3779B97F4A7C15ull) >> 40;; ++i) {
       RegionPair& slot = region_pairs_[i & mask];
@@ -1689,10 +1702,11 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
         ++slot.edges;
         slot.cut += cut ? 1 : 0;
         slot.bins += bin;
+        for (int c = 0; c < 3; ++c) slot.step[c] += step[c];
         return;
       }
       if (slot.key == 0) {
-        slot = {key, 1, cut ? 1 : 0, bin};
+        slot = {key, 1, cut ? 1 : 0, bin, {step[0], step[1], step[2]}};
         ++pairs;
         return;
       }
@@ -1709,7 +1723,15 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
         ++perimeter[a];
         ++perimeter[b];
         const std::size_t edge = static_cast<std::size_t>(y) * w + x;
-        if (a != 0 && b != 0) add(a, b, down ? weight_down_[edge] : weight_right_[edge]);
+        if (a != 0 && b != 0) {
+          // The step is taken one pixel further out on either side: rendered and optical edges
+          // spread a colour step over two pixels.
+          const bool far_a = down ? y > 0 : x > 0;
+          const bool far_b = down ? y + 2 < h : x + 2 < w;
+          const std::size_t along = down ? static_cast<std::size_t>(w) : 1;
+          add(a, b, down ? weight_down_[edge] : weight_right_[edge], far_a ? edge - along : edge,
+              far_b ? edge + 2 * along : edge + along);
+        }
       },
       [&] { return pairs * 2 < table; });
 
@@ -1763,11 +1785,45 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
     }
     return x;
   };
-  // Whether region r lies on region `outer`: r does not reach the image border, and of its
-  // boundary with regions other than its holes (regions touching only r or another hole, such as
-  // the text lines of a sheet) at least merge_enclosure_share is with `outer` (a sheet on a wall
-  // beside a door frame; not a refrigerator's lower door below the upper one). Scans of the
-  // segments and the pair table, run only for the few boundaries the cheaper outline tests pass.
+  // Whether a boundary between regions a and b (sums over all its pixel edges) is an object's
+  // outline: strong (mean pixel-edge weight ≥ merge_edge_veto) or stepped (the mean colour step
+  // across it ≥ merge_edge_contrast and ≥ merge_edge_step_share of their mean-colour distance),
+  // with mean colours at least half that apart (a line between equal colours, a tile joint or a
+  // groove, is no outline).
+  const double veto = params_.merge_edge_veto, step_min = params_.merge_edge_contrast;
+  const double least = std::min(veto > 0.0 ? veto : step_min, step_min > 0.0 ? step_min : veto);
+  auto outlined = [&](int a, int b, const BoundarySums& sums) {
+    const double d2 = squaredColourDistance(region_stats_[static_cast<std::size_t>(a)],
+                                            region_stats_[static_cast<std::size_t>(b)]);
+    const double n = static_cast<double>(std::max<std::int64_t>(sums.edges, 1));
+    const double contrast = std::sqrt(sums.step[0] * sums.step[0] + sums.step[1] * sums.step[1] +
+                                      sums.step[2] * sums.step[2]) /
+                            n;
+    const bool strong = veto > 0.0 && static_cast<double>(sums.bins) * bin_width_ >= veto * n &&
+                        d2 >= 0.25 * veto * veto;
+    const bool stepped = step_min > 0.0 && contrast >= step_min &&
+                         contrast >= params_.merge_edge_step_share * std::sqrt(d2) &&
+                         d2 >= 0.25 * step_min * step_min;
+    return strong || stepped;
+  };
+  const auto roots = [&](const RegionPair& pr) {
+    return std::pair<int, int>(find(static_cast<int>(pr.key >> 32)),
+                               find(static_cast<int>(pr.key & 0xffffffffu)));
+  };
+  // Adds pair pr, whose roots are (x, y), to the sums of the boundary from x's side.
+  const auto accumulate = [](BoundarySums& sums, const RegionPair& pr, bool from_first) {
+    sums.edges += pr.edges;
+    sums.bins += pr.bins;
+    sums.cut += pr.cut;
+    for (int c = 0; c < 3; ++c) sums.step[c] += (from_first ? 1.0 : -1.0) * pr.step[c];
+  };
+  // Whether region r lies on region `outer` (their boundary an outline): r does not reach the
+  // image border, and of its boundary with regions other than its holes (regions touching only r
+  // or another hole, such as the text lines of a sheet) at least merge_enclosure_share is with
+  // `outer` or with other regions it lies on too — coplanar (mostly not depth-cut) and across an
+  // outline: a sheet on a wall in pieces, beside a door frame; not a refrigerator's lower door,
+  // whose outline with the upper one is a quarter of its boundary. Scans of the segments and the
+  // pair table, run only for the few boundaries the cheaper outline tests pass.
   constexpr std::size_t kMaxHoles = 64;
   auto enclosedBy = [&](int r, int outer) {
     for (std::size_t l = 1; l < regions; ++l) {  // r goes on out of view: not enclosed
@@ -1778,10 +1834,6 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
       }
     }
     enclosure_holes_.clear();
-    const auto roots = [&](const RegionPair& pr) {
-      return std::pair<int, int>(find(static_cast<int>(pr.key >> 32)),
-                                 find(static_cast<int>(pr.key & 0xffffffffu)));
-    };
     std::int64_t with_outer = 0;
     for (std::size_t i = 0; i < table; ++i) {
       if (region_pairs_[i].key == 0) continue;
@@ -1797,6 +1849,7 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
                            enclosure_holes_.end());
     // Neighbours of r touching something else than r or another neighbour are not holes.
     enclosure_open_.assign(enclosure_holes_.size(), 0);
+    enclosure_sums_.assign(enclosure_holes_.size(), BoundarySums{});
     const auto neighbour = [&](int x) {
       const auto it = std::lower_bound(enclosure_holes_.begin(), enclosure_holes_.end(), x);
       return it != enclosure_holes_.end() && *it == x
@@ -1806,31 +1859,37 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
     for (std::size_t i = 0; i < table && !enclosure_holes_.empty(); ++i) {
       if (region_pairs_[i].key == 0) continue;
       const auto [x, y] = roots(region_pairs_[i]);
-      if (x == y || x == r || y == r) continue;
+      if (x == y) continue;
+      if (x == r || y == r) {
+        const int other = x == r ? y : x;
+        if (other != outer) {
+          accumulate(enclosure_sums_[static_cast<std::size_t>(neighbour(other))], region_pairs_[i],
+                     x == r);
+        }
+        continue;
+      }
       const int hx = neighbour(x), hy = neighbour(y);
       if (hx >= 0 && hy < 0) enclosure_open_[static_cast<std::size_t>(hx)] = 1;
       if (hy >= 0 && hx < 0) enclosure_open_[static_cast<std::size_t>(hy)] = 1;
     }
-    std::int64_t with_others = 0;
-    for (std::size_t i = 0; i < table && !enclosure_holes_.empty(); ++i) {
-      if (region_pairs_[i].key == 0) continue;
-      const auto [x, y] = roots(region_pairs_[i]);
-      const int other = x == r ? y : y == r ? x : -1;
-      if (other < 0 || other == outer || other == r) continue;
-      if (enclosure_open_[static_cast<std::size_t>(neighbour(other))]) {
-        with_others += region_pairs_[i].edges;
+    std::int64_t lying = with_outer, total = with_outer;
+    for (std::size_t k = 0; k < enclosure_holes_.size(); ++k) {
+      if (!enclosure_open_[k]) continue;
+      const BoundarySums& sums = enclosure_sums_[k];
+      total += sums.edges;
+      const bool coplanar =
+          static_cast<double>(sums.cut) <= params_.merge_max_cut * static_cast<double>(sums.edges);
+      if (params_.merge_enclosure_share < 1.0f && coplanar &&
+          outlined(r, enclosure_holes_[k], sums)) {
+        lying += sums.edges;
       }
     }
-    if (with_others == 0) return true;
-    return static_cast<double>(with_outer) >=
-           params_.merge_enclosure_share * static_cast<double>(with_outer + with_others);
+    if (total == with_outer) return true;
+    return static_cast<double>(lying) >= params_.merge_enclosure_share * static_cast<double>(total);
   };
-  // A step edge around a region lying on another (a sheet of paper on a wall, a poster) is an
-  // object's outline. Neither is a strip, and their mean colours differ by at least half the
-  // step, which the two sides of a line between equal colours (a tile joint, a groove, texture
-  // strips merged into blocks) do not.
-  // Judged on the whole boundary between the two regions (all their members' pairs); a pair of
-  // regions found to be an outline stays one (later pairs of the same two are not merged).
+  // An outline is judged on the whole boundary between the two regions (all their members'
+  // pairs); a pair of regions found to be one stays apart (later pairs of the same two do not
+  // merge them).
   outline_pairs_.clear();
   auto isOutline = [&](int a, int b) {
     const std::uint64_t key = (static_cast<std::uint64_t>(std::min(a, b)) << 32) |
@@ -1846,100 +1905,89 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
     }
     const double d2 = squaredColourDistance(region_stats_[static_cast<std::size_t>(a)],
                                             region_stats_[static_cast<std::size_t>(b)]);
-    if (d2 < 0.25 * params_.merge_edge_veto * params_.merge_edge_veto) return false;
-    std::int64_t edges = 0, bins = 0;
+    if (d2 < 0.25 * least * least) return false;
+    BoundarySums sums;
     for (std::size_t i = 0; i < table; ++i) {
       const RegionPair& pr = region_pairs_[i];
       if (pr.key == 0) continue;
-      const int x = find(static_cast<int>(pr.key >> 32));
-      const int y = find(static_cast<int>(pr.key & 0xffffffffu));
-      if ((x == a && y == b) || (x == b && y == a)) {
-        edges += pr.edges;
-        bins += pr.bins;
-      }
+      const auto [x, y] = roots(pr);
+      if ((x == a && y == b) || (x == b && y == a)) accumulate(sums, pr, x == a);
     }
-    if (static_cast<double>(bins) * bin_width_ <
-        params_.merge_edge_veto * static_cast<double>(edges)) {
-      return false;
-    }
+    if (!outlined(a, b, sums)) return false;
     if (!(a_pixels < b_pixels ? enclosedBy(a, b) : enclosedBy(b, a))) return false;
     outline_pairs_.push_back(key);
     return true;
   };
   const double cos_max = std::cos(params_.merge_normal_deg * 3.14159265358979 / 180.0);
-  // With merge_weak_first, the weak boundaries (pieces of one smooth surface that the superpixels'
-  // mean-colour veto kept apart) merge first, so that a sheet then lies on its whole wall.
-  for (int pass = params_.merge_weak_first ? 0 : 1; pass < 2; ++pass) {
-    for (const std::uint32_t i : pair_order_) {
-      const RegionPair& pr = region_pairs_[i];
-      const float weight = pair_weight_[i];
-      const int a = find(static_cast<int>(pr.key >> 32));
-      const int b = find(static_cast<int>(pr.key & 0xffffffffu));
-      if (a == b) continue;
-      // Hysteresis: regions that were one segment in the previous frame merge more easily, regions
-      // that were two less easily.
-      const std::int64_t prior_a = region_prior_[static_cast<std::size_t>(a)];
-      const std::int64_t prior_b = region_prior_[static_cast<std::size_t>(b)];
-      const float bias = prior_a == 0 || prior_b == 0 ? 1.0f
-                         : prior_a == prior_b         ? 1.0f + params_.merge_prior_same
-                                                      : 1.0f - params_.merge_prior_different;
-      // A boundary as weak as the inside of a superpixel (a lighting gradient, compression blocks)
-      // separates nothing, whatever the mean colours.
-      const bool weak_boundary = static_cast<float>(pr.bins) * bin_width_ <=
-                                 bias * params_.merge_boundary * static_cast<float>(pr.edges);
-      if (pass == 0 && !weak_boundary) continue;
-      if (!weak_boundary && (weight > bias * region_threshold_[static_cast<std::size_t>(a)] ||
-                             weight > bias * region_threshold_[static_cast<std::size_t>(b)])) {
-        continue;
-      }
-      if (static_cast<float>(pr.cut) > params_.merge_max_cut * static_cast<float>(pr.edges))
-        continue;
-      if (params_.merge_edge_veto > 0.0f && isOutline(a, b)) continue;
-      RegionStats& ra = region_stats_[static_cast<std::size_t>(a)];
-      RegionStats& rb = region_stats_[static_cast<std::size_t>(b)];
-      RegionStats u;
-      u.n = ra.n + rb.n;
-      u.w = ra.w + rb.w;
-      for (int c = 0; c < 3; ++c) {
-        u.c[c] = ra.c[c] + rb.c[c];
-        u.p[c] = ra.p[c] + rb.p[c];
-      }
-      for (int c = 0; c < 6; ++c) u.pp[c] = ra.pp[c] + rb.pp[c];
-      // Geometry: the union lies on one plane (RMS distance within the depth noise), and where
-      // both regions span enough points to have a normal, their normals agree.
-      double lambda = 0;
-      Eigen::Vector3d normal;
-      if (!planeOf(u.w, u.p, u.pp, lambda, normal)) continue;
-      const double z = u.p[2] / u.w;
-      const double tolerance =
-          std::max<double>(params_.merge_plane_min, params_.merge_plane_coeff * z * z);
-      if (lambda > tolerance * tolerance) continue;
-      // A region has a normal when it spans well over the noise across its long axis too.
-      constexpr double kMinPoints = 16;
-      const double min_spread = 9.0 * tolerance * tolerance;
-      double la = 0, lb = 0, ma = 0, mb = 0;
-      Eigen::Vector3d na, nb;
-      if (ra.w >= kMinPoints && rb.w >= kMinPoints && planeOf(ra.w, ra.p, ra.pp, la, na, &ma) &&
-          planeOf(rb.w, rb.p, rb.pp, lb, nb, &mb) && ma > min_spread && mb > min_spread &&
-          std::abs(na.dot(nb)) < cos_max) {
-        continue;
-      }
-      // Union: the larger region's label stays root (ties: the smaller label).
-      int root = a, child = b;
-      if (rb.n > ra.n || (rb.n == ra.n && b < a)) std::swap(root, child);
-      region_parent_[static_cast<std::size_t>(child)] = root;
-      region_stats_[static_cast<std::size_t>(root)] = u;
-      if (region_prior_[static_cast<std::size_t>(root)] == 0) {
-        region_prior_[static_cast<std::size_t>(root)] =
-            region_prior_[static_cast<std::size_t>(child)];
-      }
-      const int pixels =
-          region_pixels_[static_cast<std::size_t>(a)] + region_pixels_[static_cast<std::size_t>(b)];
-      perimeter[root] = std::max(1, perimeter[a] + perimeter[b] - 2 * pr.edges);
-      region_pixels_[static_cast<std::size_t>(root)] = pixels;
-      region_threshold_[static_cast<std::size_t>(root)] =
-          weight + static_cast<float>(params_.merge_k / thickness(pixels, perimeter[root]));
+  for (const std::uint32_t i : pair_order_) {
+    const RegionPair& pr = region_pairs_[i];
+    const float weight = pair_weight_[i];
+    const int a = find(static_cast<int>(pr.key >> 32));
+    const int b = find(static_cast<int>(pr.key & 0xffffffffu));
+    if (a == b) continue;
+    // Hysteresis: regions that were one segment in the previous frame merge more easily, regions
+    // that were two less easily.
+    const std::int64_t prior_a = region_prior_[static_cast<std::size_t>(a)];
+    const std::int64_t prior_b = region_prior_[static_cast<std::size_t>(b)];
+    const float bias = prior_a == 0 || prior_b == 0 ? 1.0f
+                       : prior_a == prior_b         ? 1.0f + params_.merge_prior_same
+                                                    : 1.0f - params_.merge_prior_different;
+    // A boundary as weak as the inside of a superpixel (a lighting gradient, compression blocks)
+    // separates nothing, whatever the mean colours.
+    const bool weak_boundary = static_cast<float>(pr.bins) * bin_width_ <=
+                               bias * params_.merge_boundary * static_cast<float>(pr.edges);
+    if (!weak_boundary && (weight > bias * region_threshold_[static_cast<std::size_t>(a)] ||
+                           weight > bias * region_threshold_[static_cast<std::size_t>(b)])) {
+      continue;
     }
+    if (static_cast<float>(pr.cut) > params_.merge_max_cut * static_cast<float>(pr.edges)) continue;
+    if ((params_.merge_edge_veto > 0.0f || params_.merge_edge_contrast > 0.0f) && isOutline(a, b)) {
+      continue;
+    }
+    RegionStats& ra = region_stats_[static_cast<std::size_t>(a)];
+    RegionStats& rb = region_stats_[static_cast<std::size_t>(b)];
+    RegionStats u;
+    u.n = ra.n + rb.n;
+    u.w = ra.w + rb.w;
+    for (int c = 0; c < 3; ++c) {
+      u.c[c] = ra.c[c] + rb.c[c];
+      u.p[c] = ra.p[c] + rb.p[c];
+    }
+    for (int c = 0; c < 6; ++c) u.pp[c] = ra.pp[c] + rb.pp[c];
+    // Geometry: the union lies on one plane (RMS distance within the depth noise), and where
+    // both regions span enough points to have a normal, their normals agree.
+    double lambda = 0;
+    Eigen::Vector3d normal;
+    if (!planeOf(u.w, u.p, u.pp, lambda, normal)) continue;
+    const double z = u.p[2] / u.w;
+    const double tolerance =
+        std::max<double>(params_.merge_plane_min, params_.merge_plane_coeff * z * z);
+    if (lambda > tolerance * tolerance) continue;
+    // A region has a normal when it spans well over the noise across its long axis too.
+    constexpr double kMinPoints = 16;
+    const double min_spread = 9.0 * tolerance * tolerance;
+    double la = 0, lb = 0, ma = 0, mb = 0;
+    Eigen::Vector3d na, nb;
+    if (ra.w >= kMinPoints && rb.w >= kMinPoints && planeOf(ra.w, ra.p, ra.pp, la, na, &ma) &&
+        planeOf(rb.w, rb.p, rb.pp, lb, nb, &mb) && ma > min_spread && mb > min_spread &&
+        std::abs(na.dot(nb)) < cos_max) {
+      continue;
+    }
+    // Union: the larger region's label stays root (ties: the smaller label).
+    int root = a, child = b;
+    if (rb.n > ra.n || (rb.n == ra.n && b < a)) std::swap(root, child);
+    region_parent_[static_cast<std::size_t>(child)] = root;
+    region_stats_[static_cast<std::size_t>(root)] = u;
+    if (region_prior_[static_cast<std::size_t>(root)] == 0) {
+      region_prior_[static_cast<std::size_t>(root)] =
+          region_prior_[static_cast<std::size_t>(child)];
+    }
+    const int pixels =
+        region_pixels_[static_cast<std::size_t>(a)] + region_pixels_[static_cast<std::size_t>(b)];
+    perimeter[root] = std::max(1, perimeter[a] + perimeter[b] - 2 * pr.edges);
+    region_pixels_[static_cast<std::size_t>(root)] = pixels;
+    region_threshold_[static_cast<std::size_t>(root)] =
+        weight + static_cast<float>(params_.merge_k / thickness(pixels, perimeter[root]));
   }
 
   // 5. Compact labels again in raster order of first pixel: old labels are in that order, so a

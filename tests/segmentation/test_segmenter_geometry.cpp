@@ -224,6 +224,36 @@ TEST(SegmenterGeometry, TheMeanColourVetoKeepsASheetApartAndSplitsNoWallByItsNoi
   EXPECT_EQ(cv::countNonZero(s.labels != t.labels), 0);
 }
 
+TEST(SegmenterGeometry, AFaintSheetsColourStepAcrossItsOutlineKeepsItOffItsWall) {
+  // A sheet 16 levels brighter: its outline's mean pixel-edge weight stays below merge_edge_veto
+  // (the noise's share of each edge's weight), but the mean of the signed steps across it is the
+  // step itself. merge_k so large that the colour rule alone would merge any two regions.
+  cv::Mat sheet;
+  const RgbdFrame f = noisyWallWithSheet(cv::Rect(300, 150, 60, 80), 16, sheet);
+  SegmenterParams p;
+  p.merge_k = 1000.0f;
+  p.superpixel_mean_veto = 0.03f;
+  Segmenter edge_weights(p);
+  EXPECT_TRUE(mergedWithItsSurroundings(edge_weights, f, sheet));
+  p.merge_edge_contrast = 0.01f;
+  Segmenter steps(p);
+  Segmentation s;
+  steps.segment(f, s);
+  expectSeparate(s, sheet, 0.95);
+  // Two halves of the wall, 16 levels apart but with a ramp across 60 px between them (a lighting
+  // gradient): the step across their boundary is a small share of their mean-colour distance.
+  RgbdFrame ramp = noisyWallWithSheet(cv::Rect(300, 150, 60, 80), 0, sheet);
+  for (int y = 0; y < ramp.color.rows; ++y) {
+    for (int x = 0; x < ramp.color.cols; ++x) {
+      const int add = std::clamp((x - 290) * 16 / 60, 0, 16);
+      cv::Vec3b& c = ramp.color.at<cv::Vec3b>(y, x);
+      for (int k = 0; k < 3; ++k) c[k] = cv::saturate_cast<std::uint8_t>(c[k] + add);
+    }
+  }
+  steps.segment(ramp, s);
+  EXPECT_GT(dominant(s.labels, ramp.depth > 0.0f).second, 0.97) << s.count() << " segments";
+}
+
 class SlantedPlane : public ::testing::TestWithParam<double> {};
 
 TEST_P(SlantedPlane, IsOneSegmentAtAnyIncidence) {
@@ -614,6 +644,9 @@ TEST(SegmenterGeometry, BadGeometryParametersAreRejected) {
   EXPECT_THROW(Segmenter{p}, Error);
   p = {};
   p.merge_enclosure_share = 1.5f;
+  EXPECT_THROW(Segmenter{p}, Error);
+  p = {};
+  p.merge_edge_contrast = -0.01f;
   EXPECT_THROW(Segmenter{p}, Error);
   p = {};
   p.crease_deg = -1.0f;
