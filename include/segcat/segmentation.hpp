@@ -51,14 +51,6 @@ struct SegmenterParams {
   float k = 32.0f;
   float A = 0.0f;  // superpixel joining threshold (thesis 4.4), HSV-cone distance (tuned: 0 = off)
   int D = 30;      // minimum segment size at 640×480, px; scales with the pixel count (thesis 4.4)
-  // Mean-colour veto of the superpixels (ours; thesis 7.1 fragmentation, SRM-like): two
-  // components of at least superpixel_veto_min_size px (at 640×480) each whose mean HSV-cone
-  // colours lie more than this apart are not joined, whatever their edge weight: a sheet 16 grey
-  // levels brighter than its wall leaks into it through outline edges below the wall's noise
-  // threshold. 0 = off: it also splits real surfaces along their shading (docs/segmentation.md,
-  // "Options for faint outlines").
-  float superpixel_mean_veto = 0.0f;
-  int superpixel_veto_min_size = 64;
   float depth_threshold = 0.05f;  // contour filter: cut an edge when |Δz| > this, m (thesis 4.2)
   bool depth_adaptive = true;     // tuned: cut at max(depth_threshold_min, depth_noise_coeff·z²)
   // 1/m: adaptive threshold per z̄² (tuned; 1 cm at 1 m, 4 cm at 2 m, 16 cm at 4 m; noise ~z²).
@@ -215,7 +207,7 @@ class Segmenter {
   void creaseFilter(const cv::Mat& depth, const Intrinsics& intrinsics);
   void closeCreases(int gw, int gh, int cell, int max_cells);
   void sortEdges();
-  template <bool kThesis, bool kVeto>
+  template <bool kThesis>
   void superpixels();
   void joinSuperpixels();
   void cleanup(Segmentation& out);
@@ -267,10 +259,9 @@ class Segmenter {
   // "same parent" test and the finds touch 4 bytes per pixel.
   std::vector<int> parent_;
   std::vector<Root> root_;
-  std::vector<float> root_color_;  // superpixel_mean_veto > 0: per root, sums of cone x, y, v, pad
-  std::vector<int> bounds_;        // per label x0, y0, x1, y1 while building the output
-  cv::Mat filled_depth_;           // depth with small gaps filled (fill_gap > 0)
-  std::vector<int> column_last_;   // gap filling: last row with depth per column
+  std::vector<int> bounds_;       // per label x0, y0, x1, y1 while building the output
+  cv::Mat filled_depth_;          // depth with small gaps filled (fill_gap > 0)
+  std::vector<int> column_last_;  // gap filling: last row with depth per column
 
   // Region merging scratch (sized by the segment count, reused).
   struct RegionStats {

@@ -91,8 +91,6 @@ constexpr Range kRanges[] = {
     {"segmenter.merge_enclosure_share", 0, 1},
     {"segmenter.merge_edge_contrast", 0, 2},
     {"segmenter.merge_edge_step_share", 0, 1},
-    {"segmenter.superpixel_mean_veto", 0, 2},
-    {"segmenter.superpixel_veto_min_size", 1, kBig},
     {"segmenter.merge_plane_coeff", 0, 100},
     {"segmenter.merge_plane_min", 0, 100},
     {"segmenter.merge_normal_deg", 0, 180},

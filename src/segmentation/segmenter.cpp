@@ -25,8 +25,7 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(
     crease_to_outline, merge_k, merge_edge_veto, merge_edge_min_width, merge_plane_coeff,
     merge_plane_min, merge_normal_deg, merge_boundary, merge_max_cut, merge_prior_same,
     merge_prior_different, block, border_band_min_valid, border_band_max_share,
-    superpixel_mean_veto, superpixel_veto_min_size, merge_enclosure_share, merge_edge_contrast,
-    merge_edge_step_share)
+    merge_enclosure_share, merge_edge_contrast, merge_edge_step_share)
 }  // namespace json_detail
 
 void to_json(nlohmann::json& j, const SegmenterParams& p) {
@@ -283,14 +282,12 @@ Segmenter::Segmenter(SegmenterParams params) : params_(std::move(params)) {
       params_.normal_radius > 32) {
     throw Error("segmenter", "crease_deg must be in [0, 180] and normal_radius in [1, 32]");
   }
-  if (!(params_.superpixel_mean_veto >= 0.0f) || params_.superpixel_veto_min_size < 1 ||
-      !(params_.merge_enclosure_share >= 0.0f && params_.merge_enclosure_share <= 1.0f) ||
+  if (!(params_.merge_enclosure_share >= 0.0f && params_.merge_enclosure_share <= 1.0f) ||
       !(params_.merge_edge_contrast >= 0.0f) ||
       !(params_.merge_edge_step_share >= 0.0f && params_.merge_edge_step_share <= 1.0f)) {
     throw Error("segmenter",
-                "superpixel_mean_veto and merge_edge_contrast must be >= 0, "
-                "superpixel_veto_min_size >= 1, merge_enclosure_share and merge_edge_step_share "
-                "in [0, 1]");
+                "merge_edge_contrast must be >= 0, merge_enclosure_share and "
+                "merge_edge_step_share in [0, 1]");
   }
   bins_ = params_.hsv_bins;
   bin_width_ = kMaxConeDistance / static_cast<float>(bins_ - 1);
@@ -456,11 +453,10 @@ void Segmenter::prepare(const RgbdFrame& frame, Segmentation& out) {
   clock.lap(timing_.creases, cpu_timing_.creases);
   sortEdges();
   clock.lap(timing_.sort, cpu_timing_.sort);
-  const bool veto = params_.superpixel_mean_veto > 0.0f;
   if (params_.rule == "thesis") {
-    veto ? superpixels<true, true>() : superpixels<true, false>();
+    superpixels<true>();
   } else {
-    veto ? superpixels<false, true>() : superpixels<false, false>();
+    superpixels<false>();
   }
   clock.lap(timing_.union_find, cpu_timing_.union_find);
   joinSuperpixels();
@@ -1107,7 +1103,7 @@ int Segmenter::unite(int a, int b) {
 
 // Felzenszwalb superpixels over the uncut edges in weight order (thesis Algorithm 1, or the
 // original rule of Felzenszwalb & Huttenlocher 2004).
-template <bool kThesis, bool kVeto>
+template <bool kThesis>
 void Segmenter::superpixels() {
   const int n = static_cast<int>(parent_.size());
   // k/|C| with |C| in blocks: k / block² keeps the threshold of a region of the same area.
@@ -1119,51 +1115,6 @@ void Segmenter::superpixels() {
     parent[i] = i;
     roots[i] = {1, initial};
   }
-  // Mean-colour veto: per root the sums of its cone coordinates (4 floats, one 16-byte slot).
-  float* colors = nullptr;
-  int veto_size = 0;
-  float veto2 = 0.0f;
-  if constexpr (kVeto) {
-    root_color_.resize(4 * static_cast<std::size_t>(n));
-    colors = root_color_.data();
-    for (int i = 0; i < n; ++i) {
-      colors[4 * i] = cone_x_[i];
-      colors[4 * i + 1] = cone_y_[i];
-      colors[4 * i + 2] = cone_v_[i];
-      colors[4 * i + 3] = 0.0f;
-    }
-    // px at 640×480, scaled with the pixel count as D is (blocks count as pixels here).
-    veto_size = std::max(
-        1, static_cast<int>(std::lround(static_cast<double>(params_.superpixel_veto_min_size) * n /
-                                        kReferencePixels)));
-    veto2 = params_.superpixel_mean_veto * params_.superpixel_mean_veto;
-  }
-  // Whether components a and b, both large, differ in mean colour by more than the veto.
-  auto vetoed = [&](int a, int b) {
-    if constexpr (!kVeto) {
-      return false;
-    } else {
-      const int na = roots[a].size, nb = roots[b].size;
-      if (na < veto_size || nb < veto_size) return false;
-      const float* ca = colors + 4 * static_cast<std::size_t>(a);
-      const float* cb = colors + 4 * static_cast<std::size_t>(b);
-      const float ia = 1.0f / static_cast<float>(na), ib = 1.0f / static_cast<float>(nb);
-      const float dx = ca[0] * ia - cb[0] * ib, dy = ca[1] * ia - cb[1] * ib,
-                  dv = ca[2] * ia - cb[2] * ib;
-      return dx * dx + dy * dy + dv * dv > veto2;
-    }
-  };
-  // unite() and, with the veto, the colour sums of the new root.
-  auto join = [&](int a, int b) {
-    const int r = unite(a, b);
-    if constexpr (kVeto) {
-      const int other = r == a ? b : a;
-      float* cr = colors + 4 * static_cast<std::size_t>(r);
-      const float* co = colors + 4 * static_cast<std::size_t>(other);
-      for (int c = 0; c < 3; ++c) cr[c] += co[c];
-    }
-    return r;
-  };
   const int w = width_;
   const std::uint32_t* edges = sorted_.data();
   const auto uncut = static_cast<std::uint32_t>(uncut_count_);
@@ -1198,13 +1149,12 @@ void Segmenter::superpixels() {
       const int b = parent[b2] == b2 ? b2 : find(b2);
       int root_p = a, root_q = b;
       if constexpr (kThesis) {
-        if (a != b && weight < roots[a].threshold && weight < roots[b].threshold && !vetoed(a, b)) {
-          root_p = root_q = join(a, b);
+        if (a != b && weight < roots[a].threshold && weight < roots[b].threshold) {
+          root_p = root_q = unite(a, b);
           roots[root_p].threshold += k / static_cast<float>(roots[root_p].size);
         }
-      } else if (a != b && weight <= roots[a].threshold && weight <= roots[b].threshold &&
-                 !vetoed(a, b)) {
-        root_p = root_q = join(a, b);
+      } else if (a != b && weight <= roots[a].threshold && weight <= roots[b].threshold) {
+        root_p = root_q = unite(a, b);
         roots[root_p].threshold = weight + k / static_cast<float>(roots[root_p].size);
       }
       // Point the endpoints at their roots: neighbours then share them.

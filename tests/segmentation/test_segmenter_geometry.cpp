@@ -198,32 +198,6 @@ RgbdFrame noisyWallWithSheet(const cv::Rect& sheet, int step, cv::Mat& mask) {
   return f;
 }
 
-TEST(SegmenterGeometry, TheMeanColourVetoKeepsASheetApartAndSplitsNoWallByItsNoise) {
-  // A sheet 16 levels brighter (mean colours 0.063 apart, above the veto) stays a segment of its
-  // own; a wall with noise alone stays one segment (its components' means differ by far less).
-  SegmenterParams p;
-  p.merge_k = 0.0f;  // superpixels and cleanup only
-  p.superpixel_mean_veto = 0.03f;
-  Segmenter veto(p);
-  Segmentation s;
-  cv::Mat sheet;
-  veto.segment(noisyWallWithSheet(cv::Rect(300, 150, 60, 80), 16, sheet), s);
-  expectSeparate(s, sheet, 0.95);
-  const RgbdFrame wall = noisyWallWithSheet(cv::Rect(300, 150, 60, 80), 0, sheet);
-  veto.segment(wall, s);
-  EXPECT_GT(dominant(s.labels, wall.depth > 0.0f).second, 0.97) << s.count() << " segments";
-  // Between components smaller than superpixel_veto_min_size the veto does not apply: with a
-  // minimum of a whole image, the result is the plain segmentation's.
-  p.superpixel_veto_min_size = 640 * 480;
-  Segmenter unbounded(p);
-  p.superpixel_mean_veto = 0.0f;
-  Segmenter plain(p);
-  Segmentation t;
-  unbounded.segment(wall, s);
-  plain.segment(wall, t);
-  EXPECT_EQ(cv::countNonZero(s.labels != t.labels), 0);
-}
-
 TEST(SegmenterGeometry, AFaintSheetsColourStepAcrossItsOutlineKeepsItOffItsWall) {
   // A sheet 16 levels brighter: its outline's mean pixel-edge weight stays below merge_edge_veto
   // (the noise's share of each edge's weight), but the mean of the signed steps across it is the
@@ -232,7 +206,6 @@ TEST(SegmenterGeometry, AFaintSheetsColourStepAcrossItsOutlineKeepsItOffItsWall)
   const RgbdFrame f = noisyWallWithSheet(cv::Rect(300, 150, 60, 80), 16, sheet);
   SegmenterParams p;
   p.merge_k = 1000.0f;
-  p.superpixel_mean_veto = 0.03f;
   Segmenter edge_weights(p);
   EXPECT_TRUE(mergedWithItsSurroundings(edge_weights, f, sheet));
   p.merge_edge_contrast = 0.01f;
@@ -635,12 +608,6 @@ TEST(SegmenterGeometry, BadGeometryParametersAreRejected) {
   EXPECT_THROW(Segmenter{p}, Error);
   p = {};
   p.crease_deg = 181.0f;
-  EXPECT_THROW(Segmenter{p}, Error);
-  p = {};
-  p.superpixel_mean_veto = -0.1f;
-  EXPECT_THROW(Segmenter{p}, Error);
-  p = {};
-  p.superpixel_veto_min_size = 0;
   EXPECT_THROW(Segmenter{p}, Error);
   p = {};
   p.merge_enclosure_share = 1.5f;
