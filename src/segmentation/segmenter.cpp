@@ -1676,11 +1676,13 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
         if (a != 0 && b != 0) {
           // The step is taken one pixel further out on either side: rendered and optical edges
           // spread a colour step over two pixels.
-          const bool far_a = down ? y > 0 : x > 0;
-          const bool far_b = down ? y + 2 < h : x + 2 < w;
           const std::size_t along = down ? static_cast<std::size_t>(w) : 1;
-          add(a, b, down ? weight_down_[edge] : weight_right_[edge], far_a ? edge - along : edge,
-              far_b ? edge + 2 * along : edge + along);
+          std::size_t pa = edge, pb = edge + along;
+          if (with_steps) {
+            if (down ? y > 0 : x > 0) pa -= along;
+            if (down ? y + 2 < h : x + 2 < w) pb += along;
+          }
+          add(a, b, down ? weight_down_[edge] : weight_right_[edge], pa, pb);
         }
       },
       [&] { return pairs * 2 < table; });
@@ -1741,7 +1743,9 @@ void Segmenter::mergeRegions(const RgbdFrame& frame, Segmentation& out,
   // with mean colours at least half that apart (a line between equal colours, a tile joint or a
   // groove, is no outline).
   const double veto = params_.merge_edge_veto, step_min = params_.merge_edge_contrast;
-  const double least = std::min(veto > 0.0 ? veto : step_min, step_min > 0.0 ? step_min : veto);
+  // The smaller of the two thresholds in use.
+  const double least =
+      veto > 0.0 && step_min > 0.0 ? std::min(veto, step_min) : std::max(veto, step_min);
   auto outlined = [&](int a, int b, const BoundarySums& sums) {
     const double d2 = squaredColourDistance(region_stats_[static_cast<std::size_t>(a)],
                                             region_stats_[static_cast<std::size_t>(b)]);
